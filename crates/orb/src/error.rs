@@ -31,6 +31,36 @@ pub enum Error {
         /// What the valid range is.
         reason: &'static str,
     },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the operating system said.
+        message: String,
+    },
+    /// A line of a DBoW2 text vocabulary is malformed.
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        /// The file (or `<memory>`).
+        path: String,
+        /// One-based line number.
+        line: usize,
+        /// What is wrong, with the offending token.
+        message: String,
+    },
+    /// A binary vocabulary is truncated, corrupt or of an unknown version.
+    #[error("binary vocabulary {path}: {message}")]
+    Format {
+        /// The file (or `<memory>`).
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A vocabulary tree violates an invariant (parent after child, leaf with children, too
+    /// deep, non-finite weight, ...).
+    #[error("invalid vocabulary: {0}")]
+    InvalidVocabulary(String),
 }
 
 /// Result alias of the crate.

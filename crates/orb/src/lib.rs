@@ -15,10 +15,11 @@
 //! # Ok::<(), slam_orb::Error>(())
 //! ```
 //!
-//! A bag-of-words module (vocabulary, database) will sit beside [`matching`] and consume
-//! [`Descriptor`]s.
+//! [`bow`] turns an image's descriptors into a bag of words (DBoW2-compatible vocabulary,
+//! ORB-SLAM2's `ORBvoc.txt` or our binary format) and finds similar images in a database.
 
 mod blur;
+pub mod bow;
 mod descriptor;
 mod distribute;
 mod error;
