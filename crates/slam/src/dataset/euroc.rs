@@ -1,0 +1,421 @@
+//! EuRoC MAV datasets in the ASL layout: `mav0/{cam0,cam1,imu0}` and the ground truth from
+//! `state_groundtruth_estimate0`, `vicon0` or `leica0` (the first that has a `data.csv`).
+//!
+//! Stamps stay the file's `i64` nanoseconds. Images are not decoded when the dataset is opened,
+//! only checked to exist; [`StereoFrame::load`] reads them.
+//!
+//! A stereo frame is a stamp listed by both cameras. Rows of one camera without a partner in
+//! the other (EuRoC sequences have a few, and cut-down copies often list more rows in one
+//! `data.csv` than they hold images) are reported in [`Euroc::unpaired`], not silently
+//! dropped; their images are not required to exist.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use slam_optim::lie::{Se3, So3};
+
+use super::sensor::{CameraCalibration, ImuCalibration};
+use crate::error::{Error, Result};
+use crate::text::{Monotonic, Separator, TextFile};
+
+/// One row of a camera's `data.csv`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImageEntry {
+    /// Stamp in nanoseconds.
+    pub stamp_ns: i64,
+    /// The image file (`camN/data/<filename as listed>`).
+    pub path: PathBuf,
+    /// The 1-based line of `data.csv` that lists it.
+    pub line: usize,
+}
+
+impl ImageEntry {
+    /// Decodes the image as 8-bit gray.
+    pub fn load(&self) -> Result<image::GrayImage> {
+        let img = image::open(&self.path).map_err(|source| Error::Image {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok(img.into_luma8())
+    }
+}
+
+/// A camera: its calibration (when `sensor.yaml` exists) and its listed images.
+#[derive(Debug, Clone)]
+pub struct Camera {
+    /// `camN/sensor.yaml`.
+    pub calibration: Option<CameraCalibration>,
+    /// Every row of `camN/data.csv`, in time order.
+    pub images: Vec<ImageEntry>,
+}
+
+/// A left/right pair with the same stamp.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StereoFrame {
+    /// Stamp in nanoseconds.
+    pub stamp_ns: i64,
+    /// The cam0 image.
+    pub left: PathBuf,
+    /// The cam1 image.
+    pub right: PathBuf,
+}
+
+impl StereoFrame {
+    /// Decodes both images as 8-bit gray.
+    pub fn load(&self) -> Result<(image::GrayImage, image::GrayImage)> {
+        let load = |path: &Path| {
+            image::open(path)
+                .map(|i| i.into_luma8())
+                .map_err(|source| Error::Image {
+                    path: path.to_path_buf(),
+                    source,
+                })
+        };
+        Ok((load(&self.left)?, load(&self.right)?))
+    }
+}
+
+/// A camera row without a partner in the other camera.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unpaired {
+    /// 0 for cam0, 1 for cam1.
+    pub camera: usize,
+    /// Its stamp.
+    pub stamp_ns: i64,
+    /// Its line in that camera's `data.csv`.
+    pub line: usize,
+}
+
+/// One IMU sample, in the IMU frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ImuSample {
+    /// Stamp in nanoseconds.
+    pub stamp_ns: i64,
+    /// Angular rate `w_RS_S`, rad/s.
+    pub gyro: Vector3<f64>,
+    /// Specific force `a_RS_S`, m/s².
+    pub accel: Vector3<f64>,
+}
+
+/// The IMU: calibration (when `sensor.yaml` exists) and samples in time order.
+#[derive(Debug, Clone)]
+pub struct Imu {
+    /// `imu0/sensor.yaml`.
+    pub calibration: Option<ImuCalibration>,
+    /// Every row of `imu0/data.csv`.
+    pub samples: Vec<ImuSample>,
+}
+
+/// One ground-truth row. `state_groundtruth_estimate0` has everything, `vicon0` a pose, and
+/// `leica0` a position only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundTruthState {
+    /// Stamp in nanoseconds.
+    pub stamp_ns: i64,
+    /// Position of the tracked frame in the world, m.
+    pub position: Vector3<f64>,
+    /// Its orientation (`q_RS`, from `w x y z`), when the source has one.
+    pub rotation: Option<So3>,
+    /// Velocity in the world, m/s.
+    pub velocity: Option<Vector3<f64>>,
+    /// Gyroscope bias, rad/s.
+    pub gyro_bias: Option<Vector3<f64>>,
+    /// Accelerometer bias, m/s².
+    pub accel_bias: Option<Vector3<f64>>,
+}
+
+impl GroundTruthState {
+    /// The pose `T_wb`, when the source has orientations.
+    pub fn pose(&self) -> Option<Se3> {
+        self.rotation.map(|r| Se3::new(r, self.position))
+    }
+}
+
+/// Ground truth and where it came from.
+#[derive(Debug, Clone)]
+pub struct GroundTruth {
+    /// The folder it was read from (`state_groundtruth_estimate0`, `vicon0`, `leica0`).
+    pub source: String,
+    /// The rows, in time order.
+    pub states: Vec<GroundTruthState>,
+}
+
+impl GroundTruth {
+    /// As a trajectory with stamps in seconds; `None` without orientations (leica0).
+    pub fn trajectory(&self) -> Option<crate::Trajectory> {
+        let poses = self
+            .states
+            .iter()
+            .map(GroundTruthState::pose)
+            .collect::<Option<Vec<_>>>()?;
+        let stamps = self
+            .states
+            .iter()
+            .map(|s| s.stamp_ns as f64 / 1e9)
+            .collect();
+        crate::Trajectory::stamped(stamps, poses)
+    }
+}
+
+/// A sensor event for a tracker, in time order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event<'a> {
+    /// A stereo pair.
+    Stereo(&'a StereoFrame),
+    /// An IMU sample.
+    Imu(&'a ImuSample),
+}
+
+impl Event<'_> {
+    /// The event's stamp in nanoseconds.
+    pub fn stamp_ns(&self) -> i64 {
+        match self {
+            Event::Stereo(f) => f.stamp_ns,
+            Event::Imu(s) => s.stamp_ns,
+        }
+    }
+}
+
+/// An opened EuRoC sequence.
+#[derive(Debug, Clone)]
+pub struct Euroc {
+    /// The `mav0` folder.
+    pub mav0: PathBuf,
+    /// `cam0` (left), when present.
+    pub cam0: Option<Camera>,
+    /// `cam1` (right), when present.
+    pub cam1: Option<Camera>,
+    /// `imu0`, when present.
+    pub imu: Option<Imu>,
+    /// Ground truth, when one of the sources has a `data.csv`.
+    pub ground_truth: Option<GroundTruth>,
+    /// Stamps listed by both cameras; all their images exist.
+    pub stereo: Vec<StereoFrame>,
+    /// Camera rows without a partner in the other camera.
+    pub unpaired: Vec<Unpaired>,
+}
+
+/// The ground-truth folders, in order of preference.
+const GROUND_TRUTH: [&str; 3] = ["state_groundtruth_estimate0", "vicon0", "leica0"];
+
+impl Euroc {
+    /// Opens a sequence: `path` is the `mav0` folder or the folder that contains it. Reads every
+    /// listing, calibration and the IMU and ground-truth records; checks that the images of the
+    /// stereo frames (or, with one camera, all its images) exist.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let mav0 = if path.join("mav0").is_dir() {
+            path.join("mav0")
+        } else {
+            path.to_path_buf()
+        };
+        if !mav0.is_dir() {
+            return Err(Error::Missing {
+                path: mav0,
+                what: "EuRoC mav0 folder",
+            });
+        }
+        let cam0 = read_camera(&mav0.join("cam0"))?;
+        let cam1 = read_camera(&mav0.join("cam1"))?;
+        let imu = read_imu(&mav0.join("imu0"))?;
+        let ground_truth = GROUND_TRUTH
+            .iter()
+            .map(|name| mav0.join(name))
+            .find(|dir| dir.join("data.csv").is_file())
+            .map(|dir| read_ground_truth(&dir))
+            .transpose()?;
+        let data_csv = |camera: usize| mav0.join(format!("cam{camera}")).join("data.csv");
+        let exists = |camera: usize, entry: &ImageEntry| {
+            if entry.path.is_file() {
+                Ok(())
+            } else {
+                Err(Error::MissingImage {
+                    path: data_csv(camera),
+                    line: entry.line,
+                    image: entry.path.clone(),
+                })
+            }
+        };
+        let (stereo, unpaired) = match (&cam0, &cam1) {
+            (Some(left), Some(right)) => pair(left, right, exists)?,
+            (Some(only), None) | (None, Some(only)) => {
+                let camera = usize::from(cam0.is_none());
+                for entry in &only.images {
+                    exists(camera, entry)?;
+                }
+                (Vec::new(), Vec::new())
+            }
+            (None, None) => (Vec::new(), Vec::new()),
+        };
+        Ok(Self {
+            mav0,
+            cam0,
+            cam1,
+            imu,
+            ground_truth,
+            stereo,
+            unpaired,
+        })
+    }
+
+    /// Stereo frames and IMU samples merged in time order; at equal stamps the IMU sample
+    /// comes first, so a tracker has the inertial data up to the frame when it sees the frame.
+    pub fn events(&self) -> impl Iterator<Item = Event<'_>> {
+        let imu: &[ImuSample] = self.imu.as_ref().map_or(&[], |i| &i.samples);
+        let mut frames = self.stereo.iter().peekable();
+        let mut samples = imu.iter().peekable();
+        std::iter::from_fn(move || match (frames.peek(), samples.peek()) {
+            (Some(f), Some(s)) if s.stamp_ns <= f.stamp_ns => samples.next().map(Event::Imu),
+            (Some(_), _) => frames.next().map(Event::Stereo),
+            (None, Some(_)) => samples.next().map(Event::Imu),
+            (None, None) => None,
+        })
+    }
+}
+
+/// Merge-joins two stamp-ordered listings, checking with `exists(camera, entry)` that the
+/// images of each pair are there.
+fn pair(
+    left: &Camera,
+    right: &Camera,
+    exists: impl Fn(usize, &ImageEntry) -> Result<()>,
+) -> Result<(Vec<StereoFrame>, Vec<Unpaired>)> {
+    let (l, r) = (&left.images, &right.images);
+    let (mut i, mut j) = (0, 0);
+    let (mut stereo, mut unpaired) = (Vec::new(), Vec::new());
+    let alone = |camera, e: &ImageEntry| Unpaired {
+        camera,
+        stamp_ns: e.stamp_ns,
+        line: e.line,
+    };
+    loop {
+        match (l.get(i), r.get(j)) {
+            (Some(a), Some(b)) if a.stamp_ns == b.stamp_ns => {
+                exists(0, a)?;
+                exists(1, b)?;
+                stereo.push(StereoFrame {
+                    stamp_ns: a.stamp_ns,
+                    left: a.path.clone(),
+                    right: b.path.clone(),
+                });
+                (i, j) = (i + 1, j + 1);
+            }
+            (Some(a), Some(b)) if a.stamp_ns < b.stamp_ns => {
+                unpaired.push(alone(0, a));
+                i += 1;
+            }
+            (Some(a), None) => {
+                unpaired.push(alone(0, a));
+                i += 1;
+            }
+            (_, Some(b)) => {
+                unpaired.push(alone(1, b));
+                j += 1;
+            }
+            (None, None) => return Ok((stereo, unpaired)),
+        }
+    }
+}
+
+fn read_camera(dir: &Path) -> Result<Option<Camera>> {
+    let csv = dir.join("data.csv");
+    if !csv.is_file() {
+        return Ok(None);
+    }
+    let file = TextFile::read(&csv)?;
+    let mut images = Vec::new();
+    let mut order = Monotonic::new();
+    for row in file.rows(Separator::Comma) {
+        row.expect_fields(2, 2)?;
+        let stamp_ns = row.i64(0)?;
+        order.check(&row, stamp_ns)?;
+        let name = row.field(1)?;
+        if name.is_empty() {
+            return Err(row.error("empty file name"));
+        }
+        images.push(ImageEntry {
+            stamp_ns,
+            path: dir.join("data").join(name),
+            line: row.line,
+        });
+    }
+    let yaml = dir.join("sensor.yaml");
+    let calibration = yaml
+        .is_file()
+        .then(|| CameraCalibration::read(&yaml))
+        .transpose()?;
+    Ok(Some(Camera {
+        calibration,
+        images,
+    }))
+}
+
+fn read_imu(dir: &Path) -> Result<Option<Imu>> {
+    let csv = dir.join("data.csv");
+    if !csv.is_file() {
+        return Ok(None);
+    }
+    let file = TextFile::read(&csv)?;
+    let mut samples = Vec::new();
+    let mut order = Monotonic::new();
+    for row in file.rows(Separator::Comma) {
+        row.expect_fields(7, 7)?;
+        let stamp_ns = row.i64(0)?;
+        order.check(&row, stamp_ns)?;
+        samples.push(ImuSample {
+            stamp_ns,
+            gyro: row.vector3(1)?,
+            accel: row.vector3(4)?,
+        });
+    }
+    let yaml = dir.join("sensor.yaml");
+    let calibration = yaml
+        .is_file()
+        .then(|| ImuCalibration::read(&yaml))
+        .transpose()?;
+    Ok(Some(Imu {
+        calibration,
+        samples,
+    }))
+}
+
+fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {
+    let file = TextFile::read(&dir.join("data.csv"))?;
+    let mut states = Vec::new();
+    let mut order = Monotonic::new();
+    for row in file.rows(Separator::Comma) {
+        // leica0: position; vicon0: + quaternion; state estimate: + velocity and biases.
+        let n = row.fields.len();
+        if !matches!(n, 4 | 8 | 17) {
+            return Err(row.error(format!(
+                "expected 4 (position), 8 (pose) or 17 (state) fields, found {n}"
+            )));
+        }
+        let stamp_ns = row.i64(0)?;
+        order.check(&row, stamp_ns)?;
+        let rotation = if n >= 8 {
+            let q = [row.f64(4)?, row.f64(5)?, row.f64(6)?, row.f64(7)?];
+            Some(
+                So3::from_wxyz(q[0], q[1], q[2], q[3])
+                    .ok_or_else(|| row.error("zero quaternion"))?,
+            )
+        } else {
+            None
+        };
+        let extra = |i| (n == 17).then(|| row.vector3(i)).transpose();
+        states.push(GroundTruthState {
+            stamp_ns,
+            position: row.vector3(1)?,
+            rotation,
+            velocity: extra(8)?,
+            gyro_bias: extra(11)?,
+            accel_bias: extra(14)?,
+        });
+    }
+    let source = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(GroundTruth { source, states })
+}

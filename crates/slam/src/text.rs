@@ -1,0 +1,143 @@
+//! Line-oriented text files (csv, TUM lists): rows with their line numbers, fields parsed with
+//! errors that name the file, the line and the offending text.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// A whole text file in memory.
+pub(crate) struct TextFile {
+    pub path: PathBuf,
+    text: String,
+}
+
+/// How the fields of a row are separated.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Separator {
+    /// Commas; spaces around a field are ignored (EuRoC csv).
+    Comma,
+    /// Runs of spaces or tabs (TUM, KITTI).
+    Whitespace,
+}
+
+/// One data row: its 1-based line number and its fields.
+pub(crate) struct Row<'a> {
+    pub path: &'a Path,
+    pub line: usize,
+    pub fields: Vec<&'a str>,
+}
+
+impl TextFile {
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+        })
+    }
+
+    /// The data rows: blank lines and `#` comments are skipped, a UTF-8 BOM and `\r` removed.
+    pub fn rows(&self, separator: Separator) -> impl Iterator<Item = Row<'_>> {
+        let text = self.text.strip_prefix('\u{feff}').unwrap_or(&self.text);
+        text.lines().enumerate().filter_map(move |(i, raw)| {
+            let line = raw.trim();
+            if line.is_empty() || line.starts_with('#') {
+                return None;
+            }
+            let fields = match separator {
+                Separator::Comma => line.split(',').map(str::trim).collect(),
+                Separator::Whitespace => line.split_ascii_whitespace().collect(),
+            };
+            Some(Row {
+                path: &self.path,
+                line: i + 1,
+                fields,
+            })
+        })
+    }
+}
+
+impl Row<'_> {
+    pub fn error(&self, message: impl Into<String>) -> Error {
+        Error::Parse {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            message: message.into(),
+        }
+    }
+
+    /// Checks the number of fields: exactly `min` when `max == min`, else `min..=max`.
+    pub fn expect_fields(&self, min: usize, max: usize) -> Result<()> {
+        let n = self.fields.len();
+        if n < min || n > max {
+            let want = if min == max {
+                format!("{min}")
+            } else if max == usize::MAX {
+                format!("at least {min}")
+            } else {
+                format!("{min} to {max}")
+            };
+            return Err(self.error(format!("expected {want} fields, found {n}")));
+        }
+        Ok(())
+    }
+
+    /// A finite number in field `i`.
+    pub fn f64(&self, i: usize) -> Result<f64> {
+        let s = self.field(i)?;
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(self.error(format!("field {} is not finite: {s:?}", i + 1))),
+            Err(_) => Err(self.error(format!("field {} is not a number: {s:?}", i + 1))),
+        }
+    }
+
+    /// Three finite numbers from field `i` on.
+    pub fn vector3(&self, i: usize) -> Result<nalgebra::Vector3<f64>> {
+        Ok(nalgebra::Vector3::new(
+            self.f64(i)?,
+            self.f64(i + 1)?,
+            self.f64(i + 2)?,
+        ))
+    }
+
+    /// An integer in field `i` (nanosecond stamps).
+    pub fn i64(&self, i: usize) -> Result<i64> {
+        let s = self.field(i)?;
+        s.parse::<i64>()
+            .map_err(|_| self.error(format!("field {} is not an integer: {s:?}", i + 1)))
+    }
+
+    pub fn field(&self, i: usize) -> Result<&str> {
+        self.fields
+            .get(i)
+            .copied()
+            .ok_or_else(|| self.error(format!("missing field {}", i + 1)))
+    }
+}
+
+/// Checks that stamps strictly increase, remembering the previous row.
+pub(crate) struct Monotonic<T> {
+    previous: Option<T>,
+}
+
+impl<T: PartialOrd + Copy + std::fmt::Display> Monotonic<T> {
+    pub fn new() -> Self {
+        Self { previous: None }
+    }
+
+    pub fn check(&mut self, row: &Row<'_>, stamp: T) -> Result<()> {
+        if let Some(previous) = self.previous
+            && stamp.partial_cmp(&previous) != Some(std::cmp::Ordering::Greater)
+        {
+            return Err(Error::NonMonotonic {
+                path: row.path.to_path_buf(),
+                line: row.line,
+                stamp: stamp.to_string(),
+                previous: previous.to_string(),
+            });
+        }
+        self.previous = Some(stamp);
+        Ok(())
+    }
+}
