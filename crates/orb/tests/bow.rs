@@ -164,6 +164,13 @@ fn rejects_malformed_text() {
         with(1, &lines[1].replacen("0 0", "0 1", 1)), // a leaf with children
         with(7, &lines[7].replacen("2 1", "2 0", 1)), // internal node without children
         with(4, &lines[4].replace(" 1.25", " nan")),
+        // node 4 (a child of node 1) and node 3 swap parents: the children of node 1 are
+        // then nodes 3 and 5, not consecutive
+        with(3, &lines[3].replacen("0 1", "1 1", 1)).replacen(
+            lines[4],
+            &lines[4].replacen("1 1", "0 1", 1),
+            1,
+        ),
     ];
     for (i, text) in cases.iter().enumerate() {
         let r = Vocabulary::from_text(text);
@@ -457,4 +464,20 @@ fn database_removal_and_guided_matching() {
     );
     // two levels up from L = 3: the k = 8 nodes of the first level at most
     assert!(voc.transform(&images[2], 2).1.len() <= 8);
+}
+
+#[cfg(feature = "serde")]
+#[test]
+fn serde_round_trips_vocabulary_and_database() {
+    let voc = Vocabulary::from_text(LAYOUT).unwrap();
+    let back: Vocabulary = serde_json::from_str(&serde_json::to_string(&voc).unwrap()).unwrap();
+    assert_eq!(back.to_text(), LAYOUT);
+    let mut db = Database::new(voc.scoring());
+    for b in [0x01u8, 0x07, 0xFE] {
+        let (bow, fv) = voc.transform(&[[b; 32], [0x02; 32]], 1);
+        db.add(bow, fv);
+    }
+    db.remove(1);
+    let back: Database = serde_json::from_str(&serde_json::to_string(&db).unwrap()).unwrap();
+    assert_eq!(back, db);
 }

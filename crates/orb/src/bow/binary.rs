@@ -17,10 +17,11 @@
 //! | | 8n | weights (`f64`) |
 //! | end - 4 | 4 | CRC-32 (IEEE) of all bytes before it |
 
+use std::io::Read;
 use std::path::Path;
 
 use super::scoring::{Scoring, Weighting};
-use super::vocabulary::{Node, TreeShape, Vocabulary};
+use super::vocabulary::{NodeArrays, TreeShape, Vocabulary};
 use crate::error::{Error, Result};
 
 /// The first eight bytes of a binary vocabulary.
@@ -30,20 +31,27 @@ pub const VERSION: u32 = 1;
 const HEADER: usize = 36;
 const PER_NODE: usize = 4 + 1 + 32 + 8;
 
+/// Bytes read (and checksummed) at a time: loading streams the file instead of holding it,
+/// so a large vocabulary costs the memory of its arrays only.
+const CHUNK: usize = 1 << 16;
+
 impl Vocabulary {
     /// Reads a binary vocabulary written by [`Vocabulary::save_binary`].
     pub fn load_binary(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::Io {
-            path: path.display().to_string(),
+        let name = path.display().to_string();
+        let io = |e: std::io::Error| Error::Io {
+            path: name.clone(),
             message: e.to_string(),
-        })?;
-        decode(&bytes, &path.display().to_string())
+        };
+        let file = std::fs::File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        decode(file, len, &name)
     }
 
     /// Decodes a binary vocabulary held in memory.
     pub fn from_binary(bytes: &[u8]) -> Result<Self> {
-        decode(bytes, "<memory>")
+        decode(bytes, bytes.len() as u64, "<memory>")
     }
 
     /// Writes the vocabulary in the binary format.
@@ -86,23 +94,46 @@ pub fn is_binary(bytes: &[u8]) -> bool {
     bytes.starts_with(&MAGIC)
 }
 
-fn decode(bytes: &[u8], path: &str) -> Result<Vocabulary> {
+/// Reads `count` items of `size` bytes, checksummed, handing them over a chunk at a time.
+fn section(
+    r: &mut impl Read,
+    crc: &mut crc32fast::Hasher,
+    buf: &mut [u8],
+    count: usize,
+    size: usize,
+    mut items: impl FnMut(std::slice::ChunksExact<'_, u8>),
+) -> std::io::Result<()> {
+    let per_chunk = buf.len() / size;
+    let mut left = count;
+    while left > 0 {
+        let m = left.min(per_chunk);
+        let chunk = &mut buf[..m * size];
+        r.read_exact(chunk)?;
+        crc.update(chunk);
+        items(chunk.chunks_exact(size));
+        left -= m;
+    }
+    Ok(())
+}
+
+fn decode(mut r: impl Read, len: u64, path: &str) -> Result<Vocabulary> {
     let err = |message: String| Error::Format {
         path: path.to_string(),
         message,
     };
-    if bytes.len() < HEADER + 4 {
+    let truncated = |e: std::io::Error| err(format!("{e} (truncated?)"));
+    if len < (HEADER + 4) as u64 {
         return Err(err(format!(
-            "{} bytes: shorter than the {}-byte header (truncated?)",
-            bytes.len(),
+            "{len} bytes: shorter than the {}-byte header (truncated?)",
             HEADER + 4
         )));
     }
-    if !is_binary(bytes) {
+    let mut head = [0u8; HEADER];
+    r.read_exact(&mut head).map_err(truncated)?;
+    if !is_binary(&head) {
         return Err(err("no `SLAMBOW` magic: not a binary vocabulary".into()));
     }
-    let u32_at =
-        |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+    let u32_at = |o: usize| u32::from_le_bytes([head[o], head[o + 1], head[o + 2], head[o + 3]]);
     let version = u32_at(8);
     if version != VERSION {
         return Err(err(format!(
@@ -110,31 +141,74 @@ fn decode(bytes: &[u8], path: &str) -> Result<Vocabulary> {
         )));
     }
     let mut n_bytes = [0u8; 8];
-    n_bytes.copy_from_slice(&bytes[28..36]);
+    n_bytes.copy_from_slice(&head[28..36]);
     let n = u64::from_le_bytes(n_bytes);
-    let expected = usize::try_from(n)
-        .ok()
-        .and_then(|n| n.checked_mul(PER_NODE))
-        .and_then(|b| b.checked_add(HEADER + 4))
+    let expected = n
+        .checked_mul(PER_NODE as u64)
+        .and_then(|b| b.checked_add((HEADER + 4) as u64))
+        .filter(|_| usize::try_from(n).is_ok())
         .ok_or_else(|| err(format!("node count {n} is impossible")))?;
-    if bytes.len() != expected {
+    if len != expected {
         return Err(err(format!(
-            "{} bytes, {n} nodes need {expected} ({})",
-            bytes.len(),
-            if bytes.len() < expected {
+            "{len} bytes, {n} nodes need {expected} ({})",
+            if len < expected {
                 "truncated"
             } else {
                 "trailing bytes"
             }
         )));
     }
-    let body = &bytes[..expected - 4];
-    let stored = u32_at(expected - 4);
-    let actual = crc32fast::hash(body);
+    let n = n as usize;
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(&head);
+    let mut buf = vec![0u8; CHUNK];
+    // node arrays with the root at index 0
+    let mut a = NodeArrays {
+        parents: Vec::with_capacity(n + 1),
+        is_leaf: Vec::with_capacity(n + 1),
+        descriptors: Vec::with_capacity(n + 1),
+        weights: Vec::with_capacity(n + 1),
+    };
+    a.parents.push(0);
+    a.is_leaf.push(false);
+    a.descriptors.push([0; 4]);
+    a.weights.push(0.0);
+    let mut flags_ok = true;
+    let word = |b: &[u8]| {
+        let mut x = [0u8; 8];
+        x.copy_from_slice(b);
+        u64::from_le_bytes(x)
+    };
+    (|| -> std::io::Result<()> {
+        section(&mut r, &mut crc, &mut buf, n, 4, |c| {
+            let p = c.map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+            a.parents.extend(p);
+        })?;
+        section(&mut r, &mut crc, &mut buf, n, 1, |c| {
+            for b in c {
+                flags_ok &= b[0] <= 1;
+                a.is_leaf.push(b[0] == 1);
+            }
+        })?;
+        section(&mut r, &mut crc, &mut buf, n, 32, |c| {
+            let d = c.map(|b| std::array::from_fn(|i| word(&b[8 * i..8 * i + 8])));
+            a.descriptors.extend(d);
+        })?;
+        section(&mut r, &mut crc, &mut buf, n, 8, |c| {
+            a.weights.extend(c.map(|b| f64::from_bits(word(b))));
+        })
+    })()
+    .map_err(truncated)?;
+    let mut stored = [0u8; 4];
+    r.read_exact(&mut stored).map_err(truncated)?;
+    let (stored, actual) = (u32::from_le_bytes(stored), crc.finalize());
     if stored != actual {
         return Err(err(format!(
             "checksum {actual:08x} differs from the stored {stored:08x} (corrupt)"
         )));
+    }
+    if !flags_ok {
+        return Err(err("a leaf flag is neither 0 nor 1".into()));
     }
     let code = |o: usize| i64::from(u32_at(o));
     let shape = TreeShape {
@@ -143,36 +217,7 @@ fn decode(bytes: &[u8], path: &str) -> Result<Vocabulary> {
         scoring: Scoring::from_code(code(20))?,
         weighting: Weighting::from_code(code(24))?,
     };
-    let n = n as usize;
-    let (parents, rest) = body[HEADER..].split_at(4 * n);
-    let (leaves, rest) = rest.split_at(n);
-    let (descriptors, weights) = rest.split_at(32 * n);
-    let nodes: Vec<Node> = parents
-        .chunks_exact(4)
-        .zip(leaves)
-        .zip(descriptors.chunks_exact(32))
-        .zip(weights.chunks_exact(8))
-        .map(|(((p, &l), d), w)| {
-            let mut descriptor = [0u8; 32];
-            descriptor.copy_from_slice(d);
-            let mut wb = [0u8; 8];
-            wb.copy_from_slice(w);
-            Node {
-                parent: u32::from_le_bytes([p[0], p[1], p[2], p[3]]),
-                descriptor,
-                weight: f64::from_le_bytes(wb),
-                is_leaf: l != 0,
-            }
-        })
-        .collect();
-    if let Some(i) = leaves.iter().position(|&l| l > 1) {
-        return Err(err(format!(
-            "leaf flag {} of node {} is not 0 or 1",
-            leaves[i],
-            i + 1
-        )));
-    }
-    Vocabulary::from_nodes(shape, &nodes)
+    Vocabulary::from_arrays(shape, a)
 }
 
 #[cfg(feature = "serde")]

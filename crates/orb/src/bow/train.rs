@@ -12,7 +12,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::scoring::{Scoring, Weighting};
 use super::vector::NodeId;
-use super::vocabulary::{Node, TreeShape, Vocabulary, distance, words_of as to_words};
+use super::vocabulary::{
+    Node, TreeShape, Vocabulary, bytes_of as to_bytes, distance, words_of as to_words,
+};
 use crate::descriptor::Descriptor;
 use crate::error::{Error, Result};
 
@@ -329,14 +331,6 @@ const SPREAD: [u64; 256] = {
     }
     t
 };
-
-fn to_bytes(w: &[u64; 4]) -> Descriptor {
-    let mut d = [0u8; 32];
-    for (c, x) in d.chunks_exact_mut(8).zip(w) {
-        c.copy_from_slice(&x.to_le_bytes());
-    }
-    d
-}
 
 /// SplitMix64's finaliser: a well-spread key for every node path.
 fn mix(x: u64) -> u64 {

@@ -2,10 +2,8 @@
 //! and feature vector, as DBoW2's `TemplatedVocabulary::transform`.
 //!
 //! The tree keeps DBoW2's node and word numbering (so feature vectors, files and databases
-//! agree with ORB-SLAM2's), but descends through its own layout: the children of a node are
-//! one contiguous block of [`Slot`]s holding everything the descent needs (descriptor,
-//! the child's own block, word and weight), blocks laid out breadth first so the top levels
-//! share a few cache lines. Descriptors are pushed down in groups, level by level, with the
+//! agree with ORB-SLAM2's) and its layout, where the children of a node are consecutive
+//! ids: a descent reads one contiguous block of descriptors per level. Descriptors are pushed down in groups, level by level, with the
 //! next block prefetched, so the cache misses of the deep levels of a million-word tree
 //! overlap instead of queueing.
 
@@ -72,47 +70,46 @@ impl TreeShape {
     }
 }
 
-/// Marks internal nodes in the node → word map.
-const NO_WORD: WordId = WordId::MAX;
-
-/// A child in its parent's block: all the descent reads about it.
+/// Where the descent goes from a node.
 #[derive(Debug, Clone, Copy)]
-struct Slot {
-    /// The child's descriptor as four words for the popcount.
-    desc: [u64; 4],
-    /// The child's weight (its word weight if a leaf).
-    weight: f64,
-    /// The child's node id.
-    node: NodeId,
-    /// First slot of the child's own block.
-    first: u32,
-    /// Number of children of the child (0: a leaf).
+struct Meta {
+    /// Id of the first child (the children are consecutive ids), or the word id of a leaf.
+    first_or_word: u32,
+    /// Number of children (0: a leaf).
     count: u32,
-    /// The child's word id ([`NO_WORD`] if internal).
-    word: WordId,
+}
+
+/// The nodes of a vocabulary as arrays indexed by node id (0 = root), as files hold them;
+/// descriptors already as the four words the popcount reads.
+#[derive(Debug, Clone, Default)]
+pub(super) struct NodeArrays {
+    pub parents: Vec<NodeId>,
+    pub is_leaf: Vec<bool>,
+    pub descriptors: Vec<[u64; 4]>,
+    pub weights: Vec<f64>,
 }
 
 /// A vocabulary tree of 256-bit descriptors (DBoW2's `TemplatedVocabulary<FORB>`).
+///
+/// Nodes are stored by DBoW2 id, and the children of a node are consecutive ids (DBoW2
+/// creates all children of a node at once, so every file it writes is laid out so): a
+/// node's children are one contiguous block of descriptors, five cache lines for k = 10.
 #[derive(Debug, Clone)]
 pub struct Vocabulary {
     shape: TreeShape,
-    /// Per node (0 = root): parent, descriptor, weight and word id, in DBoW2's order.
+    /// Per node (0 = root), in DBoW2's order.
     parents: Vec<NodeId>,
-    descriptors: Vec<Descriptor>,
     weights: Vec<f64>,
-    word_of_node: Vec<WordId>,
+    desc: Vec<[u64; 4]>,
+    meta: Vec<Meta>,
     /// Word → node.
     node_of_word: Vec<NodeId>,
-    /// Children blocks; the root's block is at 0.
-    slots: Vec<Slot>,
-    root_count: u32,
 }
 
 /// What one descriptor's descent found.
 #[derive(Debug, Clone, Copy)]
 struct Descent {
     word: WordId,
-    weight: f64,
     /// The node at the feature-vector level (or the leaf, if shallower).
     node: NodeId,
 }
@@ -125,6 +122,14 @@ pub(super) fn words_of(d: &Descriptor) -> [u64; 4] {
         *x = u64::from_le_bytes(b);
     }
     w
+}
+
+pub(super) fn bytes_of(w: &[u64; 4]) -> Descriptor {
+    let mut d = [0u8; 32];
+    for (c, x) in d.chunks_exact_mut(8).zip(w) {
+        c.copy_from_slice(&x.to_le_bytes());
+    }
+    d
 }
 
 #[inline(always)]
@@ -143,141 +148,95 @@ impl Vocabulary {
     /// node `i + 1` (the root, node 0, is implicit). Words are numbered in node order, as
     /// DBoW2 does when it loads a file.
     ///
-    /// Errors: a parent that is not an earlier internal node, more than `k` children, a leaf
-    /// deeper than `levels`, an internal node without children, a non-finite weight, or
-    /// no node at all.
+    /// Errors: a parent that is not an earlier internal node, more than `k` children,
+    /// children of a node that are not consecutive ids, a leaf deeper than `levels`, an
+    /// internal node without children, a non-finite weight, or no node at all.
     pub fn from_nodes(shape: TreeShape, nodes: &[Node]) -> Result<Self> {
+        let mut a = NodeArrays::default();
+        a.parents.push(0);
+        a.is_leaf.push(false);
+        a.descriptors.push([0; 4]);
+        a.weights.push(0.0);
+        for n in nodes {
+            a.parents.push(n.parent);
+            a.is_leaf.push(n.is_leaf);
+            a.descriptors.push(words_of(&n.descriptor));
+            a.weights.push(n.weight);
+        }
+        Self::from_arrays(shape, a)
+    }
+
+    /// [`Vocabulary::from_nodes`] from node arrays that include the root at index 0.
+    pub(super) fn from_arrays(shape: TreeShape, a: NodeArrays) -> Result<Self> {
         shape.validate()?;
-        if nodes.is_empty() {
+        let n = a.parents.len();
+        if n < 2 {
             return Err(Error::InvalidVocabulary("no nodes below the root".into()));
         }
-        if nodes.len() >= u32::MAX as usize - 1 {
+        if n >= u32::MAX as usize {
             return Err(Error::InvalidVocabulary(format!(
-                "{} nodes do not fit 32-bit ids",
-                nodes.len()
+                "{n} nodes do not fit 32-bit ids"
             )));
         }
-        let n = nodes.len() + 1;
-        let mut parents = Vec::with_capacity(n);
-        let mut descriptors = Vec::with_capacity(n);
-        let mut weights = Vec::with_capacity(n);
-        let mut word_of_node = Vec::with_capacity(n);
+        let mut meta = vec![
+            Meta {
+                first_or_word: 0,
+                count: 0,
+            };
+            n
+        ];
         let mut node_of_word = Vec::new();
-        let mut depth = Vec::with_capacity(n);
-        let mut n_children = vec![0u32; n];
-        parents.push(0);
-        descriptors.push([0u8; 32]);
-        weights.push(0.0);
-        word_of_node.push(NO_WORD);
-        depth.push(0usize);
-        for (i, node) in nodes.iter().enumerate() {
-            let id = i + 1;
-            let p = node.parent as usize;
+        let mut depth = vec![0u8; n];
+        for id in 1..n {
+            let p = a.parents[id] as usize;
             let bad = |what: String| Error::InvalidVocabulary(format!("node {id}: {what}"));
             if p >= id {
                 return Err(bad(format!("parent {p} is not an earlier node")));
             }
-            if word_of_node[p] != NO_WORD {
+            if a.is_leaf[p] {
                 return Err(bad(format!("parent {p} is a leaf")));
             }
-            n_children[p] += 1;
-            if n_children[p] as usize > shape.k {
+            let m = &mut meta[p];
+            if m.count == 0 {
+                m.first_or_word = id as u32;
+            } else if (m.first_or_word + m.count) as usize != id {
+                return Err(bad(format!(
+                    "the children of node {p} are not consecutive ids (DBoW2 writes them so)"
+                )));
+            }
+            m.count += 1;
+            if m.count as usize > shape.k {
                 return Err(bad(format!(
                     "parent {p} has more than k = {} children",
                     shape.k
                 )));
             }
-            let d = depth[p] + 1;
+            let d = depth[p] as usize + 1;
             if d > shape.levels {
                 return Err(bad(format!("depth {d} exceeds L = {}", shape.levels)));
             }
-            if !node.weight.is_finite() {
-                return Err(bad(format!("weight {} is not finite", node.weight)));
+            depth[id] = d as u8;
+            if !a.weights[id].is_finite() {
+                return Err(bad(format!("weight {} is not finite", a.weights[id])));
             }
-            parents.push(node.parent);
-            descriptors.push(node.descriptor);
-            weights.push(node.weight);
-            depth.push(d);
-            if node.is_leaf {
-                word_of_node.push(node_of_word.len() as WordId);
+            if a.is_leaf[id] {
+                meta[id].first_or_word = node_of_word.len() as WordId;
                 node_of_word.push(id as NodeId);
-            } else {
-                word_of_node.push(NO_WORD);
             }
         }
-        if let Some(id) = (0..n).find(|&i| word_of_node[i] == NO_WORD && n_children[i] == 0) {
+        if let Some(id) = (0..n).find(|&i| !a.is_leaf[i] && meta[i].count == 0) {
             return Err(Error::InvalidVocabulary(format!(
                 "node {id} is marked internal but has no children"
             )));
         }
-        let mut voc = Self {
+        Ok(Self {
             shape,
-            parents,
-            descriptors,
-            weights,
-            word_of_node,
+            parents: a.parents,
+            weights: a.weights,
+            desc: a.descriptors,
+            meta,
             node_of_word,
-            slots: Vec::new(),
-            root_count: n_children[0],
-        };
-        voc.lay_out_blocks(&n_children);
-        Ok(voc)
-    }
-
-    /// Lays the children blocks out breadth first (children in id order within a block).
-    fn lay_out_blocks(&mut self, n_children: &[u32]) {
-        let n = self.parents.len();
-        // children lists in CSR form, ids ascending
-        let mut start = vec![0u32; n + 1];
-        for i in 0..n {
-            start[i + 1] = start[i] + n_children[i];
-        }
-        let mut fill = start.clone();
-        let mut kids = vec![0 as NodeId; n - 1];
-        for id in 1..n {
-            let p = self.parents[id] as usize;
-            kids[fill[p] as usize] = id as NodeId;
-            fill[p] += 1;
-        }
-        // breadth-first block positions
-        let mut block_of = vec![0u32; n];
-        let mut queue = std::collections::VecDeque::from([0usize]);
-        let mut next = 0u32;
-        while let Some(p) = queue.pop_front() {
-            block_of[p] = next;
-            next += n_children[p];
-            for &c in &kids[start[p] as usize..start[p + 1] as usize] {
-                if n_children[c as usize] > 0 {
-                    queue.push_back(c as usize);
-                }
-            }
-        }
-        let mut slots = vec![
-            Slot {
-                desc: [0; 4],
-                weight: 0.0,
-                node: 0,
-                first: 0,
-                count: 0,
-                word: NO_WORD,
-            };
-            n - 1
-        ];
-        for p in 0..n {
-            let children = &kids[start[p] as usize..start[p + 1] as usize];
-            for (j, &c) in children.iter().enumerate() {
-                let c = c as usize;
-                slots[block_of[p] as usize + j] = Slot {
-                    desc: words_of(&self.descriptors[c]),
-                    weight: self.weights[c],
-                    node: c as NodeId,
-                    first: block_of[c],
-                    count: n_children[c],
-                    word: self.word_of_node[c],
-                };
-            }
-        }
-        self.slots = slots;
+        })
     }
 
     /// Sets the weight of every word (`weights[w]` for word `w`), as training does once the
@@ -285,9 +244,6 @@ impl Vocabulary {
     pub(crate) fn set_word_weights(&mut self, weights: &[f64]) {
         for (w, &v) in weights.iter().enumerate() {
             self.weights[self.node_of_word[w] as usize] = v;
-        }
-        for s in &mut self.slots {
-            s.weight = self.weights[s.node as usize];
         }
     }
 
@@ -325,9 +281,9 @@ impl Vocabulary {
     fn node_at(&self, i: usize) -> Node {
         Node {
             parent: self.parents[i],
-            descriptor: self.descriptors[i],
+            descriptor: bytes_of(&self.desc[i]),
             weight: self.weights[i],
-            is_leaf: self.word_of_node[i] != NO_WORD,
+            is_leaf: self.meta[i].count == 0,
         }
     }
 
@@ -346,7 +302,7 @@ impl Vocabulary {
     pub fn transform_one(&self, descriptor: &Descriptor) -> (WordId, f64) {
         let mut out = Vec::with_capacity(1);
         self.descend(std::slice::from_ref(descriptor), 0, &mut out);
-        (out[0].word, out[0].weight)
+        (out[0].word, self.weight_of(out[0].word))
     }
 
     /// The bag-of-words vector of an image's descriptors (weighted and normalised as the
@@ -366,10 +322,10 @@ impl Vocabulary {
         let kept = found
             .iter()
             .enumerate()
-            .filter(|(_, d)| d.weight > 0.0)
-            .map(|(i, d)| (i as u32, d));
-        let fv = FeatureVector::from_pairs(kept.clone().map(|(i, d)| (d.node, i)).collect());
-        let bow = self.weigh(kept.map(|(_, d)| (d.word, d.weight)).collect());
+            .map(|(i, d)| (i as u32, d, self.weight_of(d.word)))
+            .filter(|e| e.2 > 0.0);
+        let fv = FeatureVector::from_pairs(kept.clone().map(|(i, d, _)| (d.node, i)).collect());
+        let bow = self.weigh(kept.map(|(_, d, w)| (d.word, w)).collect());
         (bow, fv)
     }
 
@@ -381,8 +337,8 @@ impl Vocabulary {
         self.weigh(
             found
                 .iter()
-                .filter(|d| d.weight > 0.0)
-                .map(|d| (d.word, d.weight))
+                .map(|d| (d.word, self.weight_of(d.word)))
+                .filter(|e| e.1 > 0.0)
                 .collect(),
         )
     }
@@ -398,6 +354,10 @@ impl Vocabulary {
         let mut found = Vec::with_capacity(descriptors.len());
         self.descend(descriptors, 0, &mut found);
         found.into_iter().map(|d| d.word).collect()
+    }
+
+    fn weight_of(&self, word: WordId) -> f64 {
+        self.weights[self.node_of_word[word as usize] as usize]
     }
 
     /// DBoW2's weighting of the `(word, leaf weight)` pairs of the kept features.
@@ -453,12 +413,9 @@ impl Vocabulary {
             for (q, d) in query.iter_mut().zip(group) {
                 *q = words_of(d);
             }
-            let mut block = [(0u32, self.root_count); GROUP];
-            let mut found = [Descent {
-                word: NO_WORD,
-                weight: 0.0,
-                node: 0,
-            }; GROUP];
+            let root = self.meta[0];
+            let mut block = [(root.first_or_word, root.count); GROUP];
+            let mut found = [Descent { word: 0, node: 0 }; GROUP];
             let mut depth = 0;
             let mut active = n;
             while active > 0 {
@@ -469,27 +426,29 @@ impl Vocabulary {
                     if count == 0 {
                         continue;
                     }
-                    let children = &self.slots[first as usize..(first + count) as usize];
+                    let (first, count) = (first as usize, count as usize);
+                    let children = &self.desc[first..first + count];
                     let q = &query[i];
                     let mut best = 0;
-                    let mut best_d = distance(q, &children[0].desc);
+                    let mut best_d = distance(q, &children[0]);
                     for (j, c) in children.iter().enumerate().skip(1) {
-                        let d = distance(q, &c.desc);
+                        let d = distance(q, c);
                         if d < best_d {
                             best_d = d;
                             best = j;
                         }
                     }
-                    let s = &children[best];
-                    block[i] = (s.first, s.count);
+                    let node = first + best;
+                    let m = self.meta[node];
                     if depth <= level {
-                        found[i].node = s.node;
+                        found[i].node = node as NodeId;
                     }
-                    if s.count == 0 {
-                        found[i].word = s.word;
-                        found[i].weight = s.weight;
+                    if m.count == 0 {
+                        found[i].word = m.first_or_word;
+                        block[i] = (0, 0);
                     } else {
-                        self.prefetch_block(s.first, s.count);
+                        block[i] = (m.first_or_word, m.count);
+                        self.prefetch_children(m);
                         active += 1;
                     }
                 }
@@ -498,21 +457,26 @@ impl Vocabulary {
         }
     }
 
-    /// Asks for the cache lines of a block that will be read at the next level.
+    /// Asks for the cache lines the next level will read: the children's descriptors and
+    /// where to go from each.
     #[inline(always)]
-    fn prefetch_block(&self, first: u32, count: u32) {
+    fn prefetch_children(&self, m: Meta) {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let block = &self.slots[first as usize..(first + count) as usize];
-            let bytes = std::mem::size_of_val(block);
-            let base = block.as_ptr().cast::<i8>();
-            for off in (0..bytes).step_by(64) {
-                // SAFETY: a prefetch never faults, and `off` stays inside the block.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(base.add(off)) };
-            }
+            let range = m.first_or_word as usize..(m.first_or_word + m.count) as usize;
+            let lines = |block: *const i8, bytes: usize| {
+                for off in (0..bytes).step_by(64) {
+                    // SAFETY: a prefetch never faults, and `off` stays inside the block.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(block.add(off)) };
+                }
+            };
+            let d = &self.desc[range.clone()];
+            lines(d.as_ptr().cast(), std::mem::size_of_val(d));
+            let t = &self.meta[range];
+            lines(t.as_ptr().cast(), std::mem::size_of_val(t));
         }
         #[cfg(not(target_arch = "x86_64"))]
-        let _ = (first, count);
+        let _ = m;
     }
 }
