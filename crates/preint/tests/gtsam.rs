@@ -5,8 +5,8 @@
 mod common;
 
 use common::*;
-use nalgebra::{DMatrix, Vector3};
-use slam_optim::lie::So3;
+use nalgebra::Vector3;
+use slam_optim::lie::{LieGroup, So3};
 use slam_preint::{ImuSample, NavState, Preintegrated, PreintegrationParams};
 
 fn check_deltas(name: &str, p: &Preintegrated, g: &serde_json::Value) {
@@ -69,9 +69,13 @@ fn synthetic_streams_match_gtsam() {
     }
 }
 
+/// A ground-truth row: time, then EuRoC's values (position, quaternion w x y z, velocity, gyro
+/// bias, accel bias).
+type GroundTruth = (f64, Vec<f64>);
+
 /// The EuRoC V1_02_medium record: IMU samples with times relative to the first IMU stamp, and
 /// ground-truth rows (time, values) on the same clock.
-fn euroc_v1_02() -> Option<(Vec<ImuSample>, Vec<(f64, Vec<f64>)>)> {
+fn euroc_v1_02() -> Option<(Vec<ImuSample>, Vec<GroundTruth>)> {
     let dir = std::env::var_os("SLAM_DATA_DIR")?;
     let mav0 = std::path::Path::new(&dir).join("euroc/V1_02_medium_imu_gt/mav0");
     let imu = read_euroc_csv(&mav0.join("imu0/data.csv"));
@@ -135,7 +139,6 @@ fn euroc_windows_match_gtsam_and_ground_truth() {
         };
         let (si, sj) = (state(gi), state(gj));
         let pred = p.predict(&si, &b);
-        use slam_optim::lie::LieGroup;
         rot.push(sj.rotation.minus(&pred.rotation).norm().to_degrees());
         vel.push((pred.velocity - sj.velocity).norm());
         pos.push((pred.position - sj.position).norm());
@@ -159,5 +162,4 @@ fn euroc_windows_match_gtsam_and_ground_truth() {
             "{name}: median {ours} vs GTSAM {theirs}"
         );
     }
-    let _ = DMatrix::<f64>::zeros(0, 0);
 }
