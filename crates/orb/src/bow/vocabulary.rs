@@ -110,6 +110,8 @@ pub struct Vocabulary {
 #[derive(Debug, Clone, Copy)]
 struct Descent {
     word: WordId,
+    /// The leaf reached (its weight is the word's).
+    leaf: NodeId,
     /// The node at the feature-vector level (or the leaf, if shallower).
     node: NodeId,
 }
@@ -302,7 +304,7 @@ impl Vocabulary {
     pub fn transform_one(&self, descriptor: &Descriptor) -> (WordId, f64) {
         let mut out = Vec::with_capacity(1);
         self.descend(std::slice::from_ref(descriptor), 0, &mut out);
-        (out[0].word, self.weight_of(out[0].word))
+        (out[0].word, self.weights[out[0].leaf as usize])
     }
 
     /// The bag-of-words vector of an image's descriptors (weighted and normalised as the
@@ -322,7 +324,7 @@ impl Vocabulary {
         let kept = found
             .iter()
             .enumerate()
-            .map(|(i, d)| (i as u32, d, self.weight_of(d.word)))
+            .map(|(i, d)| (i as u32, d, self.weights[d.leaf as usize]))
             .filter(|e| e.2 > 0.0);
         let fv = FeatureVector::from_pairs(kept.clone().map(|(i, d, _)| (d.node, i)).collect());
         let bow = self.weigh(kept.map(|(_, d, w)| (d.word, w)).collect());
@@ -337,7 +339,7 @@ impl Vocabulary {
         self.weigh(
             found
                 .iter()
-                .map(|d| (d.word, self.weight_of(d.word)))
+                .map(|d| (d.word, self.weights[d.leaf as usize]))
                 .filter(|e| e.1 > 0.0)
                 .collect(),
         )
@@ -354,10 +356,6 @@ impl Vocabulary {
         let mut found = Vec::with_capacity(descriptors.len());
         self.descend(descriptors, 0, &mut found);
         found.into_iter().map(|d| d.word).collect()
-    }
-
-    fn weight_of(&self, word: WordId) -> f64 {
-        self.weights[self.node_of_word[word as usize] as usize]
     }
 
     /// DBoW2's weighting of the `(word, leaf weight)` pairs of the kept features.
@@ -415,7 +413,11 @@ impl Vocabulary {
             }
             let root = self.meta[0];
             let mut block = [(root.first_or_word, root.count); GROUP];
-            let mut found = [Descent { word: 0, node: 0 }; GROUP];
+            let mut found = [Descent {
+                word: 0,
+                leaf: 0,
+                node: 0,
+            }; GROUP];
             let mut depth = 0;
             let mut active = n;
             while active > 0 {
@@ -445,6 +447,7 @@ impl Vocabulary {
                     }
                     if m.count == 0 {
                         found[i].word = m.first_or_word;
+                        found[i].leaf = node as NodeId;
                         block[i] = (0, 0);
                     } else {
                         block[i] = (m.first_or_word, m.count);
