@@ -125,7 +125,7 @@ where
     let mut top = ChartBuilder::on(&left)
         .caption(
             format!(
-                "Top view: APE {:.4}–{:.4} m (blue → red), reference grey",
+                "Top view: APE {:.4}–{:.4} m (blue low to red high), reference grey",
                 e_min, e_max
             ),
             (FONT, 22),

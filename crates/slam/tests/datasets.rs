@@ -1,0 +1,311 @@
+//! Dataset readers on data the project generates (slam-sim's EuRoC and TUM writers), on
+//! broken copies of it, and (ignored without `SLAM_DATA_DIR`) on the real EuRoC V1_01 head.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use slam::Error;
+use slam::dataset::{Euroc, Event, TumRgbd, tum};
+use slam_sim::{Imaging, Scenario, Simulation, writer};
+
+/// A fresh directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+fn simulate(preset: &str, seconds: f64, dir: &Path) -> Simulation {
+    let scenario = Scenario::preset(preset, seconds, 3).expect("preset");
+    let sim = Simulation::new(&scenario).expect("simulation");
+    writer::write(&sim, dir, &mut |_, _| {}).expect("written");
+    sim
+}
+
+/// One simulated EuRoC sequence shared by the tests (building a simulation takes seconds).
+fn euroc_sim() -> &'static (PathBuf, Simulation) {
+    static SIM: OnceLock<(PathBuf, Simulation)> = OnceLock::new();
+    SIM.get_or_init(|| {
+        let dir = scratch("euroc_sim");
+        let sim = simulate("indoor-easy", 0.5, &dir);
+        (dir, sim)
+    })
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("dir");
+    for entry in std::fs::read_dir(from).expect("readable") {
+        let entry = entry.expect("entry");
+        let target = to.join(entry.file_name());
+        if entry.path().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).expect("copied");
+        }
+    }
+}
+
+#[test]
+fn reads_what_slam_sim_writes_as_euroc() {
+    let (dir, sim) = euroc_sim();
+    let seq = Euroc::open(dir).expect("opens");
+    assert_eq!(seq.stereo.len(), sim.camera_stamps.len());
+    assert!(seq.unpaired.is_empty());
+    let stamps: Vec<i64> = seq.stereo.iter().map(|f| f.stamp_ns).collect();
+    assert_eq!(stamps, sim.camera_stamps);
+    let imu = seq.imu.as_ref().expect("imu0");
+    assert_eq!(imu.samples.len(), sim.imu.len());
+    for ((s, ns), truth) in imu.samples.iter().zip(&sim.imu_stamps).zip(&sim.imu) {
+        assert_eq!(s.stamp_ns, *ns);
+        assert_eq!(s.gyro, truth.gyro);
+        assert_eq!(s.accel, truth.accel);
+    }
+    let noise = &sim.scenario.imu.noise;
+    let cal = imu.calibration.as_ref().expect("imu sensor.yaml");
+    assert_eq!(cal.gyroscope_noise_density, noise.gyroscope_noise_density);
+    assert_eq!(
+        cal.accelerometer_random_walk,
+        noise.accelerometer_random_walk
+    );
+    let Imaging::Stereo(rig) = &sim.scenario.imaging else {
+        panic!("stereo preset")
+    };
+    let cam0 = seq
+        .cam0
+        .as_ref()
+        .and_then(|c| c.calibration.as_ref())
+        .expect("cam0 yaml");
+    assert_eq!(cam0.t_bs, rig.left.t_bc.to_homogeneous());
+    assert_eq!(
+        cam0.intrinsics,
+        vec![
+            rig.left.intrinsics.fx,
+            rig.left.intrinsics.fy,
+            rig.left.intrinsics.cx,
+            rig.left.intrinsics.cy
+        ]
+    );
+    assert_eq!(
+        cam0.distortion_coefficients,
+        rig.left.intrinsics.distortion.to_vec()
+    );
+    assert_eq!(
+        cam0.resolution,
+        [rig.left.width as u32, rig.left.height as u32]
+    );
+
+    // Events: every frame and sample once, in time order, IMU first at equal stamps.
+    let events: Vec<Event<'_>> = seq.events().collect();
+    assert_eq!(events.len(), seq.stereo.len() + imu.samples.len());
+    assert!(
+        events
+            .windows(2)
+            .all(|w| w[0].stamp_ns() <= w[1].stamp_ns())
+    );
+    for w in events.windows(2) {
+        if w[0].stamp_ns() == w[1].stamp_ns() {
+            assert!(matches!((w[0], w[1]), (Event::Imu(_), Event::Stereo(_))));
+        }
+    }
+
+    // Lazy images decode to what was rendered.
+    let (left, right) = seq.stereo[1].load().expect("images");
+    let frame = sim.frame(1).expect("frame");
+    assert_eq!(left.as_raw(), &frame.images[0]);
+    assert_eq!(right.as_raw(), &frame.images[1]);
+
+    // Ground truth at IMU rate with the simulated poses.
+    let gt = seq.ground_truth.as_ref().expect("ground truth");
+    assert_eq!(gt.source, "state_groundtruth_estimate0");
+    assert_eq!(gt.states.len(), sim.imu.len());
+    let state = sim.state(gt.states[7].stamp_ns);
+    assert!((gt.states[7].position - state.position).norm() < 1e-12);
+    let trajectory = gt.trajectory().expect("poses");
+    assert_eq!(trajectory.len(), gt.states.len());
+}
+
+/// Replaces line `line` (1-based) of `file` by `text`.
+fn replace_line(file: &Path, line: usize, text: &str) {
+    let content = std::fs::read_to_string(file).expect("readable");
+    let mut lines: Vec<&str> = content.lines().collect();
+    lines[line - 1] = text;
+    std::fs::write(file, lines.join("\n") + "\n").expect("writable");
+}
+
+#[test]
+fn broken_euroc_files_are_errors_naming_file_and_line() {
+    let dir = scratch("euroc_broken");
+    copy_dir(&euroc_sim().0, &dir);
+    let mav = dir.join("mav0");
+    let imu = mav.join("imu0/data.csv");
+    let original = std::fs::read_to_string(&imu).expect("imu csv");
+    let line3 = original.lines().nth(2).expect("row").to_string();
+    let line4 = original.lines().nth(3).expect("row").to_string();
+
+    let stamp4 = line4.split(',').next().expect("stamp").to_string();
+    replace_line(&imu, 4, &format!("{stamp4},abc,0,0,0,0,0"));
+    match Euroc::open(&dir) {
+        Err(Error::Parse {
+            path,
+            line,
+            message,
+        }) => {
+            assert_eq!((path, line), (imu.clone(), 4));
+            assert!(message.contains("abc"), "{message}");
+        }
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+    replace_line(&imu, 4, &format!("{stamp4},nan,0,0,0,0,0"));
+    assert!(matches!(
+        Euroc::open(&dir),
+        Err(Error::Parse { line: 4, .. })
+    ));
+    replace_line(&imu, 4, "1,2,3");
+    assert!(matches!(
+        Euroc::open(&dir),
+        Err(Error::Parse { line: 4, .. })
+    ));
+    // line 4 with line 3's stamp: not after the previous one
+    replace_line(&imu, 4, &line3);
+    match Euroc::open(&dir) {
+        Err(Error::NonMonotonic { path, line, .. }) => assert_eq!((path, line), (imu.clone(), 4)),
+        other => panic!("expected a non-monotonic error, got {other:?}"),
+    }
+    std::fs::write(&imu, &original).expect("restored");
+    assert!(Euroc::open(&dir).is_ok());
+
+    // A listed image that is not there.
+    let csv = mav.join("cam1/data.csv");
+    let listing = std::fs::read_to_string(&csv).expect("cam1 csv");
+    let row = listing.lines().nth(2).expect("row");
+    let missing = mav
+        .join("cam1/data")
+        .join(row.split(',').nth(1).expect("name"));
+    std::fs::remove_file(&missing).expect("removed");
+    match Euroc::open(&dir) {
+        Err(Error::MissingImage { path, line, image }) => {
+            assert_eq!((path, line, image), (csv.clone(), 3, missing.clone()));
+        }
+        other => panic!("expected a missing-image error, got {other:?}"),
+    }
+    // Empty files are empty records, not errors or panics.
+    std::fs::write(&imu, "").expect("emptied");
+    std::fs::write(&csv, "#timestamp [ns],filename\n").expect("emptied");
+    let seq = Euroc::open(&dir).expect("opens");
+    assert!(seq.stereo.is_empty());
+    assert_eq!(seq.imu.map(|i| i.samples.len()), Some(0));
+    assert_eq!(seq.unpaired.len(), seq.cam0.map_or(0, |c| c.images.len()));
+}
+
+#[test]
+fn reads_what_slam_sim_writes_as_tum_rgbd() {
+    let dir = scratch("tum_sim");
+    let sim = simulate("rgbd-easy", 0.2, &dir);
+    let seq = TumRgbd::open(&dir).expect("opens");
+    assert_eq!(seq.rgb.len(), sim.camera_stamps.len());
+    let pairs = seq.associate(tum::DEFAULT_MAX_DIFFERENCE, 0.0);
+    assert_eq!(pairs.len(), seq.rgb.len());
+    assert!(pairs.iter().all(|p| p.rgb.stamp == p.depth.stamp));
+    let frame = sim.frame(0).expect("frame");
+    let (w, h, depth) = pairs[0].depth.load_depth().expect("depth");
+    assert_eq!((w * h) as usize, frame.depths[0].len());
+    for (ours, truth) in depth.iter().zip(&frame.depths[0]) {
+        if *ours > 0.0 {
+            assert!(
+                (ours - truth).abs() <= 0.5 / 5000.0 + 1e-6,
+                "{ours} vs {truth}"
+            );
+        }
+    }
+    let rgb = pairs[0].rgb.load_rgb().expect("colour");
+    assert_eq!(rgb.width(), w);
+    let gt = seq.ground_truth.as_ref().expect("groundtruth.txt");
+    assert!(!gt.is_empty());
+    assert!(seq.accelerometer.as_ref().is_some_and(|a| !a.is_empty()));
+
+    // A missing listed image names rgb.txt and its line.
+    std::fs::remove_file(&seq.rgb[1].path).expect("removed");
+    match TumRgbd::open(&dir) {
+        Err(Error::MissingImage { path, line, .. }) => {
+            assert_eq!((path, line), (dir.join("rgb.txt"), seq.rgb[1].line));
+        }
+        other => panic!("expected a missing-image error, got {other:?}"),
+    }
+}
+
+#[test]
+fn associate_py_rule() {
+    // Greedy by difference, one-to-one, strict tolerance: 1.0 takes 1.01 (diff 0.01) before
+    // 1.03 could; 2.0 has nothing within 0.02; 3.0 takes 3.015.
+    let rgb = [1.0, 1.02, 2.0, 3.0];
+    let depth = [1.01, 1.03, 2.02, 3.015];
+    let pairs = tum::associate_nearest(&rgb, &depth, 0.02, 0.0);
+    assert_eq!(pairs, vec![(0, 0), (1, 1), (3, 3)]);
+    // an offset added to the second list
+    let shifted: Vec<f64> = depth.iter().map(|d| d - 0.5).collect();
+    assert_eq!(tum::associate_nearest(&rgb, &shifted, 0.02, 0.5), pairs);
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn real_euroc_v1_01_head() {
+    let root = PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR"))
+        .join("euroc/V1_01_easy_head");
+    let seq = Euroc::open(&root).expect("opens");
+    assert_eq!(seq.stereo.len(), 95);
+    assert_eq!(seq.stereo[0].stamp_ns, 1403715273262142976);
+    // cam1/data.csv of this cut-down copy lists four rows past the last image of cam0.
+    assert_eq!(seq.unpaired.len(), 4);
+    assert!(seq.unpaired.iter().all(|u| u.camera == 1 && u.line >= 97));
+    let imu = seq.imu.as_ref().expect("imu0");
+    assert_eq!(imu.samples.len(), 29120);
+    assert!(
+        imu.samples
+            .windows(2)
+            .all(|w| w[0].stamp_ns < w[1].stamp_ns)
+    );
+    assert_eq!(imu.samples[0].gyro.y, 0.017453292519943295);
+    assert_eq!(
+        Some(imu.samples[0].accel.x),
+        "9.0874956666666655".parse().ok()
+    );
+    let cal = imu.calibration.as_ref().expect("imu yaml");
+    assert_eq!(cal.rate_hz, 200.0);
+    assert_eq!(cal.gyroscope_noise_density, 1.6968e-04);
+    assert_eq!(cal.gyroscope_random_walk, 1.9393e-05);
+    assert_eq!(cal.accelerometer_noise_density, 2.0e-3);
+    assert_eq!(cal.accelerometer_random_walk, 3.0e-3);
+    let cam0 = seq
+        .cam0
+        .as_ref()
+        .and_then(|c| c.calibration.as_ref())
+        .expect("cam0 yaml");
+    assert_eq!(cam0.intrinsics, vec![458.654, 457.296, 367.215, 248.375]);
+    assert_eq!(cam0.distortion_model, "radial-tangential");
+    assert_eq!(
+        cam0.distortion_coefficients,
+        vec![-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
+    );
+    assert_eq!(cam0.resolution, [752, 480]);
+    assert_eq!(cam0.rate_hz, 20.0);
+    assert_eq!(cam0.t_bs[(0, 0)], 0.0148655429818);
+    assert_eq!(cam0.t_bs[(1, 3)], -0.064676986768);
+    assert_eq!(cam0.t_bs[(2, 0)], -0.0257744366974);
+    let cam1 = seq
+        .cam1
+        .as_ref()
+        .and_then(|c| c.calibration.as_ref())
+        .expect("cam1 yaml");
+    assert_eq!(cam1.intrinsics, vec![457.587, 456.134, 379.999, 255.238]);
+    assert_eq!(cam1.t_bs[(1, 3)], 0.0453689425024);
+    // baseline of the rig, as published with ORB-SLAM2's settings (≈ 0.1101 m)
+    let baseline = (cam0.t_bc().translation - cam1.t_bc().translation).norm();
+    assert!((baseline - 0.1101).abs() < 5e-4, "{baseline}");
+    // No ground truth data.csv in this copy.
+    assert!(seq.ground_truth.is_none());
+    let (left, right) = seq.stereo[94].load().expect("last frame");
+    assert_eq!((left.width(), left.height()), (752, 480));
+    assert_eq!(right.dimensions(), left.dimensions());
+    assert_eq!(seq.events().count(), 95 + 29120);
+}

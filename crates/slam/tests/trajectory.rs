@@ -1,0 +1,191 @@
+//! Trajectory files (round trips, format guessing, errors) and evaluation properties that hold
+//! whatever evo says: exact copies give zero error, a similarity-transformed copy aligns back,
+//! bad input gives errors rather than panics.
+
+use std::path::PathBuf;
+
+use nalgebra::{Vector3, Vector6};
+use proptest::prelude::*;
+use slam::eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
+use slam::{Error, Trajectory, TrajectoryFormat};
+use slam_optim::lie::{LieGroup, Se3, So3};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("trajectory");
+    std::fs::create_dir_all(&dir).expect("dir");
+    dir.join(name)
+}
+
+/// A wavy path with turning orientation, `n` poses at 20 Hz.
+fn wavy(n: usize) -> Trajectory {
+    let stamps: Vec<f64> = (0..n).map(|i| 1000.0 + i as f64 * 0.05).collect();
+    let poses = (0..n)
+        .map(|i| {
+            let t = i as f64 * 0.05;
+            Se3::exp(&Vector6::new(
+                0.3 * t.sin(),
+                0.2 * t,
+                0.7 * t,
+                2.0 * t.cos(),
+                t.sin(),
+                0.1 * t,
+            ))
+        })
+        .collect();
+    Trajectory::stamped(stamps, poses).expect("increasing stamps")
+}
+
+#[test]
+fn files_round_trip_and_are_recognised() {
+    let traj = wavy(50);
+    for (format, name) in [
+        (TrajectoryFormat::Tum, "wavy.txt"),
+        (TrajectoryFormat::Euroc, "wavy.csv"),
+        (TrajectoryFormat::Kitti, "wavy.kitti"),
+    ] {
+        let path = scratch(name);
+        traj.write(&path, format).expect("written");
+        assert_eq!(TrajectoryFormat::guess(&path).expect("guessed"), format);
+        let back = Trajectory::read(&path, format).expect("read");
+        assert_eq!(back.len(), traj.len());
+        match (format, &back.stamps, &traj.stamps) {
+            (TrajectoryFormat::Kitti, None, _) => {}
+            (TrajectoryFormat::Tum, Some(a), Some(b)) => assert_eq!(a, b),
+            (TrajectoryFormat::Euroc, Some(a), Some(b)) => {
+                assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9));
+            }
+            other => panic!("unexpected stamps {other:?}"),
+        }
+        for (a, b) in back.poses.iter().zip(&traj.poses) {
+            assert!((a.translation - b.translation).norm() < 1e-12);
+            assert!(a.rotation.between(&b.rotation).angle() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn malformed_files_name_the_line() {
+    let cases = [
+        (
+            "1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 1\n",
+            2,
+            "expected 8 fields",
+        ),
+        (
+            "# c\n1.0 0 0 0 0 0 0 1\n2.0 x 0 0 0 0 0 1\n",
+            3,
+            "not a number",
+        ),
+        ("1.0 0 0 0 0 0 0 1\n2.0 NaN 0 0 0 0 0 1\n", 2, "not finite"),
+        ("1.0 0 0 0 0 0 0 0\n", 1, "zero quaternion"),
+    ];
+    for (text, want_line, want) in cases {
+        let path = scratch("bad.txt");
+        std::fs::write(&path, text).expect("written");
+        match Trajectory::read(&path, TrajectoryFormat::Tum) {
+            Err(Error::Parse { line, message, .. }) => {
+                assert_eq!(line, want_line, "{text}");
+                assert!(message.contains(want), "{message}");
+            }
+            other => panic!("{text}: expected a parse error, got {other:?}"),
+        }
+    }
+    let path = scratch("backwards.txt");
+    std::fs::write(&path, "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n").expect("written");
+    assert!(matches!(
+        Trajectory::read(&path, TrajectoryFormat::Tum),
+        Err(Error::NonMonotonic { line: 2, .. })
+    ));
+    let empty = scratch("empty.txt");
+    std::fs::write(&empty, "").expect("written");
+    let t = Trajectory::read(&empty, TrajectoryFormat::Tum).expect("empty is fine");
+    assert!(t.is_empty());
+    assert!(TrajectoryFormat::guess(&empty).is_err());
+    assert!(evaluate(&t, &t, &EvalSettings::default()).is_err());
+}
+
+#[test]
+fn evaluation_errors_instead_of_panics() {
+    let gt = wavy(30);
+    let settings = EvalSettings::default();
+    // nothing associates
+    let mut late = gt.clone();
+    late.stamps = late.stamps.map(|s| s.iter().map(|t| t + 100.0).collect());
+    assert!(matches!(
+        evaluate(&gt, &late, &settings),
+        Err(Error::Eval(_))
+    ));
+    // KITTI-style trajectories of different lengths
+    let a = Trajectory {
+        stamps: None,
+        poses: gt.poses.clone(),
+    };
+    let b = Trajectory {
+        stamps: None,
+        poses: gt.poses[..20].to_vec(),
+    };
+    assert!(evaluate(&a, &b, &settings).is_err());
+    assert!(evaluate(&a, &a, &settings).is_ok());
+    // delta longer than the trajectory, fractional frames, NaN stamps
+    let long = EvalSettings {
+        rpe: RpeSettings {
+            delta: 100.0,
+            ..RpeSettings::default()
+        },
+        ..settings
+    };
+    assert!(evaluate(&gt, &gt, &long).is_err());
+    let half = EvalSettings {
+        rpe: RpeSettings {
+            delta: 1.5,
+            ..RpeSettings::default()
+        },
+        ..settings
+    };
+    assert!(evaluate(&gt, &gt, &half).is_err());
+    let mut nan = gt.clone();
+    if let Some(s) = nan.stamps.as_mut() {
+        s[3] = f64::NAN;
+    }
+    assert!(evaluate(&gt, &nan, &settings).is_err());
+    // a single pose cannot be aligned
+    let one = Trajectory::stamped(vec![1000.0], vec![gt.poses[0]]).expect("one pose");
+    assert!(evaluate(&gt, &one, &settings).is_err());
+    let none = EvalSettings {
+        align: Alignment::None,
+        ..settings
+    };
+    assert!(evaluate(&gt, &one, &none).is_err(), "no RPE pair");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// An estimate that is an exact similarity copy of the truth (with a clock offset) aligns
+    /// back with zero APE and RPE and the inverse scale.
+    #[test]
+    fn similarity_copies_align_back(
+        w in prop::array::uniform3(-2.0f64..2.0),
+        t in prop::array::uniform3(-5.0f64..5.0),
+        scale in 0.2f64..5.0,
+        offset in -3.0f64..3.0,
+    ) {
+        let gt = wavy(120);
+        let r = So3::exp(&Vector3::from(w));
+        let est = Trajectory::stamped(
+            gt.stamps.as_ref().expect("stamps").iter().map(|s| s - offset).collect(),
+            gt.poses.iter().map(|p| Se3::new(r.compose(&p.rotation), r.act(&p.translation) * scale + Vector3::from(t))).collect(),
+        ).expect("stamps");
+        let settings = EvalSettings { align: Alignment::Sim3, offset, ..EvalSettings::default() };
+        let ev = evaluate(&gt, &est, &settings).expect("evaluated");
+        prop_assert_eq!(ev.pairs, 120);
+        prop_assert!((ev.scale() * scale - 1.0).abs() < 1e-9);
+        prop_assert!(ev.ape.max < 1e-9 * (1.0 + t.iter().map(|x| x.abs()).sum::<f64>()));
+        prop_assert!(ev.ape_rotation_deg.max < 1e-6);
+        prop_assert!(ev.rpe.translation.max < 1e-9);
+        let metres = EvalSettings { rpe: RpeSettings { delta: 1.0, unit: DeltaUnit::Metres, all_pairs: true, ..RpeSettings::default() }, ..settings };
+        let ev = evaluate(&gt, &est, &metres).expect("evaluated");
+        prop_assert!(ev.rpe.pairs > 50);
+        prop_assert!(ev.rpe.translation.max < 1e-9);
+    }
+}
