@@ -28,7 +28,9 @@ fn read(case: &Value, which: &str) -> Trajectory {
     Trajectory::read(&path, format).expect("readable fixture")
 }
 
-fn assert_stats(ours: &Statistics, evo: &Value, what: &str) {
+/// Asserts agreement to 1e-6 and returns the largest difference.
+fn assert_stats(ours: &Statistics, evo: &Value, what: &str) -> f64 {
+    let mut worst = 0.0f64;
     for (key, value) in [
         ("rmse", ours.rmse),
         ("mean", ours.mean),
@@ -42,7 +44,9 @@ fn assert_stats(ours: &Statistics, evo: &Value, what: &str) {
             (value - want).abs() <= 1e-6,
             "{what} {key}: ours {value}, evo {want}"
         );
+        worst = worst.max((value - want).abs());
     }
+    worst
 }
 
 #[test]
@@ -51,6 +55,7 @@ fn numbers_match_evo() {
     let doc: Value = serde_json::from_str(&text).expect("json");
     let cases = doc["cases"].as_array().expect("cases");
     assert!(cases.len() >= 10);
+    let mut worst = 0.0f64;
     for case in cases {
         let name = case["name"].as_str().expect("name");
         let gt = read(case, "gt");
@@ -99,8 +104,8 @@ fn numbers_match_evo() {
                 "{name}: scale {} vs {scale}",
                 ev.scale()
             );
-            assert_stats(&ev.ape, &case["ape"], &format!("{name} APE"));
-            assert_stats(
+            let ape = assert_stats(&ev.ape, &case["ape"], &format!("{name} APE"));
+            let rot = assert_stats(
                 &ev.ape_rotation_deg,
                 &case["ape_rotation_deg"],
                 &format!("{name} APE rot"),
@@ -110,8 +115,10 @@ fn numbers_match_evo() {
                 rpe["pairs"].as_u64().expect("pairs"),
                 "{what}"
             );
-            assert_stats(&ev.rpe.translation, &rpe["translation"], &what);
-            assert_stats(&ev.rpe.rotation_deg, &rpe["rotation_deg"], &what);
+            let rpe_t = assert_stats(&ev.rpe.translation, &rpe["translation"], &what);
+            let rpe_r = assert_stats(&ev.rpe.rotation_deg, &rpe["rotation_deg"], &what);
+            worst = worst.max(ape).max(rot).max(rpe_t).max(rpe_r);
         }
     }
+    println!("largest difference to evo: {worst:e}");
 }

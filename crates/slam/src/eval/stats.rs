@@ -28,21 +28,25 @@ impl Statistics {
         let mean = errors.iter().sum::<f64>() / n;
         let squares = errors.iter().map(|e| e * e).sum::<f64>();
         let variance = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
-        let mut sorted = errors.to_vec();
-        sorted.sort_unstable_by(f64::total_cmp);
-        let mid = sorted.len() / 2;
-        let median = if sorted.len() % 2 == 1 {
-            sorted[mid]
+        // The median by selection (linear time) rather than a full sort.
+        let mut work = errors.to_vec();
+        let mid = work.len() / 2;
+        let (below, upper, _) = work.select_nth_unstable_by(mid, f64::total_cmp);
+        let upper = *upper;
+        let median = if errors.len() % 2 == 1 {
+            upper
         } else {
-            0.5 * (sorted[mid - 1] + sorted[mid])
+            0.5 * (below.iter().copied().fold(f64::NEG_INFINITY, f64::max) + upper)
         };
+        let min = errors.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = errors.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         Some(Self {
             rmse: (squares / n).sqrt(),
             mean,
             median,
             std: variance.sqrt(),
-            min: sorted[0],
-            max: sorted[sorted.len() - 1],
+            min,
+            max,
         })
     }
 }
