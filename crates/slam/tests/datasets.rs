@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use slam::Error;
 use slam::dataset::{Euroc, Event, TumRgbd, tum};
+use slam::{Error, Trajectory, TrajectoryFormat};
 use slam_sim::{Imaging, Scenario, Simulation, writer};
 
 /// A fresh directory for one test.
@@ -123,6 +123,42 @@ fn reads_what_slam_sim_writes_as_euroc() {
     assert!((gt.states[7].position - state.position).norm() < 1e-12);
     let trajectory = gt.trajectory().expect("poses");
     assert_eq!(trajectory.len(), gt.states.len());
+    // The same file read as a trajectory (17 columns, format guessed).
+    let csv = dir.join("mav0/state_groundtruth_estimate0/data.csv");
+    let format = TrajectoryFormat::guess(&csv).expect("guessed");
+    assert_eq!(format, TrajectoryFormat::Euroc);
+    assert_eq!(Trajectory::read(&csv, format).expect("read"), trajectory);
+}
+
+#[test]
+fn ground_truth_from_vicon_or_leica() {
+    let dir = scratch("euroc_gt_sources");
+    let mav = dir.join("mav0");
+    std::fs::create_dir_all(mav.join("vicon0")).expect("dir");
+    std::fs::create_dir_all(mav.join("leica0")).expect("dir");
+    std::fs::write(
+        mav.join("leica0/data.csv"),
+        "#timestamp [ns],p_x,p_y,p_z\n100,1,2,3\n200,1.5,2,3\n",
+    )
+    .expect("written");
+    let seq = Euroc::open(&dir).expect("opens");
+    let gt = seq.ground_truth.expect("leica0");
+    assert_eq!(gt.source, "leica0");
+    assert_eq!(gt.states.len(), 2);
+    assert!(gt.states[0].rotation.is_none() && gt.trajectory().is_none());
+    assert!(seq.cam0.is_none() && seq.imu.is_none());
+    std::fs::write(
+        mav.join("vicon0/data.csv"),
+        "#timestamp [ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z\n100,1,2,3,1,0,0,0\n150,1,2,3,0,0,0,1\n",
+    )
+    .expect("written");
+    let gt = Euroc::open(&dir)
+        .expect("opens")
+        .ground_truth
+        .expect("vicon0");
+    assert_eq!(gt.source, "vicon0");
+    assert_eq!(gt.trajectory().map(|t| t.len()), Some(2));
+    assert!((gt.states[1].rotation.expect("pose").angle() - std::f64::consts::PI).abs() < 1e-12);
 }
 
 /// Replaces line `line` (1-based) of `file` by `text`.

@@ -189,3 +189,34 @@ proptest! {
         prop_assert!(ev.rpe.translation.max < 1e-9);
     }
 }
+
+#[test]
+fn pictures_are_written() {
+    let gt = wavy(200);
+    let est = Trajectory::stamped(
+        gt.stamps.clone().expect("stamps"),
+        gt.poses
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                Se3::new(
+                    p.rotation,
+                    p.translation + Vector3::new(0.0, 0.01 * (i as f64).sin(), 0.0),
+                )
+            })
+            .collect(),
+    )
+    .expect("stamps");
+    let ev = evaluate(&gt, &est, &EvalSettings::default()).expect("evaluated");
+    let png = scratch("evaluation.png");
+    slam::plot::write_plot(&ev, &png).expect("png");
+    let img = image::open(&png).expect("decodes");
+    assert_eq!((img.width(), img.height()), (1600, 720));
+    let svg = scratch("evaluation.svg");
+    slam::plot::write_plot(&ev, &svg).expect("svg");
+    assert!(
+        std::fs::read_to_string(&svg)
+            .expect("text")
+            .contains("<svg")
+    );
+}
