@@ -306,8 +306,11 @@ fn save(voc: &Vocabulary, path: &Path) -> Result<(), String> {
 
 /// Loads either format (recognised by the binary magic); returns the format's name.
 fn load(path: &Path) -> Result<(Vocabulary, &'static str), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    if is_binary(&bytes) {
+    let mut magic = [0u8; 8];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read(&mut f, &mut magic))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    if is_binary(&magic[..n]) {
         Ok((
             Vocabulary::load_binary(path).map_err(|e| e.to_string())?,
             "binary",
@@ -321,7 +324,7 @@ fn load(path: &Path) -> Result<(Vocabulary, &'static str), String> {
 }
 
 fn convert(input: &Path, output: &Path, json: bool) -> Result<(), String> {
-    // the load is timed alone (the format check reads the file once more beforehand)
+    // the timed load includes the 8-byte format check
     let start = Instant::now();
     let (voc, in_format) = load(input)?;
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
