@@ -46,20 +46,24 @@ fn matching_time_indices(
     max_diff: f64,
     offset: f64,
 ) -> (Vec<usize>, Vec<usize>) {
-    let second: Vec<f64> = second.iter().map(|s| s + offset).collect();
+    // evo adds the offset to a copy of the stamps; adding it on each read rounds the same way.
+    let at = |k: usize| second[k] + offset;
     let (mut ids_1, mut ids_2) = (Vec::new(), Vec::new());
     let (Some(&lo), Some(&hi)) = (second.first(), second.last()) else {
         return (ids_1, ids_2);
     };
+    let (lo, hi) = (lo + offset, hi + offset);
     for (i, &s) in first.iter().enumerate() {
         if s < lo - max_diff || s > hi + max_diff {
             continue;
         }
         // numpy's searchsorted(side="right"), clamped to the last index
-        let upper = second.partition_point(|&x| x <= s).min(second.len() - 1);
-        let diff_ub = second[upper] - s;
+        let upper = second
+            .partition_point(|&x| x + offset <= s)
+            .min(second.len() - 1);
+        let diff_ub = at(upper) - s;
         let diff_lb = if upper > 0 {
-            s - second[upper - 1]
+            s - at(upper - 1)
         } else {
             f64::INFINITY
         };

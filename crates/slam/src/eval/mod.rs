@@ -131,11 +131,7 @@ pub fn evaluate(
         .iter()
         .map(|&i| reference.poses[i])
         .collect();
-    let p: Vec<Se3> = association
-        .estimate
-        .iter()
-        .map(|&i| estimate.poses[i])
-        .collect();
+    let p = |k: usize| &estimate.poses[association.estimate[k]];
     let stamps = match &reference.stamps {
         Some(s) => association.reference.iter().map(|&i| s[i]).collect(),
         None => (0..q.len()).map(|i| i as f64).collect(),
@@ -145,14 +141,14 @@ pub fn evaluate(
         Alignment::None => Sim3::new(So3::identity(), Vector3::zeros(), 1.0),
         align => {
             let n = settings.align_first.unwrap_or(q.len()).min(q.len());
-            let x: Vec<Vector3<f64>> = p[..n].iter().map(|t| t.translation).collect();
+            let x: Vec<Vector3<f64>> = (0..n).map(|k| p(k).translation).collect();
             let y: Vec<Vector3<f64>> = q[..n].iter().map(|t| t.translation).collect();
             umeyama(&x, &y, align == Alignment::Sim3)?
         }
     };
     // evo scales the translations, then applies the rigid part from the left.
-    let aligned: Vec<Se3> = p
-        .iter()
+    let aligned: Vec<Se3> = (0..q.len())
+        .map(p)
         .map(|t| {
             Se3::new(
                 alignment.rotation.compose(&t.rotation),
@@ -169,7 +165,10 @@ pub fn evaluate(
     let rotation_errors: Vec<f64> = q
         .iter()
         .zip(&aligned)
-        .map(|(a, b)| a.rotation.between(&b.rotation).angle().to_degrees())
+        .map(|(a, b)| {
+            let r = a.rotation.quaternion().inverse() * b.rotation.quaternion();
+            So3::from_quaternion(r).angle().to_degrees()
+        })
         .collect();
     let ape = statistics(&errors, "APE")?;
     let ape_rotation_deg = statistics(&rotation_errors, "APE rotation")?;
@@ -194,15 +193,13 @@ pub fn evaluate(
         &aligned
     };
     let ids = rpe_pairs(source, &settings.rpe);
-    let relative: Vec<Se3> = ids
+    let (rpe_t, rpe_r): (Vec<f64>, Vec<f64>) = ids
         .iter()
-        .map(|&ij| relative_error(&q, &aligned, ij))
-        .collect();
-    let rpe_t: Vec<f64> = relative.iter().map(|e| e.translation.norm()).collect();
-    let rpe_r: Vec<f64> = relative
-        .iter()
-        .map(|e| e.rotation.angle().to_degrees())
-        .collect();
+        .map(|&ij| {
+            let (t, r) = relative_error(&q, &aligned, ij);
+            (t, r.to_degrees())
+        })
+        .unzip();
     let rpe = RpeResult {
         pairs: ids.len(),
         translation: statistics(&rpe_t, "RPE")?,

@@ -1,7 +1,7 @@
 //! Relative pose error: the pose pairs evo's `filters.id_pairs_from_delta` selects and the error
 //! `E = (Q_i⁻¹ Q_j)⁻¹ (P_i⁻¹ P_j)` of reference `Q` and estimate `P` (TUM RGB-D benchmark).
 
-use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::lie::{Se3, So3};
 
 /// The unit of the RPE's delta.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -122,11 +122,19 @@ fn pairs_by_path_all(poses: &[Se3], delta: f64, tol: f64) -> Vec<(usize, usize)>
     out
 }
 
-/// The relative error pose of reference `q` and estimate `p` over the pair `(i, j)`.
-pub fn relative_error(q: &[Se3], p: &[Se3], (i, j): (usize, usize)) -> Se3 {
-    let q_rel = q[i].between(&q[j]);
-    let p_rel = p[i].between(&p[j]);
-    q_rel.between(&p_rel)
+/// The relative error `E = (Q_i⁻¹ Q_j)⁻¹ (P_i⁻¹ P_j)` of reference `q` and estimate `p` over the
+/// pair `(i, j)`, as its translation norm (metres) and rotation angle (radians).
+///
+/// Written out instead of composing four poses: `|t(E)| = |R_Pi^T (t_Pj - t_Pi) - R_Qi^T (t_Qj -
+/// t_Qi)|` because `E`'s translation is the difference of the two relative translations rotated
+/// by `(R_Qi^T R_Qj)^T`, which keeps the norm; the rotation is the plain quaternion product.
+pub fn relative_error(q: &[Se3], p: &[Se3], (i, j): (usize, usize)) -> (f64, f64) {
+    let dq = q[i].inverse_act(&q[j].translation);
+    let dp = p[i].inverse_act(&p[j].translation);
+    let (qi, qj) = (q[i].rotation.quaternion(), q[j].rotation.quaternion());
+    let (pi, pj) = (p[i].rotation.quaternion(), p[j].rotation.quaternion());
+    let r = (qi.inverse() * qj).inverse() * (pi.inverse() * pj);
+    ((dp - dq).norm(), So3::from_quaternion(r).angle())
 }
 
 #[cfg(test)]
@@ -202,7 +210,7 @@ mod tests {
     #[test]
     fn identical_trajectories_have_identity_errors() {
         let poses = line(&[0.3, 0.4]);
-        let e = relative_error(&poses, &poses, (0, 2));
-        assert!(e.translation.norm() < 1e-15);
+        let (t, r) = relative_error(&poses, &poses, (0, 2));
+        assert!(t < 1e-15 && r < 1e-15);
     }
 }
