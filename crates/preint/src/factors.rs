@@ -158,7 +158,7 @@ impl ImuFactor {
                 vel_j.id(),
                 bias_i.id(),
             ],
-            deltas: *preintegrated.deltas(),
+            deltas: preintegrated.deltas(),
             sqrt_info: sqrt_information(&preintegrated.covariance(), "IMU preintegration")?,
         })
     }
@@ -233,7 +233,7 @@ impl CombinedImuFactor {
                 bias_i.id(),
                 bias_j.id(),
             ],
-            deltas: *preintegrated.deltas(),
+            deltas: preintegrated.deltas(),
             sqrt_info: sqrt_information(&cov, what)?,
         })
     }

@@ -28,10 +28,10 @@
 
 use crate::error::{Error, Result, non_finite};
 use crate::noise::ImuNoise;
-use crate::so3::exp_and_right_jacobian;
+use crate::so3::{Increment, mul_skew, skew_mul};
 use crate::types::{ImuBias, ImuSample, NavState};
 use nalgebra::{Matrix3, SMatrix, Vector3};
-use slam_optim::lie::{LieGroup, So3, hat};
+use slam_optim::lie::{LieGroup, So3};
 
 /// The 9×9 covariance of `[δθ, δp, δv]`.
 pub type Covariance9 = SMatrix<f64, 9, 9>;
@@ -265,82 +265,83 @@ impl Preintegrated {
     }
 
     /// One step of mean, Jacobian and covariance propagation on checked inputs.
+    ///
+    /// Internally the rotation error is the *left* perturbation `ΔR = Exp(δφ)·ΔR̂` (in the frame
+    /// at i, `δφ = ΔR̂·δθ`), and so is the rotation's gyro-bias Jacobian: the transition matrix is
+    /// then the identity on `δφ` and every product with it is a cross product, which halves the
+    /// cost of a step. The accessors convert to the right perturbation of the module docs.
     fn step(&mut self, gyro: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) {
         let d = &mut self.deltas;
-        let w = gyro - d.bias.gyro;
+        let w = (gyro - d.bias.gyro) * dt;
         let a = accel - d.bias.accel;
-        let (e, jr) = exp_and_right_jacobian(&(w * dt));
-        let et = e.transpose();
+        let inc = Increment::new(&w);
         let r = d.rotation;
         let ra = r * a;
+        let u = ra * dt;
         let half_dt = 0.5 * dt;
         let dt2_2 = half_dt * dt;
-        // M = ΔR [a]× dt: how the velocity increment turns with a rotation error.
-        let m = hat(&(ra * dt)) * r;
+        // K = ΔR·Exp(w)·Jr(w) = ΔR·Jl(w): how gyro noise moves δφ.
+        let k = r * inc.jl;
 
-        // Bias Jacobians, from the values before the step.
+        // Bias Jacobians, from the values before the step; [u]×·J for the rotated acceleration.
         let j = &mut d.jacobians;
-        let m_jrg = m * j.rotation_gyro;
+        let u_jrg = skew_mul(&u, &j.rotation_gyro);
         j.position_accel += j.velocity_accel * dt - r * dt2_2;
-        j.position_gyro += j.velocity_gyro * dt - m_jrg * half_dt;
+        j.position_gyro += j.velocity_gyro * dt - u_jrg * half_dt;
         j.velocity_accel -= r * dt;
-        j.velocity_gyro -= m_jrg;
-        j.rotation_gyro = et * j.rotation_gyro - jr * dt;
+        j.velocity_gyro -= u_jrg;
+        j.rotation_gyro -= k * dt;
 
         // Mean, with the rotation before the step.
         d.position += d.velocity * dt + ra * dt2_2;
         d.velocity += ra * dt;
-        d.rotation = r * e;
+        d.rotation = r * inc.exp;
         d.dt += dt;
 
-        // Covariance: P ← L P Lᵀ + noise, L = [[Eᵀ,0,0], [−½dt M, I, dt I], [−M, 0, I]].
+        // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
         let c = &self.cov;
         let (pvt, ppt) = (c.tv.transpose(), c.tp.transpose());
-        let x_tt = et * c.tt;
-        let x_tp = et * c.tp;
-        let x_tv = et * c.tv;
-        let y_t = m * c.tt;
-        let y_p = m * c.tp;
-        let y_v = m * c.tv;
-        let x_vt = pvt - y_t;
-        let x_vv = c.vv - y_v;
-        let x_pt = ppt + pvt * dt - y_t * half_dt;
-        let x_pp = c.pp + c.pv.transpose() * dt - y_p * half_dt;
-        let x_pv = c.pv + c.vv * dt - y_v * half_dt;
-        let mt = m.transpose();
-        let x_tt_mt = x_tt * mt;
-        let x_pt_mt = x_pt * mt;
-        let x_vt_mt = x_vt * mt;
+        let u_tt = skew_mul(&u, &c.tt);
+        let u_tp = skew_mul(&u, &c.tp);
+        let u_tv = skew_mul(&u, &c.tv);
+        let x_vt = pvt - u_tt;
+        let x_vv = c.vv - u_tv;
+        let x_pt = ppt + pvt * dt - u_tt * half_dt;
+        let x_pp = c.pp + c.pv.transpose() * dt - u_tp * half_dt;
+        let x_pv = c.pv + c.vv * dt - u_tv * half_dt;
+        // X·Lᵀ: the θ columns of X times −Uᵀ = U.
+        let tt_u = mul_skew(&c.tt, &u);
+        let pt_u = mul_skew(&x_pt, &u);
         let mut next = Blocks9 {
-            tt: x_tt * e,
-            tp: x_tp + x_tv * dt - x_tt_mt * half_dt,
-            tv: x_tv - x_tt_mt,
-            pp: x_pp + x_pv * dt - x_pt_mt * half_dt,
-            pv: x_pv - x_pt_mt,
-            vv: x_vv - x_vt_mt,
+            tt: c.tt,
+            tp: c.tp + c.tv * dt + tt_u * half_dt,
+            tv: c.tv + tt_u,
+            pp: x_pp + x_pv * dt + pt_u * half_dt,
+            pv: x_pv + pt_u,
+            vv: x_vv + mul_skew(&x_vt, &u),
         };
 
         let n = &self.params.noise;
         let mut gyro_var = n.gyro_noise_density.powi(2) / dt;
         let mut accel_var = n.accel_noise_density.powi(2) / dt;
         if let Some(b) = &mut self.bias_cov {
-            // The bias error enters like the white noise, through G = −[∂x/∂ω, ∂x/∂a]:
+            // The bias error enters like the white noise, through G = −[K dt; ½ΔR dt²; ΔR dt]:
             // P_xx += L C Gᵀ + G Cᵀ Lᵀ + G P_bb Gᵀ, C ← L C + G P_bb.
             let [[c_tg, c_ta], [c_pg, c_pa], [c_vg, c_va]] = b.cross;
             let lc = |ct: Matrix3<f64>, cp: Matrix3<f64>, cv: Matrix3<f64>| {
-                let mc = m * ct;
-                [et * ct, cp + cv * dt - mc * half_dt, cv - mc]
+                let uc = skew_mul(&u, &ct);
+                [ct, cp + cv * dt - uc * half_dt, cv - uc]
             };
             let lg = lc(c_tg, c_pg, c_vg);
             let la = lc(c_ta, c_pa, c_va);
-            let rt = r.transpose();
+            let (kt, rt) = (k.transpose(), r.transpose());
             // L C Gᵀ, column blocks θ (from bg) and p, v (from ba).
-            let cg_t: [Matrix3<f64>; 3] = lg.map(|x| x * jr.transpose() * (-dt));
+            let cg_k: [Matrix3<f64>; 3] = lg.map(|x| x * kt * (-dt));
             let ca_r: [Matrix3<f64>; 3] = la.map(|x| x * rt);
             let lcg = [
-                [cg_t[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
-                [cg_t[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],
-                [cg_t[2], ca_r[2] * -dt2_2, ca_r[2] * -dt],
+                [cg_k[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
+                [cg_k[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],
+                [cg_k[2], ca_r[2] * -dt2_2, ca_r[2] * -dt],
             ];
             next.tt += lcg[0][0] + lcg[0][0].transpose();
             next.tp += lcg[0][1] + lcg[1][0].transpose();
@@ -353,15 +354,15 @@ impl Preintegrated {
             accel_var += b.accel_var;
             let (sg, sa) = (b.gyro_var, b.accel_var);
             b.cross = [
-                [lg[0] - jr * (dt * sg), la[0]],
+                [lg[0] - k * (dt * sg), la[0]],
                 [lg[1], la[1] - r * (dt2_2 * sa)],
                 [lg[2], la[2] - r * (dt * sa)],
             ];
             b.gyro_var += n.gyro_random_walk.powi(2) * dt;
             b.accel_var += n.accel_random_walk.powi(2) * dt;
         }
-        // White noise through B = [0; ½ΔR dt²; ΔR dt] and C = [Jr dt; 0; 0] (ΔR ΔRᵀ = I).
-        next.tt += jr * jr.transpose() * (gyro_var * dt * dt);
+        // White noise through [K dt; 0; 0] (gyro) and [0; ½ΔR dt²; ΔR dt] (accel, ΔR ΔRᵀ = I).
+        next.tt += inc.rotated_jr_jrt(&(r * w)) * (gyro_var * dt * dt);
         let i = Matrix3::identity();
         next.pp += i * (accel_var * dt2_2 * dt2_2);
         next.pv += i * (accel_var * dt2_2 * dt);
@@ -472,23 +473,28 @@ impl Preintegrated {
     }
 
     /// The bias Jacobians.
-    pub fn bias_jacobians(&self) -> &BiasJacobians {
-        &self.deltas.jacobians
+    pub fn bias_jacobians(&self) -> BiasJacobians {
+        self.deltas().jacobians
     }
 
     /// The deltas, their Jacobians, Δt and gravity, without covariance and samples.
-    pub fn deltas(&self) -> &PreintegratedDeltas {
-        &self.deltas
+    pub fn deltas(&self) -> PreintegratedDeltas {
+        let mut d = self.deltas;
+        // Stored as a left perturbation (see `step`).
+        d.jacobians.rotation_gyro = d.rotation.transpose() * d.jacobians.rotation_gyro;
+        d
     }
 
     /// The covariance of `[δθ, δp, δv]` (with the bias drift folded in when combined).
     pub fn covariance(&self) -> Covariance9 {
         let c = &self.cov;
+        // From the stored left perturbation δφ to δθ = ΔRᵀ δφ.
+        let rt = self.deltas.rotation.transpose();
         let mut out = Covariance9::zeros();
         let blocks = [
-            (0, 0, c.tt),
-            (0, 3, c.tp),
-            (0, 6, c.tv),
+            (0, 0, rt * c.tt * self.deltas.rotation),
+            (0, 3, rt * c.tp),
+            (0, 6, rt * c.tv),
             (3, 3, c.pp),
             (3, 6, c.pv),
             (6, 6, c.vv),
@@ -513,9 +519,11 @@ impl Preintegrated {
         let mut out = Covariance15::zeros();
         out.fixed_view_mut::<9, 9>(0, 0)
             .copy_from(&self.covariance());
+        let rt = self.deltas.rotation.transpose();
         for (row, blocks) in b.cross.iter().enumerate() {
             for (col, block) in blocks.iter().enumerate() {
                 let (r, c) = (3 * row, 9 + 3 * col);
+                let block = &if row == 0 { rt * block } else { *block };
                 out.fixed_view_mut::<3, 3>(r, c).copy_from(block);
                 out.fixed_view_mut::<3, 3>(c, r)
                     .copy_from(&block.transpose());
@@ -530,12 +538,12 @@ impl Preintegrated {
 
     /// The deltas corrected to `bias` to first order; see [`PreintegratedDeltas::corrected`].
     pub fn corrected(&self, bias: &ImuBias) -> Delta {
-        self.deltas.corrected(bias)
+        self.deltas().corrected(bias)
     }
 
     /// The state at the end of the interval; see [`PreintegratedDeltas::predict`].
     pub fn predict(&self, state_i: &NavState, bias: &ImuBias) -> NavState {
-        self.deltas.predict(state_i, bias)
+        self.deltas().predict(state_i, bias)
     }
 
     /// Integrates the stored samples again, corrected with `bias` (exact where

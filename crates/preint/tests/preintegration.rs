@@ -44,7 +44,7 @@ fn bias_jacobians_match_reintegration() {
         Vector3::new(0.1, -0.05, 0.2),
     );
     let p = integrate(&samples, b0);
-    let j = *p.bias_jacobians();
+    let j = p.bias_jacobians();
     let h = 1e-5;
     for axis in 0..6 {
         let mut plus = b0.to_vector();
