@@ -468,10 +468,13 @@ impl Vocabulary {
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
             let range = m.first_or_word as usize..(m.first_or_word + m.count) as usize;
+            // every cache line the block touches, from the one holding its first byte
             let lines = |block: *const i8, bytes: usize| {
-                for off in (0..bytes).step_by(64) {
-                    // SAFETY: a prefetch never faults, and `off` stays inside the block.
-                    unsafe { _mm_prefetch::<_MM_HINT_T0>(block.add(off)) };
+                let skew = block as usize % 64;
+                let first = block.wrapping_sub(skew);
+                for off in (0..skew + bytes).step_by(64) {
+                    // SAFETY: a prefetch is a hint that never faults, whatever the address.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(first.wrapping_add(off)) };
                 }
             };
             let d = &self.desc[range.clone()];
