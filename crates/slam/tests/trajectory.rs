@@ -159,7 +159,7 @@ fn evaluation_errors_instead_of_panics() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// An estimate that is an exact similarity copy of the truth (with a clock offset) aligns
     /// back with zero APE and RPE and the inverse scale.
@@ -218,5 +218,51 @@ fn pictures_are_written() {
         std::fs::read_to_string(&svg)
             .expect("text")
             .contains("<svg")
+    );
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn real_euroc_ground_truth_aligns_onto_itself() {
+    let csv = PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR"))
+        .join("euroc/V1_02_medium_imu_gt/mav0/gt0/data.csv");
+    let format = TrajectoryFormat::guess(&csv).expect("guessed");
+    assert_eq!(format, TrajectoryFormat::Euroc);
+    let gt = Trajectory::read(&csv, format).expect("read");
+    assert_eq!(gt.len(), 3340);
+    // A monocular-like copy: rotated, shifted, scaled by 0.5, clock 2 s late, every 3rd pose,
+    // written as TUM and read back.
+    let r = So3::exp(&Vector3::new(0.2, -0.1, 1.0));
+    let stamps = gt.stamps.as_ref().expect("stamps");
+    let (s, p): (Vec<f64>, Vec<Se3>) = stamps
+        .iter()
+        .zip(&gt.poses)
+        .step_by(3)
+        .map(|(t, x)| {
+            let pose = Se3::new(
+                r.compose(&x.rotation),
+                r.act(&x.translation) * 0.5 + Vector3::new(1.0, 2.0, 3.0),
+            );
+            (t + 2.0, pose)
+        })
+        .unzip();
+    let path = scratch("v1_02_copy.txt");
+    Trajectory::stamped(s, p)
+        .expect("stamps")
+        .write(&path, TrajectoryFormat::Tum)
+        .expect("written");
+    let est = Trajectory::read(&path, TrajectoryFormat::Tum).expect("read");
+    let settings = EvalSettings {
+        align: Alignment::Sim3,
+        offset: -2.0,
+        ..EvalSettings::default()
+    };
+    let ev = evaluate(&gt, &est, &settings).expect("evaluated");
+    assert_eq!(ev.pairs, est.len());
+    assert!((ev.scale() - 2.0).abs() < 1e-9, "{}", ev.scale());
+    assert!(
+        ev.ape.max < 1e-6 && ev.rpe.translation.max < 1e-6,
+        "{:?}",
+        ev.ape
     );
 }
