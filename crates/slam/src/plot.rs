@@ -19,8 +19,8 @@ const SIZE: (u32, u32) = (1600, 720);
 const REFERENCE: RGBColor = RGBColor(110, 110, 110);
 
 /// Draws `evaluation` to `path`: SVG when the extension is `.svg`, PNG otherwise. Left: the
-/// top view, the reference as a grey line and the aligned estimate coloured by its APE (blue
-/// low, red high; the legend gives the range). Right: the APE over the reference time.
+/// top view, the aligned estimate coloured by its APE (blue low, red high; the caption gives
+/// the range) under the reference as a thin grey line. Right: the APE over the reference time.
 pub fn write_plot(evaluation: &Evaluation, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
     let plot_error = |message: String| Error::Plot {
@@ -141,13 +141,6 @@ where
         .label_style((FONT, 16))
         .draw()
         .map_err(text)?;
-    top.draw_series(LineSeries::new(
-        ev.reference
-            .iter()
-            .map(|p| (p.translation.x, p.translation.y)),
-        REFERENCE.stroke_width(2),
-    ))
-    .map_err(text)?;
     top.draw_series(ev.aligned.windows(2).zip(&ev.errors).map(|(w, &e)| {
         PathElement::new(
             vec![
@@ -157,6 +150,13 @@ where
             ramp(level(e)).stroke_width(3),
         )
     }))
+    .map_err(text)?;
+    top.draw_series(LineSeries::new(
+        ev.reference
+            .iter()
+            .map(|p| (p.translation.x, p.translation.y)),
+        REFERENCE.stroke_width(1),
+    ))
     .map_err(text)?;
 
     // Error over time.
