@@ -256,7 +256,8 @@ impl Preintegrated {
                 end: self.deltas.dt + dt,
             });
         }
-        if !gyro.iter().chain(accel.iter()).all(|x| x.is_finite()) {
+        let finite = |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+        if !(finite(gyro) && finite(accel)) {
             return Err(non_finite("IMU reading", (gyro, accel)));
         }
         self.samples.push((*gyro, *accel, dt));
@@ -281,7 +282,7 @@ impl Preintegrated {
         let half_dt = 0.5 * dt;
         let dt2_2 = half_dt * dt;
         // K = ΔR·Exp(w)·Jr(w) = ΔR·Jl(w): how gyro noise moves δφ.
-        let k = r * inc.jl;
+        let (r_next, k) = inc.apply(&r);
 
         // Bias Jacobians, from the values before the step; [u]×·J for the rotated acceleration.
         let j = &mut d.jacobians;
@@ -295,7 +296,7 @@ impl Preintegrated {
         // Mean, with the rotation before the step.
         d.position += d.velocity * dt + ra * dt2_2;
         d.velocity += ra * dt;
-        d.rotation = r * inc.exp;
+        d.rotation = r_next;
         d.dt += dt;
 
         // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
@@ -336,8 +337,9 @@ impl Preintegrated {
             let la = lc(c_ta, c_pa, c_va);
             let (kt, rt) = (k.transpose(), r.transpose());
             // L C Gᵀ, column blocks θ (from bg) and p, v (from ba).
-            let cg_k: [Matrix3<f64>; 3] = lg.map(|x| x * kt * (-dt));
-            let ca_r: [Matrix3<f64>; 3] = la.map(|x| x * rt);
+            let kt_dt = kt * -dt;
+            let cg_k = [lg[0] * kt_dt, lg[1] * kt_dt, lg[2] * kt_dt];
+            let ca_r = [la[0] * rt, la[1] * rt, la[2] * rt];
             let lcg = [
                 [cg_k[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
                 [cg_k[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],

@@ -1,29 +1,28 @@
-//! SO(3) pieces of the per-sample hot path: the exponential and left Jacobian of one increment
-//! from one shared set of coefficients, `Jr Jrᵀ` in closed form, and products with `[u]×`
+//! SO(3) pieces of the per-sample hot path: `ΔR·Exp(w)` and `ΔR·Jl(w)` of one increment from
+//! one shared set of coefficients, `Jr Jrᵀ` in closed form, and products with `[u]×`
 //! written as cross products.
 
 use nalgebra::{Matrix3, Vector3};
-use slam_optim::lie::hat;
 
 /// Below this angle the coefficients use their Taylor series (truncation below 1e-15 relative),
 /// which needs no trigonometry; an IMU sample rotates by ω·dt, a few milliradians at 200 Hz.
 const SERIES_ANGLE: f64 = 0.1;
 
-/// `Exp(w)`, `Jl(w)` and the coefficient of `Jr(w) Jr(w)ᵀ` for one rotation increment `w`.
+/// The coefficients of `Exp(w)`, `Jl(w)` and `Jr(w) Jr(w)ᵀ` for one rotation increment `w`,
+/// all polynomials in `[w]×` (Rodrigues).
 pub(crate) struct Increment {
-    /// `Exp(w)`.
-    pub exp: Matrix3<f64>,
-    /// `Jl(w) = Exp(w)·Jr(w) = Jr(w)ᵀ`.
-    pub jl: Matrix3<f64>,
-    /// `Jr Jrᵀ = I + c·[w]×²` (as `[w]×³ = −θ²[w]×`).
-    jr_jrt: f64,
+    w: Vector3<f64>,
+    /// sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³, θ².
+    sinc: f64,
+    a: f64,
+    b: f64,
     theta2: f64,
 }
 
 impl Increment {
+    #[inline]
     pub fn new(w: &Vector3<f64>) -> Self {
         let t2 = w.norm_squared();
-        // sin θ/θ, (1 - cos θ)/θ², (θ - sin θ)/θ³
         let (sinc, a, b) = if t2 < SERIES_ANGLE * SERIES_ANGLE {
             let t4 = t2 * t2;
             let t6 = t4 * t2;
@@ -37,56 +36,81 @@ impl Increment {
             let (s, c) = t.sin_cos();
             (s / t, (1.0 - c) / t2, (t - s) / (t2 * t))
         };
-        let h = hat(w);
-        // [w]×² = w wᵀ − θ² I
-        let h2 = w * w.transpose() - Matrix3::identity() * t2;
-        let i = Matrix3::identity();
         Self {
-            exp: i + h * sinc + h2 * a,
-            jl: i + h * a + h2 * b,
-            jr_jrt: 2.0 * b - a * a - b * b * t2,
+            w: *w,
+            sinc,
+            a,
+            b,
             theta2: t2,
         }
     }
 
-    /// `R Jr(w) Jr(w)ᵀ Rᵀ` given `v = R w` (the adjoint turns it into the same form in `v`).
-    pub fn rotated_jr_jrt(&self, v: &Vector3<f64>) -> Matrix3<f64> {
+    /// `(R·Exp(w), R·Jl(w))` from the shared products `R[w]×` and `R[w]×² = (Rw)wᵀ − θ²R`,
+    /// cheaper than forming both matrices and multiplying twice.
+    #[inline]
+    pub fn apply(&self, r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
+        let rh = mul_skew(r, &self.w);
+        let rh2 = (r * self.w) * self.w.transpose() - r * self.theta2;
+        (
+            r + rh * self.sinc + rh2 * self.a,
+            r + rh * self.a + rh2 * self.b,
+        )
+    }
+
+    /// `R Jr(w) Jr(w)ᵀ Rᵀ = I + c·[Rw]×²` with `c = 2b − a² − b²θ²` (as `[w]×³ = −θ²[w]×`).
+    #[inline]
+    pub fn rotated_jr_jrt(&self, rw: &Vector3<f64>) -> Matrix3<f64> {
         let i = Matrix3::identity();
-        i + (v * v.transpose() - i * self.theta2) * self.jr_jrt
+        let c = 2.0 * self.b - self.a * self.a - self.b * self.b * self.theta2;
+        i + (rw * rw.transpose() - i * self.theta2) * c
     }
 }
 
-/// `Exp(w)` and `Jr(w)`.
+/// `Exp(w)` and `Jr(w)` as matrices.
 pub(crate) fn exp_and_right_jacobian(w: &Vector3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
-    let inc = Increment::new(w);
-    (inc.exp, inc.jl.transpose())
+    let (exp, jl) = Increment::new(w).apply(&Matrix3::identity());
+    (exp, jl.transpose())
 }
 
-/// `[u]× m`, column by column `u × m_k`.
+/// `[u]× m`, column by column `u × m_k` (written out: the compiler keeps it in registers).
+#[inline]
 pub(crate) fn skew_mul(u: &Vector3<f64>, m: &Matrix3<f64>) -> Matrix3<f64> {
-    let (r0, r1, r2) = (m.row(0), m.row(1), m.row(2));
-    Matrix3::from_rows(&[
-        r2 * u.y - r1 * u.z,
-        r0 * u.z - r2 * u.x,
-        r1 * u.x - r0 * u.y,
-    ])
+    let (x, y, z) = (u.x, u.y, u.z);
+    Matrix3::new(
+        y * m.m31 - z * m.m21,
+        y * m.m32 - z * m.m22,
+        y * m.m33 - z * m.m23,
+        z * m.m11 - x * m.m31,
+        z * m.m12 - x * m.m32,
+        z * m.m13 - x * m.m33,
+        x * m.m21 - y * m.m11,
+        x * m.m22 - y * m.m12,
+        x * m.m23 - y * m.m13,
+    )
 }
 
 /// `m [u]×`.
+#[inline]
 pub(crate) fn mul_skew(m: &Matrix3<f64>, u: &Vector3<f64>) -> Matrix3<f64> {
-    let (c0, c1, c2) = (m.column(0), m.column(1), m.column(2));
-    Matrix3::from_columns(&[
-        c1 * u.z - c2 * u.y,
-        c2 * u.x - c0 * u.z,
-        c0 * u.y - c1 * u.x,
-    ])
+    let (x, y, z) = (u.x, u.y, u.z);
+    Matrix3::new(
+        m.m12 * z - m.m13 * y,
+        m.m13 * x - m.m11 * z,
+        m.m11 * y - m.m12 * x,
+        m.m22 * z - m.m23 * y,
+        m.m23 * x - m.m21 * z,
+        m.m21 * y - m.m22 * x,
+        m.m32 * z - m.m33 * y,
+        m.m33 * x - m.m31 * z,
+        m.m31 * y - m.m32 * x,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use slam_optim::lie::{LieGroup, So3};
+    use slam_optim::lie::{LieGroup, So3, hat};
 
     fn vec3() -> impl Strategy<Value = Vector3<f64>> {
         (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(x, y, z)| Vector3::new(x, y, z))
@@ -101,9 +125,13 @@ mod tests {
             let w = w * s;
             let inc = Increment::new(&w);
             let jr = So3::jr(&w);
-            prop_assert!((inc.exp - So3::exp(&w).matrix()).amax() < 1e-15);
-            prop_assert!((inc.jl - So3::jl(&w)).amax() < 1e-15);
             let rot = So3::exp(&r).matrix();
+            let (e, jl) = inc.apply(&rot);
+            prop_assert!((e - rot * So3::exp(&w).matrix()).amax() < 1e-15);
+            prop_assert!((jl - rot * So3::jl(&w)).amax() < 1e-15);
+            let (e, jr_m) = exp_and_right_jacobian(&w);
+            prop_assert!((e - So3::exp(&w).matrix()).amax() < 1e-15);
+            prop_assert!((jr_m - jr).amax() < 1e-15);
             let want = rot * jr * jr.transpose() * rot.transpose();
             prop_assert!((inc.rotated_jr_jrt(&(rot * w)) - want).amax() < 1e-14);
         }
