@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::graph::FactorGraph;
-use crate::linear::{Cholesky, Layout, Storage};
+use crate::linear::{Cholesky, Layout, NormalEquations, Storage};
 use crate::linearization::Linearization;
 use crate::variable::VariableId;
 use nalgebra::DMatrix;
@@ -12,11 +12,13 @@ use nalgebra::DMatrix;
 /// `ids`. A fixed variable has a zero covariance. Fails with [`Error::Singular`] when the
 /// problem does not constrain all free variables.
 pub fn marginal_covariances(graph: &FactorGraph, ids: &[VariableId]) -> Result<Vec<DMatrix<f64>>> {
-    let layout = Layout::new(graph, Storage::automatic(graph.free_dimension()));
+    let layout = Layout::new(graph, false, Storage::automatic)?;
     let mut lin = Linearization::new(&layout);
     lin.linearize(graph, &layout, graph.values(), false)?;
+    let mut equations = NormalEquations::new(&layout)?;
+    equations.assemble(&layout, &lin, false);
     let mut chol = Cholesky::new(&layout)?;
-    chol.factorize(&layout, &lin.hessian)
+    chol.factorize(&layout, &equations.hessian)
         .map_err(|_| Error::Singular)?;
     let mut column = vec![0.0; layout.dim];
     ids.iter()

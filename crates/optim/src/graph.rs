@@ -16,6 +16,7 @@ pub(crate) struct GraphFactor {
 pub struct FactorGraph {
     values: Values,
     fixed: Vec<bool>,
+    eliminated: Vec<bool>,
     factors: Vec<GraphFactor>,
 }
 
@@ -24,6 +25,7 @@ impl std::fmt::Debug for FactorGraph {
         f.debug_struct("FactorGraph")
             .field("variables", &self.values.len())
             .field("fixed", &self.fixed.iter().filter(|&&x| x).count())
+            .field("eliminated", &self.eliminated.iter().filter(|&&x| x).count())
             .field("factors", &self.factors.len())
             .finish()
     }
@@ -38,6 +40,7 @@ impl FactorGraph {
     /// Adds a variable with its initial value.
     pub fn add_variable<V: Variable>(&mut self, value: V) -> Key<V> {
         self.fixed.push(false);
+        self.eliminated.push(false);
         self.values.insert(value)
     }
 
@@ -58,6 +61,21 @@ impl FactorGraph {
     /// Whether a variable is held constant.
     pub fn is_fixed(&self, id: impl Into<VariableId>) -> bool {
         self.fixed.get(id.into().0).copied().unwrap_or(false)
+    }
+
+    /// Marks a variable for elimination by the Schur complement, as bundle adjustment does with
+    /// landmarks: the solver removes it from the normal equations, solves the reduced system
+    /// of the other variables and back-substitutes it. No factor may connect two eliminated
+    /// variables (the solver reports such a factor as invalid).
+    pub fn eliminate(&mut self, id: impl Into<VariableId>) {
+        if let Some(e) = self.eliminated.get_mut(id.into().0) {
+            *e = true;
+        }
+    }
+
+    /// Whether a variable is marked for elimination.
+    pub fn is_eliminated(&self, id: impl Into<VariableId>) -> bool {
+        self.eliminated.get(id.into().0).copied().unwrap_or(false)
     }
 
     /// Adds a factor with a plain quadratic loss; returns its index.
@@ -120,16 +138,6 @@ impl FactorGraph {
     /// Number of variables.
     pub fn num_variables(&self) -> usize {
         self.values.len()
-    }
-
-    /// Tangent dimension of the free (not fixed) variables: the unknowns of the linear system.
-    pub(crate) fn free_dimension(&self) -> usize {
-        self.values
-            .iter()
-            .zip(&self.fixed)
-            .filter(|(_, fixed)| !**fixed)
-            .map(|((_, v), _)| v.dim())
-            .sum()
     }
 
     /// Number of factors.

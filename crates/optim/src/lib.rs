@@ -24,6 +24,8 @@
 //! # Ok::<(), slam_optim::Error>(())
 //! ```
 
+pub mod bal;
+pub mod camera;
 pub mod covariance;
 mod error;
 pub mod factor;
@@ -35,6 +37,7 @@ mod linear;
 mod linearization;
 pub mod nist;
 pub mod noise;
+mod parallel;
 pub mod pose_only;
 pub mod robust;
 pub mod solver;

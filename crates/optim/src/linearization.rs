@@ -1,7 +1,6 @@
-//! Evaluation of all factors at given values: residuals, Jacobians, robust reweighting and the
-//! assembled normal equations. Factors are evaluated in parallel (rayon, `parallel` feature)
-//! into per-factor buffers, then summed in factor order, so the result does not depend on the
-//! number of threads.
+//! Evaluation of all factors at given values: residuals, Jacobians and robust reweighting.
+//! Factors are evaluated in parallel (rayon, `parallel` feature) into per-factor buffers, so the
+//! result does not depend on the number of threads.
 
 use crate::factor::{EvalError, Vars};
 use crate::graph::FactorGraph;
@@ -9,17 +8,13 @@ use crate::linear::{FactorLayout, Layout};
 use crate::variable::Values;
 use nalgebra::DMatrixViewMut;
 
-/// Residual and Jacobian buffers of every factor, and the assembled system.
+/// Residual and Jacobian buffers of every factor.
 pub(crate) struct Linearization {
     residual_offsets: Vec<usize>,
     jacobian_offsets: Vec<usize>,
     residuals: Vec<f64>,
     jacobians: Vec<f64>,
     costs: Vec<f64>,
-    /// Upper triangle of `JᵀJ` in the layout's storage.
-    pub hessian: Vec<f64>,
-    /// `Jᵀ r`.
-    pub gradient: Vec<f64>,
 }
 
 /// A factor that failed to evaluate, with its index.
@@ -56,9 +51,17 @@ impl Linearization {
             residuals: vec![0.0; r],
             jacobians: vec![0.0; j],
             costs: vec![0.0; layout.factors.len()],
-            hessian: vec![0.0; layout.len],
-            gradient: vec![0.0; layout.dim],
         }
+    }
+
+    /// The whitened (and robustly reweighted) residual of factor `i`.
+    pub fn residual(&self, i: usize) -> &[f64] {
+        &self.residuals[self.residual_offsets[i]..self.residual_offsets[i + 1]]
+    }
+
+    /// The Jacobian of factor `i` (column-major, one row per residual entry).
+    pub fn jacobian(&self, i: usize) -> &[f64] {
+        &self.jacobians[self.jacobian_offsets[i]..self.jacobian_offsets[i + 1]]
     }
 
     /// The total cost `Σ ½ ρ(‖r‖²)` at `values`, without Jacobians.
@@ -71,8 +74,7 @@ impl Linearization {
         self.evaluate(graph, None, values, parallel)
     }
 
-    /// Evaluates residuals and Jacobians at `values` and assembles `JᵀJ` and `Jᵀr`; returns
-    /// the cost.
+    /// Evaluates residuals and Jacobians at `values`; returns the cost.
     pub fn linearize(
         &mut self,
         graph: &FactorGraph,
@@ -80,19 +82,7 @@ impl Linearization {
         values: &Values,
         parallel: bool,
     ) -> Result<f64, FactorFailure> {
-        let cost = self.evaluate(graph, Some(layout), values, parallel)?;
-        self.hessian.iter_mut().for_each(|x| *x = 0.0);
-        self.gradient.iter_mut().for_each(|x| *x = 0.0);
-        for (i, f) in layout.factors.iter().enumerate() {
-            layout.scatter(
-                f,
-                &self.residuals[self.residual_offsets[i]..self.residual_offsets[i + 1]],
-                &self.jacobians[self.jacobian_offsets[i]..self.jacobian_offsets[i + 1]],
-                &mut self.hessian,
-                &mut self.gradient,
-            );
-        }
-        Ok(cost)
+        self.evaluate(graph, Some(layout), values, parallel)
     }
 
     fn evaluate(
@@ -123,31 +113,10 @@ impl Linearization {
         let run = |(i, r, j, cost): &mut (usize, &mut [f64], &mut [f64], &mut f64)| {
             evaluate_one(factors, layouts, values, *i, r, j, cost)
         };
-        let results: Vec<Result<(), FactorFailure>> = if parallel {
-            parallel_map(&mut tasks, run)
-        } else {
-            tasks.iter_mut().map(run).collect()
-        };
+        let results = crate::parallel::map(&mut tasks, parallel, run);
         results.into_iter().collect::<Result<(), _>>()?;
         Ok(self.costs.iter().sum())
     }
-}
-
-#[cfg(feature = "parallel")]
-fn parallel_map<T: Send, R: Send>(
-    items: &mut [T],
-    f: impl Fn(&mut T) -> R + Sync + Send,
-) -> Vec<R> {
-    use rayon::prelude::*;
-    items.par_iter_mut().with_min_len(64).map(f).collect()
-}
-
-#[cfg(not(feature = "parallel"))]
-fn parallel_map<T: Send, R: Send>(
-    items: &mut [T],
-    f: impl Fn(&mut T) -> R + Sync + Send,
-) -> Vec<R> {
-    items.iter_mut().map(f).collect()
 }
 
 /// Evaluates factor `i`, applies its robust kernel to residual and Jacobian, stores its cost.

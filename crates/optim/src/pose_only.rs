@@ -8,32 +8,11 @@
 //! instead of the initial one (the outliers found so far no longer pull it), and a round stops
 //! early once the cost no longer decreases. The minimum reached is the same.
 
+pub use crate::camera::{Measurement, StereoPinhole, level_information};
+
+use crate::camera::residual;
 use crate::lie::{LieGroup, Se3};
-use nalgebra::{Matrix6, Vector2, Vector3, Vector6};
-
-/// A rectified pinhole camera; `bf = fx · baseline` for stereo observations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StereoPinhole {
-    /// Focal length in x, pixels.
-    pub fx: f64,
-    /// Focal length in y, pixels.
-    pub fy: f64,
-    /// Principal point x.
-    pub cx: f64,
-    /// Principal point y.
-    pub cy: f64,
-    /// `fx · baseline` (pixels · metres); only stereo observations use it.
-    pub bf: f64,
-}
-
-/// What was measured of one fixed world point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Measurement {
-    /// Keypoint `(u, v)` in the left image.
-    Mono(Vector2<f64>),
-    /// Keypoint `(u, v)` and the right image's `u_r` on the same rectified row.
-    Stereo(Vector3<f64>),
-}
+use nalgebra::{Matrix6, Vector3, Vector6};
 
 /// One observation of a fixed world point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,12 +23,6 @@ pub struct PoseObservation {
     pub measurement: Measurement,
     /// `1/σ²` of the measurement in pixels⁻²; see [`level_information`].
     pub information: f64,
-}
-
-/// `1/σ²` of a keypoint detected at pyramid `level` with the given scale factor
-/// (`σ = scale_factorˡᵉᵛᵉˡ` pixels, as ORB-SLAM2).
-pub fn level_information(scale_factor: f64, level: u32) -> f64 {
-    scale_factor.powi(-2 * level as i32)
 }
 
 /// The ORB-SLAM2 schedule.
@@ -92,21 +65,6 @@ pub struct PoseOnlyResult {
     pub inliers: Vec<bool>,
     /// Number of inliers.
     pub num_inliers: usize,
-}
-
-/// Residual (measurement − projection) of one observation at camera-frame point `pc`; `None`
-/// when the point is not in front of the camera. The third component is 0 for monocular.
-fn residual(camera: &StereoPinhole, pc: &Vector3<f64>, m: &Measurement) -> Option<Vector3<f64>> {
-    if pc.z.is_nan() || pc.z <= f64::EPSILON {
-        return None;
-    }
-    let iz = 1.0 / pc.z;
-    let u = camera.fx * pc.x * iz + camera.cx;
-    let v = camera.fy * pc.y * iz + camera.cy;
-    Some(match m {
-        Measurement::Mono(m) => Vector3::new(m.x - u, m.y - v, 0.0),
-        Measurement::Stereo(m) => Vector3::new(m.x - u, m.y - v, m.z - (u - camera.bf * iz)),
-    })
 }
 
 /// Rows of the residual's Jacobian with respect to the pose perturbation `T ← Exp(δ) · T`

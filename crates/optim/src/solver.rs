@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::graph::FactorGraph;
-use crate::linear::{Cholesky, Layout, Storage};
+use crate::linear::{Layout, NormalEquations, Storage, damping};
 use crate::linearization::Linearization;
 use std::time::{Duration, Instant};
 
@@ -48,7 +48,11 @@ pub struct SolverOptions {
     pub parameter_tolerance: f64,
     /// Initial damping `λ` (relative to the diagonal of `JᵀJ`).
     pub initial_lambda: f64,
-    /// Evaluate factors on rayon's thread pool (identical result to the serial path).
+    /// Remove the variables marked by [`FactorGraph::eliminate`] with the Schur complement;
+    /// `false` solves the full system instead (same steps, for comparison).
+    pub schur: bool,
+    /// Evaluate factors and reduce the system on rayon's thread pool (identical result to the
+    /// serial path).
     pub parallel: bool,
 }
 
@@ -62,6 +66,7 @@ impl Default for SolverOptions {
             gradient_tolerance: 1e-10,
             parameter_tolerance: 1e-8,
             initial_lambda: 1e-5,
+            schur: true,
             parallel: cfg!(feature = "parallel"),
         }
     }
@@ -141,11 +146,6 @@ pub struct Solver {
 /// Damping of the retry after an undamped (Gauss-Newton, or `initial_lambda = 0`) step failed.
 const RETRY_LAMBDA: f64 = 1e-6;
 
-/// Marquardt's scaling of the damping by the Hessian diagonal, clamped like Ceres.
-fn clamp_diagonal(d: f64) -> f64 {
-    d.clamp(1e-6, 1e32)
-}
-
 impl Solver {
     /// A solver with the given settings.
     pub fn new(options: SolverOptions) -> Self {
@@ -173,9 +173,11 @@ impl Solver {
                 });
             }
         }
-        let layout = Layout::new(graph, self.storage(graph.free_dimension()));
+        let layout = Layout::new(graph, opts.schur, |dim| self.storage(dim))?;
         let mut lin = Linearization::new(&layout);
         let mut cost = lin.linearize(graph, &layout, graph.values(), opts.parallel)?;
+        let mut equations = NormalEquations::new(&layout)?;
+        equations.assemble(&layout, &lin, opts.parallel);
         let mut summary = SolverSummary {
             initial_cost: cost,
             final_cost: cost,
@@ -189,7 +191,6 @@ impl Solver {
             return Ok(summary);
         }
 
-        let mut chol = Cholesky::new(&layout)?;
         let mut current = graph.values().clone();
         let mut candidate = current.clone();
         let gauss_newton = opts.algorithm == Algorithm::GaussNewton;
@@ -200,12 +201,11 @@ impl Solver {
         };
         let mut nu = 2.0;
         let mut step = vec![0.0; layout.dim];
-        let mut damped = vec![0.0; layout.len];
         summary.termination = Termination::MaxIterations;
 
         for iteration in 0..opts.max_iterations {
             let iter_start = Instant::now();
-            let gradient_max_norm = lin.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+            let gradient_max_norm = equations.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
             if gradient_max_norm <= opts.gradient_tolerance {
                 summary.termination = Termination::GradientTolerance;
                 break;
@@ -224,17 +224,9 @@ impl Solver {
 
             // Solve (H + λ D) δ = −g.
             let solve_start = Instant::now();
-            damped.copy_from_slice(&lin.hessian);
-            for &d in &layout.diagonal {
-                damped[d] += lambda * clamp_diagonal(lin.hessian[d]);
-            }
-            let factored = chol.factorize(&layout, &damped).is_ok();
-            if factored {
-                for (s, g) in step.iter_mut().zip(&lin.gradient) {
-                    *s = -g;
-                }
-                chol.solve_in_place(&mut step);
-            }
+            let factored = equations
+                .solve(&layout, lambda, &mut step, opts.parallel)
+                .is_ok();
             record.linear_solver_time = solve_start.elapsed();
 
             let step_ok = factored && step.iter().all(|s| s.is_finite());
@@ -247,12 +239,12 @@ impl Solver {
                 }
                 candidate.assign_retracted(&current, &layout.offsets, &step);
                 // Decrease predicted by the quadratic model: ½ δᵀ(λ D δ − g).
-                predicted = layout
+                predicted = equations
                     .diagonal
                     .iter()
                     .zip(&step)
-                    .zip(&lin.gradient)
-                    .map(|((&d, s), g)| 0.5 * s * (lambda * clamp_diagonal(lin.hessian[d]) * s - g))
+                    .zip(&equations.gradient)
+                    .map(|((&d, s), g)| 0.5 * s * (damping(lambda, d) * s - g))
                     .sum();
                 if let Ok(new_cost) = lin.cost(graph, &candidate, opts.parallel) {
                     record.cost_change = cost - new_cost;
@@ -273,6 +265,7 @@ impl Solver {
                         record.accepted = false;
                     }
                 }
+                equations.assemble(&layout, &lin, opts.parallel);
             }
             if record.accepted {
                 if gauss_newton {

@@ -17,7 +17,7 @@ pub(crate) struct NotPositiveDefinite;
 
 /// The compressed-column pattern of a sparse layout's upper triangle.
 fn pattern(layout: &Layout) -> SymbolicSparseColMatRef<'_, usize> {
-    let n = layout.dim;
+    let n = layout.reduced_dim;
     SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx)
 }
 
@@ -68,7 +68,7 @@ impl Cholesky {
         layout: &Layout,
         values: &[f64],
     ) -> Result<(), NotPositiveDefinite> {
-        let n = layout.dim;
+        let n = layout.reduced_dim;
         match self {
             Self::Dense { factor } => {
                 let mut m = DMatrix::from_column_slice(n, n, values);

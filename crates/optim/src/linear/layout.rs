@@ -2,6 +2,7 @@
 //! problem so that each iteration only scatters numbers.
 
 use crate::graph::FactorGraph;
+use crate::variable::VariableId;
 use std::collections::BTreeSet;
 
 /// Dense column-major or sparse compressed-column storage of the upper triangle.
@@ -33,25 +34,55 @@ pub(crate) struct BlockEntry {
     pub base: usize,
 }
 
+/// One key of a factor: its columns in the factor's Jacobian and its place in δ.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KeyLayout {
+    /// The variable.
+    pub var: usize,
+    /// First column in the factor's Jacobian.
+    pub column: usize,
+    /// Tangent dimension.
+    pub dim: usize,
+    /// Offset in δ if free.
+    pub offset: Option<usize>,
+    /// Whether the variable is eliminated by the Schur complement (then not in the matrix).
+    pub eliminated: bool,
+}
+
+impl KeyLayout {
+    /// Offset of a free variable that stays in the system matrix.
+    pub fn kept(&self) -> Option<usize> {
+        self.offset.filter(|_| !self.eliminated)
+    }
+}
+
 /// Per-factor data for assembly.
 #[derive(Debug, Clone)]
 pub(crate) struct FactorLayout {
     pub residual_dim: usize,
     /// Columns of the factor's Jacobian (all its variables, fixed ones included).
     pub jacobian_cols: usize,
-    /// For each key: (first column in the factor Jacobian, dimension, offset in δ if free).
-    pub keys: Vec<(usize, usize, Option<usize>)>,
+    pub keys: Vec<KeyLayout>,
+    /// Blocks of the system matrix (between kept variables) the factor adds to.
     pub blocks: Vec<BlockEntry>,
+    /// Position in `keys` of the factor's eliminated variable, if it has one.
+    pub eliminated_key: Option<usize>,
 }
 
 /// The layout of the whole system.
 #[derive(Debug, Clone)]
 pub(crate) struct Layout {
     pub storage: Storage,
-    /// Dimension of δ (free variables only).
+    /// Dimension of δ: all free variables, the kept ones first, then the eliminated ones.
     pub dim: usize,
+    /// Dimension of the system matrix: the kept variables.
+    pub reduced_dim: usize,
     /// Offset of each variable in δ, `None` when fixed.
     pub offsets: Vec<Option<usize>>,
+    /// Tangent dimension of each variable.
+    pub dims: Vec<usize>,
+    /// Whether each variable is eliminated.
+    pub eliminated: Vec<bool>,
     pub factors: Vec<FactorLayout>,
     /// Index in the value array of the first stored entry of each column.
     pub col_start: Vec<usize>,
@@ -62,77 +93,139 @@ pub(crate) struct Layout {
     /// Compressed-column pattern (sparse storage only).
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
+    /// For each kept variable `b`: the kept variables `a` with a stored block `(a, b)`, in
+    /// offset order, each with the number of rows stored above it in `b`'s columns.
+    column_blocks: Vec<Vec<(usize, usize)>>,
+}
+
+/// Start of block `(a, b)` in each of `b`'s columns relative to the column's `col_start`:
+/// the row offset `oa` in dense storage, the rows of the blocks above it in sparse storage.
+fn block_base(
+    storage: Storage,
+    column_blocks: &[Vec<(usize, usize)>],
+    oa: usize,
+    a: usize,
+    b: usize,
+) -> usize {
+    match storage {
+        Storage::Dense => oa,
+        Storage::Sparse => {
+            let blocks = &column_blocks[b];
+            blocks
+                .binary_search_by_key(&a, |&(v, _)| v)
+                .map_or(0, |i| blocks[i].1)
+        }
+    }
 }
 
 impl Layout {
-    /// Analyses the graph. Variables whose dimension cannot be read (never the case for a graph
-    /// built through its API) are treated as absent.
-    pub fn new(graph: &FactorGraph, storage: Storage) -> Self {
+    /// Analyses the graph. With `eliminate`, the variables marked for elimination leave the
+    /// system matrix, whose pattern then also holds the Schur complement's fill-in (every pair
+    /// of kept variables with a common eliminated neighbour); a factor may touch at most one
+    /// eliminated variable. `storage` chooses dense or sparse from the matrix dimension.
+    pub fn new(
+        graph: &FactorGraph,
+        eliminate: bool,
+        storage: impl FnOnce(usize) -> Storage,
+    ) -> crate::Result<Self> {
         let values = graph.values();
         let fixed = graph.fixed_flags();
-        let mut offsets = Vec::with_capacity(values.len());
-        let mut dims = Vec::with_capacity(values.len());
+        let n = values.len();
+        let dims: Vec<usize> = values.iter().map(|(_, v)| v.dim()).collect();
+        let eliminated: Vec<bool> = (0..n)
+            .map(|v| eliminate && !fixed[v] && graph.is_eliminated(VariableId(v)))
+            .collect();
+        let mut offsets = vec![None; n];
         let mut dim = 0;
-        for ((_, v), &is_fixed) in values.iter().zip(fixed) {
-            dims.push(v.dim());
-            if is_fixed {
-                offsets.push(None);
-            } else {
-                offsets.push(Some(dim));
-                dim += v.dim();
+        for pass in [false, true] {
+            for v in (0..n).filter(|&v| !fixed[v] && eliminated[v] == pass) {
+                offsets[v] = Some(dim);
+                dim += dims[v];
             }
         }
+        let reduced_dim = dim - (0..n).filter(|&v| eliminated[v]).map(|v| dims[v]).sum::<usize>();
+        let storage = storage(reduced_dim);
+        let kept = |v: usize| offsets[v].filter(|_| !eliminated[v]);
 
-        // Block pattern of the upper triangle: for each free variable (column block), the free
-        // variables with a lower offset it shares a factor with, itself included.
-        let mut column_blocks: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); values.len()];
-        for f in graph.factors() {
-            let free: Vec<usize> = f
-                .factor
-                .keys()
-                .iter()
-                .map(|id| id.0)
-                .filter(|&v| offsets[v].is_some())
-                .collect();
-            for &a in &free {
-                for &b in &free {
-                    if offsets[a] <= offsets[b] {
+        // Cliques of kept variables that become dense blocks: each factor's kept variables,
+        // and the kept neighbours of each eliminated variable.
+        let mut neighbours: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+        let mut cliques: Vec<Vec<usize>> = Vec::with_capacity(graph.num_factors());
+        for (index, f) in graph.factors().iter().enumerate() {
+            let ids: Vec<usize> = f.factor.keys().iter().map(|id| id.0).collect();
+            let removed: Vec<usize> = ids.iter().copied().filter(|&v| eliminated[v]).collect();
+            if removed.len() > 1 {
+                return Err(crate::Error::InvalidFactor {
+                    factor: index,
+                    message: format!(
+                        "connects eliminated variables {} and {}: the Schur complement needs \
+                         eliminated variables that share no factor",
+                        removed[0], removed[1]
+                    ),
+                });
+            }
+            let clique: Vec<usize> = ids.iter().copied().filter(|&v| kept(v).is_some()).collect();
+            if let Some(&p) = removed.first() {
+                neighbours[p].extend(&clique);
+            }
+            cliques.push(clique);
+        }
+        cliques.extend(neighbours.into_iter().map(|s| s.into_iter().collect()));
+
+        // Block pattern of the upper triangle: for each kept variable (column block), the kept
+        // variables with a lower offset it shares a clique with, itself included.
+        let mut column_blocks: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
+        for clique in &cliques {
+            for &a in clique {
+                for &b in clique {
+                    if kept(a) <= kept(b) {
                         column_blocks[b].insert(a);
                     }
                 }
             }
         }
         for (v, set) in column_blocks.iter_mut().enumerate() {
-            if offsets[v].is_some() {
+            if kept(v).is_some() {
                 set.insert(v);
             }
         }
-        // Offset of variable a's rows within block column b, before the column's own start.
-        let block_prefix =
-            |b: usize, a: usize| -> usize { column_blocks[b].range(..a).map(|&x| dims[x]).sum() };
+        // Each block column's row blocks with the rows stored above them in every column.
+        let column_blocks: Vec<Vec<(usize, usize)>> = column_blocks
+            .into_iter()
+            .map(|set| {
+                let mut prefix = 0;
+                set.into_iter()
+                    .map(|a| {
+                        let entry = (a, prefix);
+                        prefix += dims[a];
+                        entry
+                    })
+                    .collect()
+            })
+            .collect();
 
-        let mut col_start = vec![0; dim];
-        let mut diagonal = vec![0; dim];
+        let mut col_start = vec![0; reduced_dim];
+        let mut diagonal = vec![0; reduced_dim];
         let mut col_ptr = Vec::new();
         let mut row_idx = Vec::new();
         let len = match storage {
             Storage::Dense => {
-                for c in 0..dim {
-                    col_start[c] = c * dim;
-                    diagonal[c] = c * dim + c;
+                for c in 0..reduced_dim {
+                    col_start[c] = c * reduced_dim;
+                    diagonal[c] = c * reduced_dim + c;
                 }
-                dim * dim
+                reduced_dim * reduced_dim
             }
             Storage::Sparse => {
-                col_ptr.reserve(dim + 1);
+                col_ptr.reserve(reduced_dim + 1);
                 col_ptr.push(0);
-                // Variables in offset order (the same as id order, as offsets are increasing).
+                // Kept variables in offset order (the same as id order).
                 for (b, blocks) in column_blocks.iter().enumerate() {
-                    let Some(ob) = offsets[b] else { continue };
+                    let Some(ob) = kept(b) else { continue };
                     for j in 0..dims[b] {
                         col_start[ob + j] = row_idx.len();
-                        for &a in blocks {
-                            let oa = offsets[a].unwrap_or(0);
+                        for &(a, _) in blocks {
+                            let oa = kept(a).unwrap_or(0);
                             let rows = if a == b { j + 1 } else { dims[a] };
                             row_idx.extend(oa..oa + rows);
                         }
@@ -148,58 +241,73 @@ impl Layout {
             .factors()
             .iter()
             .map(|f| {
-                let mut col = 0;
-                let keys: Vec<_> = f
-                    .factor
-                    .keys()
+                let ids = f.factor.keys();
+                let mut column = 0;
+                let keys: Vec<KeyLayout> = ids
                     .iter()
                     .map(|id| {
-                        let entry = (col, dims[id.0], offsets[id.0]);
-                        col += dims[id.0];
-                        entry
+                        let key = KeyLayout {
+                            var: id.0,
+                            column,
+                            dim: dims[id.0],
+                            offset: offsets[id.0],
+                            eliminated: eliminated[id.0],
+                        };
+                        column += dims[id.0];
+                        key
                     })
                     .collect();
-                let ids = f.factor.keys();
                 let mut blocks = Vec::new();
                 for (ka, a) in ids.iter().enumerate() {
                     for (kb, b) in ids.iter().enumerate() {
-                        let (Some(oa), Some(ob)) = (offsets[a.0], offsets[b.0]) else {
+                        let (Some(oa), Some(ob)) = (kept(a.0), kept(b.0)) else {
                             continue;
                         };
                         if oa > ob {
                             continue;
                         }
-                        let base = match storage {
-                            Storage::Dense => oa,
-                            Storage::Sparse => block_prefix(b.0, a.0),
-                        };
+                        let base = block_base(storage, &column_blocks, oa, a.0, b.0);
                         blocks.push(BlockEntry { ka, kb, base });
                     }
                 }
                 FactorLayout {
                     residual_dim: f.factor.residual_dim(),
-                    jacobian_cols: col,
+                    jacobian_cols: column,
+                    eliminated_key: keys.iter().position(|k| k.eliminated && k.offset.is_some()),
                     keys,
                     blocks,
                 }
             })
             .collect();
 
-        Self {
+        Ok(Self {
             storage,
             dim,
+            reduced_dim,
             offsets,
+            dims,
+            eliminated,
             factors,
             col_start,
             diagonal,
             len,
             col_ptr,
             row_idx,
-        }
+            column_blocks,
+        })
     }
 
-    /// Adds the factor's `JᵀJ` and `Jᵀr` into the system (`jacobian` column-major,
-    /// `residual_dim` rows).
+    /// Where block `(a, b)` of the system matrix (kept variables, `a`'s offset ≤ `b`'s) starts,
+    /// relative to `col_start` of each of `b`'s columns; `None` if the pattern lacks it.
+    pub fn block_base(&self, a: usize, b: usize) -> Option<usize> {
+        let oa = self.offsets[a]?;
+        let blocks = self.column_blocks.get(b)?;
+        blocks.binary_search_by_key(&a, |&(v, _)| v).ok()?;
+        Some(block_base(self.storage, &self.column_blocks, oa, a, b))
+    }
+
+    /// Adds the factor's `Jᵀr` into `gradient` (all of δ) and its `JᵀJ` blocks between kept
+    /// variables into `hessian` (`jacobian` column-major, `residual_dim` rows).
     pub fn scatter(
         &self,
         factor: &FactorLayout,
@@ -211,24 +319,24 @@ impl Layout {
         let rows = factor.residual_dim;
         let column = |c: usize| &jacobian[c * rows..(c + 1) * rows];
         let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
-        for &(col, dim, offset) in &factor.keys {
-            if let Some(o) = offset {
-                for i in 0..dim {
-                    gradient[o + i] += dot(column(col + i), residual);
+        for key in &factor.keys {
+            if let Some(o) = key.offset {
+                for i in 0..key.dim {
+                    gradient[o + i] += dot(column(key.column + i), residual);
                 }
             }
         }
         for block in &factor.blocks {
-            let (ca, da, _) = factor.keys[block.ka];
-            let (cb, db, ob) = factor.keys[block.kb];
-            let ob = ob.unwrap_or(0);
+            let a = factor.keys[block.ka];
+            let b = factor.keys[block.kb];
+            let ob = b.offset.unwrap_or(0);
             let diagonal = block.ka == block.kb;
-            for j in 0..db {
+            for j in 0..b.dim {
                 let start = self.col_start[ob + j] + block.base;
-                let jb = column(cb + j);
-                let rows_in_block = if diagonal { j + 1 } else { da };
+                let jb = column(b.column + j);
+                let rows_in_block = if diagonal { j + 1 } else { a.dim };
                 for i in 0..rows_in_block {
-                    hessian[start + i] += dot(column(ca + i), jb);
+                    hessian[start + i] += dot(column(a.column + i), jb);
                 }
             }
         }

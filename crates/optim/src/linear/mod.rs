@@ -1,9 +1,14 @@
 //! The normal equations `(JᵀJ + λD) δ = −Jᵀr`: their block-sparse layout, assembly from the
-//! linearised factors, and Cholesky solvers (dense for small systems, faer's sparse supernodal
-//! or simplicial Cholesky with AMD ordering for large ones, symbolic analysis done once).
+//! linearised factors, elimination of landmark-like variables by the Schur complement, and
+//! Cholesky solvers (dense for small systems, faer's sparse supernodal or simplicial Cholesky
+//! with AMD ordering for large ones, symbolic analysis done once).
 
 mod cholesky;
 mod layout;
+mod schur;
+mod system;
 
 pub(crate) use cholesky::Cholesky;
 pub(crate) use layout::{FactorLayout, Layout, Storage};
+pub(crate) use schur::damping;
+pub(crate) use system::NormalEquations;

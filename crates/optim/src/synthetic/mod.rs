@@ -1,9 +1,14 @@
-//! Synthetic pose graphs with known ground truth, for tests, benchmarks and the default run of
-//! the `pose_graph` example when no file is given.
+//! Synthetic problems with known ground truth, for tests, benchmarks and the examples' default
+//! runs: pose graphs, pose-only frames and bundle adjustment.
+
+mod bundle;
+
+pub use bundle::{BundleKeys, BundleProblem, BundleScene};
 
 use crate::g2o::{Edge, PoseGraph};
 use crate::lie::{LieGroup, Se3, So3};
-use crate::pose_only::{Measurement, PoseObservation, StereoPinhole};
+use crate::camera::{Measurement, StereoPinhole};
+use crate::pose_only::PoseObservation;
 use nalgebra::{Matrix6, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

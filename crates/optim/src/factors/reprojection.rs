@@ -1,0 +1,151 @@
+//! The reprojection factor of ORB-SLAM2's bundle adjustment: a world point (R³) seen by a
+//! camera with pose `T_cw` (Se3, right perturbation `T · Exp(δ)`) in a rectified pinhole camera,
+//! monocular `(u, v)` or stereo `(u, v, u_right)`, residual `measurement − projection`.
+
+use crate::camera::{Measurement, StereoPinhole, projection_jacobian, residual};
+use crate::factor::{EvalError, Factor, Vars};
+use crate::lie::Se3;
+use crate::variable::{Key, VariableId};
+use nalgebra::{DMatrixViewMut, Vector3};
+
+/// One keypoint observation of a map point, weighted by `1/σ²` of its pyramid level
+/// ([`level_information`](crate::camera::level_information)).
+#[derive(Debug, Clone)]
+pub struct Reprojection {
+    keys: [VariableId; 2],
+    camera: StereoPinhole,
+    measurement: Measurement,
+    sqrt_information: f64,
+}
+
+impl Reprojection {
+    /// The observation `measurement` of `point` from `pose` with information `1/σ²` (px⁻²).
+    pub fn new(
+        pose: Key<Se3>,
+        point: Key<Vector3<f64>>,
+        camera: StereoPinhole,
+        measurement: Measurement,
+        information: f64,
+    ) -> Self {
+        Self {
+            keys: [pose.id(), point.id()],
+            camera,
+            measurement,
+            sqrt_information: information.sqrt(),
+        }
+    }
+}
+
+impl Factor for Reprojection {
+    fn keys(&self) -> &[VariableId] {
+        &self.keys
+    }
+
+    fn residual_dim(&self) -> usize {
+        match self.measurement {
+            Measurement::Mono(_) => 2,
+            Measurement::Stereo(_) => 3,
+        }
+    }
+
+    /// Fails when the point is not in front of the camera (depth ≤ ε or NaN).
+    fn evaluate(
+        &self,
+        vars: &Vars<'_>,
+        out: &mut [f64],
+        jacobian: Option<DMatrixViewMut<'_, f64>>,
+    ) -> Result<(), EvalError> {
+        let pose = vars.get::<Se3>(0)?;
+        let point = vars.get::<Vector3<f64>>(1)?;
+        let rotation = pose.rotation.matrix();
+        let pc = rotation * point + pose.translation;
+        let r = residual(&self.camera, &pc, &self.measurement)
+            .ok_or_else(|| EvalError(format!("point is not in front of the camera (depth {})", pc.z)))?;
+        let n = out.len();
+        let w = self.sqrt_information;
+        for (o, r) in out.iter_mut().zip(r.iter()) {
+            *o = w * r;
+        }
+        if let Some(mut j) = jacobian {
+            // dpc/dω = −R[p]×, dpc/dv = R, dpc/dp = R; the residual is minus the projection.
+            let m = projection_jacobian(&self.camera, &pc) * rotation;
+            for i in 0..n {
+                let row = m.row(i).transpose();
+                let d_rotation = row.cross(point);
+                for c in 0..3 {
+                    j[(i, c)] = w * d_rotation[c];
+                    j[(i, 3 + c)] = -w * row[c];
+                    j[(i, 6 + c)] = -w * row[c];
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::factor::{analytic_jacobian, numeric_jacobian};
+    use crate::lie::LieGroup;
+    use crate::synthetic::EUROC_RECTIFIED;
+    use crate::variable::Values;
+    use nalgebra::{Vector2, Vector6};
+    use proptest::prelude::*;
+
+    fn check(measurement: Measurement, xi: Vector6<f64>, point: Vector3<f64>) {
+        let mut values = Values::new();
+        let pose = values.insert(Se3::exp(&xi));
+        let point = values.insert(point);
+        let f = Reprojection::new(pose, point, EUROC_RECTIFIED, measurement, 0.7);
+        let (Ok(a), Ok(n)) = (
+            analytic_jacobian(&f, &values),
+            numeric_jacobian(&f, &values),
+        ) else {
+            return;
+        };
+        assert!((&a - &n).amax() < 1e-5 * (1.0 + n.amax()), "{a}\n{n}");
+    }
+
+    proptest! {
+        #[test]
+        fn jacobians_match_central_differences(
+            w in prop::array::uniform3(-0.3f64..0.3),
+            v in prop::array::uniform3(-1.0f64..1.0),
+            p in prop::array::uniform3(-2.0f64..2.0),
+            depth in 2.0f64..20.0,
+        ) {
+            let xi = Vector6::new(w[0], w[1], w[2], v[0], v[1], v[2]);
+            let point = Vector3::new(p[0], p[1], depth + p[2]);
+            check(Measurement::Mono(Vector2::new(300.0, 200.0)), xi, point);
+            check(Measurement::Stereo(Vector3::new(300.0, 200.0, 290.0)), xi, point);
+        }
+    }
+
+    #[test]
+    fn point_behind_the_camera_is_an_evaluation_error() {
+        let mut values = Values::new();
+        let pose = values.insert(Se3::identity());
+        let point = values.insert(Vector3::new(0.0, 0.0, -1.0));
+        let m = Measurement::Mono(Vector2::new(1.0, 2.0));
+        let f = Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0);
+        let mut r = [0.0; 2];
+        assert!(f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).is_err());
+        values.set(point, Vector3::zeros());
+        assert!(f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).is_err());
+    }
+
+    #[test]
+    fn residual_is_measurement_minus_projection_weighted() {
+        let mut values = Values::new();
+        let pose = values.insert(Se3::identity());
+        let point = values.insert(Vector3::new(1.0, -0.5, 4.0));
+        let c = EUROC_RECTIFIED;
+        let (u, v) = (c.fx * 0.25 + c.cx, -c.fy * 0.125 + c.cy);
+        let m = Measurement::Stereo(Vector3::new(u + 1.0, v, u - c.bf / 4.0 - 2.0));
+        let f = Reprojection::new(pose, point, c, m, 4.0);
+        let mut r = [0.0; 3];
+        f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).unwrap();
+        assert!((r[0] - 2.0).abs() < 1e-9 && r[1].abs() < 1e-9 && (r[2] + 4.0).abs() < 1e-9);
+    }
+}

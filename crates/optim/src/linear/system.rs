@@ -1,0 +1,92 @@
+//! The damped normal equations `(JᵀJ + λD) δ = −Jᵀr` of one linearisation, solved directly or
+//! through the Schur complement of the eliminated variables.
+
+use super::cholesky::{Cholesky, NotPositiveDefinite};
+use super::layout::Layout;
+use super::schur::{Schur, damping};
+use crate::linearization::Linearization;
+
+/// The assembled system and the solvers that reuse their symbolic analysis across iterations.
+pub(crate) struct NormalEquations {
+    /// `Jᵀr` over all of δ.
+    pub gradient: Vec<f64>,
+    /// The diagonal of `JᵀJ` over all of δ (Marquardt's damping scale).
+    pub diagonal: Vec<f64>,
+    /// Upper triangle of the kept variables' `JᵀJ` in the layout's storage.
+    pub hessian: Vec<f64>,
+    damped: Vec<f64>,
+    cholesky: Cholesky,
+    schur: Option<Schur>,
+}
+
+impl NormalEquations {
+    /// Work space for `layout`; runs the sparse symbolic analysis once.
+    pub fn new(layout: &Layout) -> crate::Result<Self> {
+        Ok(Self {
+            gradient: vec![0.0; layout.dim],
+            diagonal: vec![0.0; layout.dim],
+            hessian: vec![0.0; layout.len],
+            damped: vec![0.0; layout.len],
+            cholesky: Cholesky::new(layout)?,
+            schur: Schur::new(layout),
+        })
+    }
+
+    /// Sums the factors' contributions (in factor order, so deterministically).
+    pub fn assemble(&mut self, layout: &Layout, lin: &Linearization, parallel: bool) {
+        self.hessian.iter_mut().for_each(|x| *x = 0.0);
+        self.gradient.iter_mut().for_each(|x| *x = 0.0);
+        for (i, f) in layout.factors.iter().enumerate() {
+            layout.scatter(
+                f,
+                lin.residual(i),
+                lin.jacobian(i),
+                &mut self.hessian,
+                &mut self.gradient,
+            );
+        }
+        for (d, &index) in self.diagonal.iter_mut().zip(&layout.diagonal) {
+            *d = self.hessian[index];
+        }
+        if let Some(schur) = &mut self.schur {
+            schur.assemble(layout, lin, parallel);
+            schur.write_diagonal(&mut self.diagonal);
+        }
+    }
+
+    /// Solves `(JᵀJ + λ·diag) δ = −Jᵀr` into `step` (all of δ).
+    pub fn solve(
+        &mut self,
+        layout: &Layout,
+        lambda: f64,
+        step: &mut [f64],
+        parallel: bool,
+    ) -> Result<(), NotPositiveDefinite> {
+        self.damped.copy_from_slice(&self.hessian);
+        for (&index, &d) in layout.diagonal.iter().zip(&self.diagonal) {
+            self.damped[index] += damping(lambda, d);
+        }
+        let reduced = layout.reduced_dim;
+        for (s, g) in step.iter_mut().zip(&self.gradient) {
+            *s = -g;
+        }
+        if let Some(schur) = &mut self.schur
+            && !schur.reduce(
+                layout,
+                lambda,
+                &self.gradient,
+                &mut self.damped,
+                &mut step[..reduced],
+                parallel,
+            )
+        {
+            return Err(NotPositiveDefinite);
+        }
+        self.cholesky.factorize(layout, &self.damped)?;
+        self.cholesky.solve_in_place(&mut step[..reduced]);
+        if let Some(schur) = &mut self.schur {
+            schur.back_substitute(&self.gradient, step, parallel);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,184 @@
+//! Bundle adjustment through the Schur complement: the same steps as the full system, the
+//! accuracy the noise allows, and clear errors for problems it cannot take.
+
+use nalgebra::{Vector2, Vector3};
+use slam_optim::bal::BalProblem;
+use slam_optim::camera::Measurement;
+use slam_optim::factors::Reprojection;
+use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::synthetic::{BundleProblem, BundleScene, EUROC_RECTIFIED};
+use slam_optim::{
+    Error, FactorGraph, LinearSolver, NumericFactor, Solver, SolverOptions, Termination,
+};
+
+fn scene(cameras: usize, points: usize, seed: u64) -> BundleProblem {
+    BundleScene {
+        cameras,
+        points,
+        seed,
+        ..BundleScene::default()
+    }
+    .generate()
+}
+
+/// `2·cost` is a χ² sample with `dof` degrees of freedom: within 5 σ of its mean.
+fn assert_within_chi2(cost: f64, dof: usize) {
+    let (mean, sigma) = (dof as f64, (2.0 * dof as f64).sqrt());
+    assert!((2.0 * cost - mean).abs() < 5.0 * sigma, "2·cost {} for {dof} dof", 2.0 * cost);
+}
+
+fn solve(problem: &BundleProblem, fixed: usize, options: SolverOptions) -> (FactorGraph, f64) {
+    let (mut graph, _) = problem.build(fixed).unwrap();
+    let summary = Solver::new(options).solve(&mut graph).unwrap();
+    assert!(matches!(
+        summary.termination,
+        Termination::FunctionTolerance | Termination::GradientTolerance | Termination::ParameterTolerance
+    ));
+    (graph, summary.final_cost)
+}
+
+#[test]
+fn schur_complement_takes_the_steps_of_the_full_system() {
+    let problem = scene(6, 150, 1);
+    for linear_solver in [LinearSolver::Dense, LinearSolver::Sparse] {
+        let options = |schur| SolverOptions {
+            schur,
+            linear_solver,
+            ..SolverOptions::default()
+        };
+        let (mut with, mut without) = (problem.build(2).unwrap().0, problem.build(2).unwrap().0);
+        let a = Solver::new(options(true)).solve(&mut with).unwrap();
+        let b = Solver::new(options(false)).solve(&mut without).unwrap();
+        assert_eq!(a.iterations.len(), b.iterations.len());
+        for (x, y) in a.iterations.iter().zip(&b.iterations) {
+            assert!((x.cost - y.cost).abs() <= 1e-9 * y.cost, "{} vs {}", x.cost, y.cost);
+            assert_eq!(x.accepted, y.accepted);
+        }
+    }
+}
+
+#[test]
+fn parallel_reduction_is_bit_identical_to_serial() {
+    let problem = scene(10, 800, 2);
+    let run = |parallel| {
+        let options = SolverOptions {
+            parallel,
+            ..SolverOptions::default()
+        };
+        let (graph, cost) = solve(&problem, 2, options);
+        (graph.cost().unwrap(), cost)
+    };
+    assert_eq!(run(true), run(false));
+}
+
+#[test]
+fn local_ba_recovers_the_truth_to_the_noise_level() {
+    // Two fixed keyframes fix the gauge (and the scale) of the monocular problem.
+    let problem = scene(20, 2000, 3);
+    let (graph, cost) = solve(&problem, 2, SolverOptions::default());
+    // At the optimum ½ Σ‖r‖² of 1 px noise is ½ χ² with (residuals − unknowns) degrees of
+    // freedom: its expectation, give or take a few standard deviations.
+    let dof = 2 * problem.observations.len() - 3 * 2000 - 6 * 18;
+    assert_within_chi2(cost, dof);
+    let (_, keys) = problem.build(2).unwrap();
+    let mut worst_position: f64 = 0.0;
+    for (key, truth) in keys.poses.iter().zip(&problem.truth_poses) {
+        let estimate = graph.value(*key).unwrap();
+        let error = truth.inverse().compose(estimate).log();
+        worst_position = worst_position.max(estimate.inverse().translation.metric_distance(
+            &truth.inverse().translation,
+        ));
+        // The initial rotations are off by 0.01 rad per axis; the scale of a monocular problem
+        // drifts away from the two fixed keyframes, so far cameras keep a few mrad.
+        assert!(error.fixed_rows::<3>(0).norm() < 4e-3, "rotation error {error}");
+    }
+    let initial_worst = problem
+        .initial_poses
+        .iter()
+        .zip(&problem.truth_poses)
+        .map(|(a, b)| a.inverse().translation.metric_distance(&b.inverse().translation))
+        .fold(0.0, f64::max);
+    assert!(worst_position < 0.05 && worst_position < initial_worst / 2.0);
+}
+
+#[test]
+fn bal_form_of_the_same_scene_converges_to_the_noise_level() {
+    let problem = scene(10, 1000, 4);
+    let bal = problem.to_bal();
+    let (mut graph, _) = bal.build().unwrap();
+    let summary = Solver::default().solve(&mut graph).unwrap();
+    assert!(summary.initial_cost > 10.0 * summary.final_cost);
+    // Unknowns: 9 per camera, 3 per point, less the 7 of the gauge (similarity).
+    let dof = 2 * bal.observations.len() + 7 - 9 * 10 - 3 * 1000;
+    assert_within_chi2(summary.final_cost, dof);
+    // Written and read back, the file gives the same problem.
+    let again = BalProblem::parse("again", &bal.to_text()).unwrap();
+    assert_eq!(again, bal);
+}
+
+#[test]
+fn a_factor_between_two_eliminated_variables_is_rejected() {
+    let mut graph = FactorGraph::new();
+    let a = graph.add_variable(Vector3::new(0.0, 0.0, 1.0));
+    let b = graph.add_variable(Vector3::new(0.0, 0.0, 2.0));
+    graph.eliminate(a);
+    graph.eliminate(b);
+    graph
+        .add_factor(NumericFactor::new(vec![a.id(), b.id()], 3, move |v, r| {
+            let d = v.get::<Vector3<f64>>(1)? - v.get::<Vector3<f64>>(0)?;
+            r.copy_from_slice(d.as_slice());
+            Ok(())
+        }))
+        .unwrap();
+    let e = Solver::default().solve(&mut graph).unwrap_err();
+    assert!(matches!(e, Error::InvalidFactor { factor: 0, .. }), "{e}");
+}
+
+#[test]
+fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
+    let mut graph = FactorGraph::new();
+    let pose = graph.add_variable(Se3::identity());
+    let point = graph.add_variable(Vector3::new(0.0, 0.0, -3.0));
+    graph.eliminate(point);
+    let m = Measurement::Mono(Vector2::new(300.0, 200.0));
+    graph
+        .add_factor(Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0))
+        .unwrap();
+    let e = Solver::default().solve(&mut graph).unwrap_err();
+    assert!(matches!(e, Error::Evaluation { factor: 0, .. }), "{e}");
+}
+
+#[test]
+fn a_point_seen_once_is_solved_through_the_damping() {
+    // One camera, one point: H_pp is singular along the viewing ray; the damped system is not.
+    let mut graph = FactorGraph::new();
+    let pose = graph.add_variable(Se3::identity());
+    graph.fix(pose);
+    let point = graph.add_variable(Vector3::new(0.1, 0.0, 5.0));
+    graph.eliminate(point);
+    let m = Measurement::Mono(Vector2::new(400.0, 260.0));
+    graph
+        .add_factor(Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0))
+        .unwrap();
+    let summary = Solver::default().solve(&mut graph).unwrap();
+    assert!(summary.final_cost < 1e-10, "{}", summary.final_cost);
+}
+
+#[test]
+fn empty_and_fully_fixed_problems_do_nothing() {
+    let mut graph = FactorGraph::new();
+    assert_eq!(
+        Solver::default().solve(&mut graph).unwrap().termination,
+        Termination::NothingToDo
+    );
+    let problem = scene(3, 20, 5);
+    let (mut graph, _) = problem.build(3).unwrap();
+    let p = graph.values().len();
+    for id in 0..p {
+        graph.fix(slam_optim::VariableId(id));
+    }
+    assert_eq!(
+        Solver::default().solve(&mut graph).unwrap().termination,
+        Termination::NothingToDo
+    );
+}
