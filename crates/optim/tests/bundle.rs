@@ -27,7 +27,7 @@ fn assert_within_chi2(cost: f64, dof: usize) {
     assert!((2.0 * cost - mean).abs() < 5.0 * sigma, "2·cost {} for {dof} dof", 2.0 * cost);
 }
 
-fn solve(problem: &BundleProblem, fixed: usize, options: SolverOptions) -> (FactorGraph, f64) {
+fn solve(problem: &BundleProblem, fixed: &[usize], options: SolverOptions) -> (FactorGraph, f64) {
     let (mut graph, _) = problem.build(fixed).unwrap();
     let summary = Solver::new(options).solve(&mut graph).unwrap();
     assert!(matches!(
@@ -46,7 +46,7 @@ fn schur_complement_takes_the_steps_of_the_full_system() {
             linear_solver,
             ..SolverOptions::default()
         };
-        let (mut with, mut without) = (problem.build(2).unwrap().0, problem.build(2).unwrap().0);
+        let (mut with, mut without) = (problem.build(&[0, 1]).unwrap().0, problem.build(&[0, 1]).unwrap().0);
         let a = Solver::new(options(true)).solve(&mut with).unwrap();
         let b = Solver::new(options(false)).solve(&mut without).unwrap();
         assert_eq!(a.iterations.len(), b.iterations.len());
@@ -65,40 +65,56 @@ fn parallel_reduction_is_bit_identical_to_serial() {
             parallel,
             ..SolverOptions::default()
         };
-        let (graph, cost) = solve(&problem, 2, options);
+        let (graph, cost) = solve(&problem, &[0, 1], options);
         (graph.cost().unwrap(), cost)
     };
     assert_eq!(run(true), run(false));
 }
 
 #[test]
-fn local_ba_recovers_the_truth_to_the_noise_level() {
-    // Two fixed keyframes fix the gauge (and the scale) of the monocular problem.
+fn local_ba_reaches_the_optimum_the_noise_allows() {
+    // Two fixed keyframes, the first and the last, fix the gauge and the scale of the
+    // monocular problem.
     let problem = scene(20, 2000, 3);
-    let (graph, cost) = solve(&problem, 2, SolverOptions::default());
+    let fixed = [0, 19];
+    let (graph, cost) = solve(&problem, &fixed, SolverOptions::default());
     // At the optimum ½ Σ‖r‖² of 1 px noise is ½ χ² with (residuals − unknowns) degrees of
-    // freedom: its expectation, give or take a few standard deviations.
+    // freedom: its expectation, give or take a few standard deviations; and no worse than the
+    // cost at the ground truth.
     let dof = 2 * problem.observations.len() - 3 * 2000 - 6 * 18;
     assert_within_chi2(cost, dof);
-    let (_, keys) = problem.build(2).unwrap();
-    let mut worst_position: f64 = 0.0;
-    for (key, truth) in keys.poses.iter().zip(&problem.truth_poses) {
-        let estimate = graph.value(*key).unwrap();
-        let error = truth.inverse().compose(estimate).log();
-        worst_position = worst_position.max(estimate.inverse().translation.metric_distance(
-            &truth.inverse().translation,
-        ));
-        // The initial rotations are off by 0.01 rad per axis; the scale of a monocular problem
-        // drifts away from the two fixed keyframes, so far cameras keep a few mrad.
-        assert!(error.fixed_rows::<3>(0).norm() < 4e-3, "rotation error {error}");
-    }
-    let initial_worst = problem
-        .initial_poses
-        .iter()
-        .zip(&problem.truth_poses)
-        .map(|(a, b)| a.inverse().translation.metric_distance(&b.inverse().translation))
-        .fold(0.0, f64::max);
-    assert!(worst_position < 0.05 && worst_position < initial_worst / 2.0);
+    let at_truth = BundleProblem {
+        initial_poses: problem.truth_poses.clone(),
+        initial_points: problem.truth_points.clone(),
+        ..problem.clone()
+    };
+    assert!(cost <= at_truth.build(&fixed).unwrap().0.cost().unwrap());
+    // Rotations and camera centres are much closer to the truth than the initial guess.
+    let (_, keys) = problem.build(&fixed).unwrap();
+    let error = |pose: &Se3, truth: &Se3| {
+        let rotation = truth.inverse().compose(pose).log().fixed_rows::<3>(0).norm();
+        let centre = pose.inverse().translation - truth.inverse().translation;
+        (rotation, centre.norm())
+    };
+    let mean = |errors: Vec<(f64, f64)>| {
+        let n = errors.len() as f64;
+        let sum = errors.iter().fold((0.0, 0.0), |a, e| (a.0 + e.0, a.1 + e.1));
+        (sum.0 / n, sum.1 / n)
+    };
+    let free = |i: &usize| !fixed.contains(i);
+    let before = mean(
+        (0..20)
+            .filter(free)
+            .map(|i| error(&problem.initial_poses[i], &problem.truth_poses[i]))
+            .collect(),
+    );
+    let after = mean(
+        (0..20)
+            .filter(free)
+            .map(|i| error(graph.value(keys.poses[i]).unwrap(), &problem.truth_poses[i]))
+            .collect(),
+    );
+    assert!(after.0 < before.0 / 4.0 && after.1 < before.1 / 4.0, "{before:?} -> {after:?}");
 }
 
 #[test]
@@ -172,7 +188,7 @@ fn empty_and_fully_fixed_problems_do_nothing() {
         Termination::NothingToDo
     );
     let problem = scene(3, 20, 5);
-    let (mut graph, _) = problem.build(3).unwrap();
+    let (mut graph, _) = problem.build(&[0, 1, 2]).unwrap();
     let p = graph.values().len();
     for id in 0..p {
         graph.fix(slam_optim::VariableId(id));

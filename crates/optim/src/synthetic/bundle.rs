@@ -168,14 +168,14 @@ impl BundleScene {
 }
 
 impl BundleProblem {
-    /// The factor graph in ORB-SLAM2's form: `T_cw` poses (the first `fixed` held constant at
-    /// their true values, as local BA fixes the keyframes that only see the local points), points marked for
+    /// The factor graph in ORB-SLAM2's form: `T_cw` poses (those listed in `fixed` held constant
+    /// at their true values, as local BA fixes the keyframes that only see the local points), points marked for
     /// elimination, monocular [`Reprojection`] factors with unit information.
-    pub fn build(&self, fixed: usize) -> crate::Result<(FactorGraph, BundleKeys)> {
+    pub fn build(&self, fixed: &[usize]) -> crate::Result<(FactorGraph, BundleKeys)> {
         let mut graph = FactorGraph::new();
         let poses: Vec<_> = (0..self.initial_poses.len())
             .map(|i| {
-                if i < fixed {
+                if fixed.contains(&i) {
                     let key = graph.add_variable(self.truth_poses[i]);
                     graph.fix(key);
                     key
