@@ -123,17 +123,7 @@ fn run(args: &Args) -> Result<(), String> {
             input.num_edges()
         );
         for it in &summary.iterations {
-            println!(
-                "  iter {:3}  cost {:.6e}  |g| {:.2e}  |step| {:.2e}  lambda {:.1e}  {}  {:.1} ms (linear solver {:.1} ms)",
-                it.iteration,
-                it.cost,
-                it.gradient_max_norm,
-                it.step_max_norm,
-                it.lambda,
-                if it.accepted { "accepted" } else { "rejected" },
-                it.time.as_secs_f64() * 1e3,
-                it.linear_solver_time.as_secs_f64() * 1e3
-            );
+            println!("  {it}");
         }
         println!(
             "cost {:.6e} -> {:.6e} in {} iterations ({:?}), {:.3} s",

@@ -15,7 +15,7 @@ pub fn marginal_covariances(graph: &FactorGraph, ids: &[VariableId]) -> Result<V
     let layout = Layout::new(graph, false, Storage::automatic)?;
     let mut lin = Linearization::new(&layout);
     lin.linearize(graph, &layout, graph.values(), false)?;
-    let mut equations = NormalEquations::new(&layout)?;
+    let mut equations = NormalEquations::new(&layout, false)?;
     equations.assemble(&layout, &lin, false);
     let mut chol = Cholesky::new(&layout)?;
     chol.factorize(&layout, &equations.hessian)

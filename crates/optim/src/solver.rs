@@ -25,6 +25,10 @@ pub enum LinearSolver {
     Dense,
     /// faer's sparse Cholesky with AMD ordering, symbolic analysis reused across iterations.
     Sparse,
+    /// Conjugate gradients with a block-Jacobi preconditioner on sparse storage: for camera
+    /// systems too large to factorise (with [`FactorGraph::eliminate`] on the landmarks, this
+    /// is Ceres's `ITERATIVE_SCHUR` with an explicit Schur complement).
+    Iterative,
 }
 
 /// [`LinearSolver::Auto`] uses the dense solver up to this many unknowns.
@@ -112,6 +116,25 @@ pub struct IterationSummary {
     pub time: Duration,
 }
 
+impl std::fmt::Display for IterationSummary {
+    /// One line, as the examples print it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "iter {:3}  cost {:.6e}  |g| {:.2e}  |step| {:.2e}  lambda {:.1e}  {}  {:.1} ms \
+             (linear solver {:.1} ms)",
+            self.iteration,
+            self.cost,
+            self.gradient_max_norm,
+            self.step_max_norm,
+            self.lambda,
+            if self.accepted { "accepted" } else { "rejected" },
+            self.time.as_secs_f64() * 1e3,
+            self.linear_solver_time.as_secs_f64() * 1e3
+        )
+    }
+}
+
 /// The outcome of a solve.
 #[derive(Debug, Clone)]
 pub struct SolverSummary {
@@ -156,7 +179,7 @@ impl Solver {
     fn storage(&self, dim: usize) -> Storage {
         match self.options.linear_solver {
             LinearSolver::Dense => Storage::Dense,
-            LinearSolver::Sparse => Storage::Sparse,
+            LinearSolver::Sparse | LinearSolver::Iterative => Storage::Sparse,
             LinearSolver::Auto => Storage::automatic(dim),
         }
     }
@@ -176,7 +199,8 @@ impl Solver {
         let layout = Layout::new(graph, opts.schur, |dim| self.storage(dim))?;
         let mut lin = Linearization::new(&layout);
         let mut cost = lin.linearize(graph, &layout, graph.values(), opts.parallel)?;
-        let mut equations = NormalEquations::new(&layout)?;
+        let iterative = opts.linear_solver == LinearSolver::Iterative;
+        let mut equations = NormalEquations::new(&layout, iterative)?;
         equations.assemble(&layout, &lin, opts.parallel);
         let mut summary = SolverSummary {
             initial_cost: cost,

@@ -198,3 +198,17 @@ fn empty_and_fully_fixed_problems_do_nothing() {
         Termination::NothingToDo
     );
 }
+
+#[test]
+fn conjugate_gradients_reach_the_direct_solution() {
+    let problem = scene(12, 1000, 6);
+    let cost = |linear_solver| {
+        let options = SolverOptions {
+            linear_solver,
+            ..SolverOptions::default()
+        };
+        solve(&problem, &[0, 11], options).1
+    };
+    let (direct, iterative) = (cost(LinearSolver::Auto), cost(LinearSolver::Iterative));
+    assert!((direct - iterative).abs() <= 1e-8 * direct, "{direct} vs {iterative}");
+}

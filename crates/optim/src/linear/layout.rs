@@ -1,6 +1,7 @@
 //! Where every entry of the Hessian's upper triangle lives in the value array, computed once per
 //! problem so that each iteration only scatters numbers.
 
+use super::dot;
 use crate::graph::FactorGraph;
 use crate::variable::VariableId;
 use std::collections::BTreeSet;
@@ -318,7 +319,6 @@ impl Layout {
     ) {
         let rows = factor.residual_dim;
         let column = |c: usize| &jacobian[c * rows..(c + 1) * rows];
-        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
         for key in &factor.keys {
             if let Some(o) = key.offset {
                 for i in 0..key.dim {

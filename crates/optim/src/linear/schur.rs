@@ -13,6 +13,7 @@
 //! per column block of the system matrix, each column summing its terms in a fixed order, so the
 //! parallel result equals the serial one bit for bit.
 
+use super::dot;
 use super::layout::Layout;
 use crate::linearization::Linearization;
 use crate::parallel::{for_each, map};
@@ -78,7 +79,7 @@ pub(crate) struct Schur {
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
 /// major, overwritten by its inverse); false if it is not positive definite.
-fn invert_spd(a: &mut [f64], dim: usize, l: &mut [f64]) -> bool {
+pub(crate) fn invert_spd(a: &mut [f64], dim: usize, l: &mut [f64]) -> bool {
     l.iter_mut().for_each(|x| *x = 0.0);
     for j in 0..dim {
         let mut d = a[j * dim + j];
@@ -381,8 +382,4 @@ impl Point {
             *s = -dot(&self.inverse[k * d..(k + 1) * d], &t);
         }
     }
-}
-
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
 }

@@ -3,6 +3,7 @@
 
 use super::cholesky::{Cholesky, NotPositiveDefinite};
 use super::layout::Layout;
+use super::pcg::Pcg;
 use super::schur::{Schur, damping};
 use crate::linearization::Linearization;
 
@@ -15,19 +16,30 @@ pub(crate) struct NormalEquations {
     /// Upper triangle of the kept variables' `JᵀJ` in the layout's storage.
     pub hessian: Vec<f64>,
     damped: Vec<f64>,
-    cholesky: Cholesky,
+    solver: MatrixSolver,
     schur: Option<Schur>,
 }
 
+/// How the (reduced) system matrix is solved.
+enum MatrixSolver {
+    Cholesky(Cholesky),
+    Iterative(Pcg),
+}
+
 impl NormalEquations {
-    /// Work space for `layout`; runs the sparse symbolic analysis once.
-    pub fn new(layout: &Layout) -> crate::Result<Self> {
+    /// Work space for `layout`, solved by Cholesky (the sparse symbolic analysis runs once) or
+    /// by conjugate gradients.
+    pub fn new(layout: &Layout, iterative: bool) -> crate::Result<Self> {
         Ok(Self {
             gradient: vec![0.0; layout.dim],
             diagonal: vec![0.0; layout.dim],
             hessian: vec![0.0; layout.len],
             damped: vec![0.0; layout.len],
-            cholesky: Cholesky::new(layout)?,
+            solver: if iterative {
+                MatrixSolver::Iterative(Pcg::new(layout))
+            } else {
+                MatrixSolver::Cholesky(Cholesky::new(layout)?)
+            },
             schur: Schur::new(layout),
         })
     }
@@ -82,8 +94,15 @@ impl NormalEquations {
         {
             return Err(NotPositiveDefinite);
         }
-        self.cholesky.factorize(layout, &self.damped)?;
-        self.cholesky.solve_in_place(&mut step[..reduced]);
+        match &mut self.solver {
+            MatrixSolver::Cholesky(cholesky) => {
+                cholesky.factorize(layout, &self.damped)?;
+                cholesky.solve_in_place(&mut step[..reduced]);
+            }
+            MatrixSolver::Iterative(pcg) => {
+                pcg.solve_in_place(layout, &self.damped, &mut step[..reduced])?;
+            }
+        }
         if let Some(schur) = &mut self.schur {
             schur.back_substitute(&self.gradient, step, parallel);
         }

@@ -1,0 +1,128 @@
+//! Bundle-adjust a BAL problem with Levenberg-Marquardt and the Schur complement.
+//!
+//! `bundle_adjust [FILE.txt] [--json] [--output OUT.txt] [--write-problem OUT.txt]`; without a
+//! file it generates a 50-camera / 20 000-point scene (camera path around a point cloud, 1 px
+//! noise, perturbed initial values) in BAL form. Costs are Ceres's: `½ Σ ‖r‖²` in pixels.
+
+use clap::Parser;
+use slam_optim::bal::BalProblem;
+use slam_optim::synthetic::BundleScene;
+use slam_optim::{LinearSolver, Solver, SolverOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(about = "Bundle-adjust a BAL problem")]
+struct Args {
+    /// The BAL file; a generated 50-camera / 20 000-point problem if omitted.
+    file: Option<PathBuf>,
+    /// Write the optimised problem here (BAL format).
+    #[arg(long)]
+    output: Option<PathBuf>,
+    /// Write the problem as given to the solver (BAL format), e.g. the generated one.
+    #[arg(long)]
+    write_problem: Option<PathBuf>,
+    /// Print one JSON object instead of the human summary.
+    #[arg(long)]
+    json: bool,
+    /// Run on one thread.
+    #[arg(long)]
+    serial: bool,
+    /// Solve the reduced camera system by preconditioned conjugate gradients.
+    #[arg(long)]
+    iterative: bool,
+    /// Maximum number of iterations.
+    #[arg(long, default_value_t = 100)]
+    max_iterations: usize,
+    /// Initial Levenberg-Marquardt damping, relative to the Hessian diagonal.
+    #[arg(long, default_value_t = SolverOptions::default().initial_lambda)]
+    initial_lambda: f64,
+    /// Stop when a step decreases the cost by less than this fraction.
+    #[arg(long, default_value_t = SolverOptions::default().function_tolerance)]
+    function_tolerance: f64,
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let (problem, name) = match &args.file {
+        Some(path) => (
+            BalProblem::read(path).map_err(|e| e.to_string())?,
+            path.display().to_string(),
+        ),
+        None => (
+            BundleScene::default().generate().to_bal(),
+            "generated 50-camera scene".to_string(),
+        ),
+    };
+    if let Some(path) = &args.write_problem {
+        problem.write(path).map_err(|e| e.to_string())?;
+    }
+    let options = SolverOptions {
+        parallel: !args.serial,
+        max_iterations: args.max_iterations,
+        initial_lambda: args.initial_lambda,
+        function_tolerance: args.function_tolerance,
+        linear_solver: if args.iterative {
+            LinearSolver::Iterative
+        } else {
+            LinearSolver::Auto
+        },
+        ..SolverOptions::default()
+    };
+    let start = Instant::now();
+    let (mut graph, keys) = problem.build().map_err(|e| e.to_string())?;
+    let summary = Solver::new(options)
+        .solve(&mut graph)
+        .map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(path) = &args.output {
+        problem
+            .with_solution(&graph, &keys)
+            .write(path)
+            .map_err(|e| e.to_string())?;
+    }
+    if args.json {
+        let json = serde_json::json!({
+            "cameras": problem.cameras.len(),
+            "points": problem.points.len(),
+            "observations": problem.observations.len(),
+            "initial_cost": summary.initial_cost,
+            "final_cost": summary.final_cost,
+            "iterations": summary.iterations.len(),
+            "accepted_steps": summary.accepted_steps(),
+            "termination": format!("{:?}", summary.termination),
+            "solve_seconds": seconds,
+        });
+        println!("{json}");
+    } else {
+        println!(
+            "{name}: {} cameras, {} points, {} observations",
+            problem.cameras.len(),
+            problem.points.len(),
+            problem.observations.len()
+        );
+        for it in &summary.iterations {
+            println!("  {it}");
+        }
+        println!(
+            "cost {:.6e} -> {:.6e} in {} iterations ({:?}), {:.3} s",
+            summary.initial_cost,
+            summary.final_cost,
+            summary.iterations.len(),
+            summary.termination,
+            seconds
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("bundle_adjust: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
