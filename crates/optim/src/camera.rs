@@ -35,7 +35,11 @@ pub fn level_information(scale_factor: f64, level: u32) -> f64 {
 
 /// Residual (measurement − projection) of one observation at camera-frame point `pc`; `None`
 /// when the point is not in front of the camera. The third component is 0 for monocular.
-pub(crate) fn residual(camera: &StereoPinhole, pc: &Vector3<f64>, m: &Measurement) -> Option<Vector3<f64>> {
+pub(crate) fn residual(
+    camera: &StereoPinhole,
+    pc: &Vector3<f64>,
+    m: &Measurement,
+) -> Option<Vector3<f64>> {
     if pc.z.is_nan() || pc.z <= f64::EPSILON {
         return None;
     }

@@ -25,7 +25,10 @@ impl std::fmt::Debug for FactorGraph {
         f.debug_struct("FactorGraph")
             .field("variables", &self.values.len())
             .field("fixed", &self.fixed.iter().filter(|&&x| x).count())
-            .field("eliminated", &self.eliminated.iter().filter(|&&x| x).count())
+            .field(
+                "eliminated",
+                &self.eliminated.iter().filter(|&&x| x).count(),
+            )
             .field("factors", &self.factors.len())
             .finish()
     }

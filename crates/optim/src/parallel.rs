@@ -24,10 +24,6 @@ pub(crate) fn map<T: Send, R: Send>(
 }
 
 /// `f` run on every item, on rayon's pool when `parallel`.
-pub(crate) fn for_each<T: Send>(
-    items: &mut [T],
-    parallel: bool,
-    f: impl Fn(&mut T) + Sync + Send,
-) {
+pub(crate) fn for_each<T: Send>(items: &mut [T], parallel: bool, f: impl Fn(&mut T) + Sync + Send) {
     map(items, parallel, f);
 }

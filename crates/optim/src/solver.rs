@@ -128,7 +128,11 @@ impl std::fmt::Display for IterationSummary {
             self.gradient_max_norm,
             self.step_max_norm,
             self.lambda,
-            if self.accepted { "accepted" } else { "rejected" },
+            if self.accepted {
+                "accepted"
+            } else {
+                "rejected"
+            },
             self.time.as_secs_f64() * 1e3,
             self.linear_solver_time.as_secs_f64() * 1e3
         )
@@ -229,7 +233,10 @@ impl Solver {
 
         for iteration in 0..opts.max_iterations {
             let iter_start = Instant::now();
-            let gradient_max_norm = equations.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+            let gradient_max_norm = equations
+                .gradient
+                .iter()
+                .fold(0.0f64, |m, g| m.max(g.abs()));
             if gradient_max_norm <= opts.gradient_tolerance {
                 summary.termination = Termination::GradientTolerance;
                 break;

@@ -24,7 +24,11 @@ fn scene(cameras: usize, points: usize, seed: u64) -> BundleProblem {
 /// `2·cost` is a χ² sample with `dof` degrees of freedom: within 5 σ of its mean.
 fn assert_within_chi2(cost: f64, dof: usize) {
     let (mean, sigma) = (dof as f64, (2.0 * dof as f64).sqrt());
-    assert!((2.0 * cost - mean).abs() < 5.0 * sigma, "2·cost {} for {dof} dof", 2.0 * cost);
+    assert!(
+        (2.0 * cost - mean).abs() < 5.0 * sigma,
+        "2·cost {} for {dof} dof",
+        2.0 * cost
+    );
 }
 
 fn solve(problem: &BundleProblem, fixed: &[usize], options: SolverOptions) -> (FactorGraph, f64) {
@@ -32,7 +36,9 @@ fn solve(problem: &BundleProblem, fixed: &[usize], options: SolverOptions) -> (F
     let summary = Solver::new(options).solve(&mut graph).unwrap();
     assert!(matches!(
         summary.termination,
-        Termination::FunctionTolerance | Termination::GradientTolerance | Termination::ParameterTolerance
+        Termination::FunctionTolerance
+            | Termination::GradientTolerance
+            | Termination::ParameterTolerance
     ));
     (graph, summary.final_cost)
 }
@@ -46,12 +52,20 @@ fn schur_complement_takes_the_steps_of_the_full_system() {
             linear_solver,
             ..SolverOptions::default()
         };
-        let (mut with, mut without) = (problem.build(&[0, 1]).unwrap().0, problem.build(&[0, 1]).unwrap().0);
+        let (mut with, mut without) = (
+            problem.build(&[0, 1]).unwrap().0,
+            problem.build(&[0, 1]).unwrap().0,
+        );
         let a = Solver::new(options(true)).solve(&mut with).unwrap();
         let b = Solver::new(options(false)).solve(&mut without).unwrap();
         assert_eq!(a.iterations.len(), b.iterations.len());
         for (x, y) in a.iterations.iter().zip(&b.iterations) {
-            assert!((x.cost - y.cost).abs() <= 1e-9 * y.cost, "{} vs {}", x.cost, y.cost);
+            assert!(
+                (x.cost - y.cost).abs() <= 1e-9 * y.cost,
+                "{} vs {}",
+                x.cost,
+                y.cost
+            );
             assert_eq!(x.accepted, y.accepted);
         }
     }
@@ -92,13 +106,20 @@ fn local_ba_reaches_the_optimum_the_noise_allows() {
     // Rotations and camera centres are much closer to the truth than the initial guess.
     let (_, keys) = problem.build(&fixed).unwrap();
     let error = |pose: &Se3, truth: &Se3| {
-        let rotation = truth.inverse().compose(pose).log().fixed_rows::<3>(0).norm();
+        let rotation = truth
+            .inverse()
+            .compose(pose)
+            .log()
+            .fixed_rows::<3>(0)
+            .norm();
         let centre = pose.inverse().translation - truth.inverse().translation;
         (rotation, centre.norm())
     };
     let mean = |errors: Vec<(f64, f64)>| {
         let n = errors.len() as f64;
-        let sum = errors.iter().fold((0.0, 0.0), |a, e| (a.0 + e.0, a.1 + e.1));
+        let sum = errors
+            .iter()
+            .fold((0.0, 0.0), |a, e| (a.0 + e.0, a.1 + e.1));
         (sum.0 / n, sum.1 / n)
     };
     let free = |i: &usize| !fixed.contains(i);
@@ -114,7 +135,10 @@ fn local_ba_reaches_the_optimum_the_noise_allows() {
             .map(|i| error(graph.value(keys.poses[i]).unwrap(), &problem.truth_poses[i]))
             .collect(),
     );
-    assert!(after.0 < before.0 / 4.0 && after.1 < before.1 / 4.0, "{before:?} -> {after:?}");
+    assert!(
+        after.0 < before.0 / 4.0 && after.1 < before.1 / 4.0,
+        "{before:?} -> {after:?}"
+    );
 }
 
 #[test]
@@ -210,5 +234,54 @@ fn conjugate_gradients_reach_the_direct_solution() {
         solve(&problem, &[0, 11], options).1
     };
     let (direct, iterative) = (cost(LinearSolver::Auto), cost(LinearSolver::Iterative));
-    assert!((direct - iterative).abs() <= 1e-8 * direct, "{direct} vs {iterative}");
+    assert!(
+        (direct - iterative).abs() <= 1e-8 * direct,
+        "{direct} vs {iterative}"
+    );
+}
+
+/// Ceres's results on the same problems (tools/fixtures/optim/ceres_bal/run.sh).
+fn ceres(problem: &str) -> (f64, f64) {
+    let fixture: serde_json::Value = serde_json::from_str(include_str!(
+        "../../../tools/fixtures/optim/ceres_bal/ceres_bal.json"
+    ))
+    .unwrap();
+    let p = &fixture[problem];
+    (
+        p["initial_cost"].as_f64().unwrap(),
+        p["final_cost"].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn generated_50_camera_problem_reaches_the_cost_of_ceres() {
+    let bal = BundleScene::default().generate().to_bal();
+    let (mut graph, _) = bal.build().unwrap();
+    let summary = Solver::default().solve(&mut graph).unwrap();
+    let (initial, final_cost) = ceres("synthetic_50_cameras_20000_points");
+    assert!((summary.initial_cost - initial).abs() <= 1e-12 * initial);
+    assert!(
+        (summary.final_cost - final_cost).abs() <= 1e-6 * final_cost,
+        "{} vs Ceres {final_cost}",
+        summary.final_cost
+    );
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn dubrovnik_converges_like_ceres() {
+    let dir = std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR");
+    for name in ["dubrovnik-3-7-pre", "dubrovnik-1-1-pre"] {
+        let bal = BalProblem::read(format!("{dir}/bal/{name}.txt")).unwrap();
+        let (mut graph, _) = bal.build().unwrap();
+        let summary = Solver::default().solve(&mut graph).unwrap();
+        let (initial, final_cost) = ceres(name);
+        assert!((summary.initial_cost - initial).abs() <= 1e-12 * initial);
+        // Both reach the exact fit (cost ~1e-20): compare against the initial cost.
+        assert!(
+            summary.final_cost <= final_cost.max(1e-16 * initial),
+            "{name}: {} vs Ceres {final_cost}",
+            summary.final_cost
+        );
+    }
 }

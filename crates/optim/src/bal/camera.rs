@@ -76,8 +76,8 @@ impl BalCamera {
         // dp/dP, then d(predicted)/dp = f (d·I + p (dd/dp)), dd/dp = (2k₁ + 4k₂‖p‖²) pᵀ.
         let dp_dcam = Matrix2x3::new(-iz, 0.0, -p.x * iz, 0.0, -iz, -p.y * iz);
         let dd = 2.0 * self.k1 + 4.0 * self.k2 * r2;
-        let dpred_dp = self.focal
-            * (nalgebra::Matrix2::identity() * distortion + p * p.transpose() * dd);
+        let dpred_dp =
+            self.focal * (nalgebra::Matrix2::identity() * distortion + p * p.transpose() * dd);
         let dpred_dcam = dpred_dp * dp_dcam;
         // R(ω + δ) ≈ Exp(Jl(ω) δ) R(ω), so dP/dω = −[R x]× Jl(ω).
         let d_rotation = dpred_dcam * (-crate::lie::hat(&rx) * So3::jl(&self.rotation));
@@ -114,7 +114,11 @@ impl Variable for BalCamera {
         Self::from_parameters(&p)
     }
     fn local(&self, other: &Self, out: &mut [f64]) {
-        for ((o, a), b) in out.iter_mut().zip(self.parameters()).zip(other.parameters()) {
+        for ((o, a), b) in out
+            .iter_mut()
+            .zip(self.parameters())
+            .zip(other.parameters())
+        {
             *o = b - a;
         }
     }

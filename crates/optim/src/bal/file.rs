@@ -165,7 +165,11 @@ impl BalProblem {
             self.observations.len()
         );
         for o in &self.observations {
-            let _ = writeln!(s, "{} {} {:e} {:e}", o.camera, o.point, o.pixel.x, o.pixel.y);
+            let _ = writeln!(
+                s,
+                "{} {} {:e} {:e}",
+                o.camera, o.point, o.pixel.x, o.pixel.y
+            );
         }
         for c in &self.cameras {
             for x in c.parameters() {
@@ -194,7 +198,11 @@ impl BalProblem {
     /// `½ Σ ‖r‖²` in pixels.
     pub fn build(&self) -> Result<(FactorGraph, BalKeys)> {
         let mut graph = FactorGraph::new();
-        let cameras: Vec<_> = self.cameras.iter().map(|c| graph.add_variable(*c)).collect();
+        let cameras: Vec<_> = self
+            .cameras
+            .iter()
+            .map(|c| graph.add_variable(*c))
+            .collect();
         let points: Vec<_> = self
             .points
             .iter()
@@ -254,7 +262,10 @@ mod tests {
     #[test]
     fn text_round_trips_exactly() {
         let p = BalProblem::parse("small", SMALL).unwrap();
-        assert_eq!((p.cameras.len(), p.points.len(), p.observations.len()), (2, 2, 3));
+        assert_eq!(
+            (p.cameras.len(), p.points.len(), p.observations.len()),
+            (2, 2, 3)
+        );
         assert_eq!(p.cameras[1].focal, 480.0);
         assert_eq!(p.observations[2].pixel, Vector2::new(0.5, 0.25));
         let again = BalProblem::parse("again", &p.to_text()).unwrap();

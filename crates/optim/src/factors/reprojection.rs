@@ -59,8 +59,12 @@ impl Factor for Reprojection {
         let point = vars.get::<Vector3<f64>>(1)?;
         let rotation = pose.rotation.matrix();
         let pc = rotation * point + pose.translation;
-        let r = residual(&self.camera, &pc, &self.measurement)
-            .ok_or_else(|| EvalError(format!("point is not in front of the camera (depth {})", pc.z)))?;
+        let r = residual(&self.camera, &pc, &self.measurement).ok_or_else(|| {
+            EvalError(format!(
+                "point is not in front of the camera (depth {})",
+                pc.z
+            ))
+        })?;
         let n = out.len();
         let w = self.sqrt_information;
         for (o, r) in out.iter_mut().zip(r.iter()) {
@@ -130,9 +134,15 @@ mod tests {
         let m = Measurement::Mono(Vector2::new(1.0, 2.0));
         let f = Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0);
         let mut r = [0.0; 2];
-        assert!(f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).is_err());
+        assert!(
+            f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
+                .is_err()
+        );
         values.set(point, Vector3::zeros());
-        assert!(f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).is_err());
+        assert!(
+            f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
+                .is_err()
+        );
     }
 
     #[test]
@@ -145,7 +155,8 @@ mod tests {
         let m = Measurement::Stereo(Vector3::new(u + 1.0, v, u - c.bf / 4.0 - 2.0));
         let f = Reprojection::new(pose, point, c, m, 4.0);
         let mut r = [0.0; 3];
-        f.evaluate(&Vars::new(&values, f.keys()), &mut r, None).unwrap();
+        f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
+            .unwrap();
         assert!((r[0] - 2.0).abs() < 1e-9 && r[1].abs() < 1e-9 && (r[2] + 4.0).abs() < 1e-9);
     }
 }

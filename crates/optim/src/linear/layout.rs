@@ -144,7 +144,11 @@ impl Layout {
                 dim += dims[v];
             }
         }
-        let reduced_dim = dim - (0..n).filter(|&v| eliminated[v]).map(|v| dims[v]).sum::<usize>();
+        let reduced_dim = dim
+            - (0..n)
+                .filter(|&v| eliminated[v])
+                .map(|v| dims[v])
+                .sum::<usize>();
         let storage = storage(reduced_dim);
         let kept = |v: usize| offsets[v].filter(|_| !eliminated[v]);
 

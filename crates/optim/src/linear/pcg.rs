@@ -3,8 +3,8 @@
 //! alternative to Cholesky for large camera systems, where the factor would fill in.
 
 use super::cholesky::NotPositiveDefinite;
-use super::layout::{Layout, Storage};
 use super::dot;
+use super::layout::{Layout, Storage};
 use super::schur::invert_spd;
 
 /// Relative residual `‖b − Ax‖ / ‖b‖` at which the iteration stops.
@@ -92,9 +92,11 @@ impl Pcg {
                 return Err(NotPositiveDefinite);
             }
             let alpha = rz / curvature;
-            for i in 0..n {
-                rhs[i] += alpha * self.p[i];
-                self.r[i] -= alpha * self.q[i];
+            for (x, p) in rhs.iter_mut().zip(&self.p) {
+                *x += alpha * p;
+            }
+            for (r, q) in self.r.iter_mut().zip(&self.q) {
+                *r -= alpha * q;
             }
             if dot(&self.r, &self.r).sqrt() <= TOLERANCE * b_norm {
                 break;
@@ -103,8 +105,8 @@ impl Pcg {
             let rz_next = dot(&self.r, &self.z);
             let beta = rz_next / rz;
             rz = rz_next;
-            for i in 0..n {
-                self.p[i] = self.z[i] + beta * self.p[i];
+            for (p, z) in self.p.iter_mut().zip(&self.z) {
+                *p = z + beta * *p;
             }
         }
         Ok(())

@@ -44,9 +44,8 @@ struct Point {
     hpp: Vec<f64>,
     inverse: Vec<f64>,
     factor: Vec<f64>,
-    /// `H_cp` and `E = H_cp (H_pp + λD)⁻¹` of every slot.
-    hcp: Vec<f64>,
-    e: Vec<f64>,
+    /// Where its slots' blocks lie in [`Schur::hcp`] and [`Schur::e`].
+    arena: Range<usize>,
     /// The point's part of the step.
     step: Vec<f64>,
 }
@@ -54,11 +53,16 @@ struct Point {
 /// One product `E_a H_bᵀ` subtracted from block `(a, b)` of `S`.
 #[derive(Debug, Clone, Copy)]
 struct Term {
-    point: usize,
-    slot_a: usize,
-    slot_b: usize,
+    /// Start of `E_a` in [`Schur::e`] and of `H_b` in [`Schur::hcp`].
+    e_start: usize,
+    h_start: usize,
     /// Block start relative to each column's `col_start`.
-    base: usize,
+    base: u32,
+    /// Rows of block `a`, and the point's dimension.
+    a_dim: u16,
+    point_dim: u16,
+    /// Whether `a = b` (only the upper triangle is stored).
+    diagonal: bool,
 }
 
 /// The terms of one column block of `S`: a contiguous range of the value array.
@@ -75,6 +79,10 @@ struct Column {
 pub(crate) struct Schur {
     points: Vec<Point>,
     columns: Vec<Column>,
+    /// `H_cp` and `E = H_cp (H_pp + λD)⁻¹` of every slot of every point, in point order so
+    /// that the accumulation of `S` walks them forwards.
+    hcp: Vec<f64>,
+    e: Vec<f64>,
 }
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
@@ -142,8 +150,7 @@ impl Schur {
                     hpp: vec![0.0; dim * dim],
                     inverse: vec![0.0; dim * dim],
                     factor: vec![0.0; dim * dim],
-                    hcp: Vec::new(),
-                    e: Vec::new(),
+                    arena: 0..0,
                     step: vec![0.0; dim],
                 });
             }
@@ -177,14 +184,14 @@ impl Schur {
             point.factors.push((f, factor.keys[kp].column, key_slots));
         }
         let mut by_column: Vec<Vec<Term>> = vec![Vec::new(); layout.reduced_dim];
-        for (p, point) in points.iter_mut().enumerate() {
-            let mut start = 0;
+        let mut total = 0;
+        for point in &mut points {
+            let first = total;
             for slot in &mut point.slots {
-                slot.start = start;
-                start += slot.dim * point.dim;
+                slot.start = total - first;
+                total += slot.dim * point.dim;
             }
-            point.hcp = vec![0.0; start];
-            point.e = vec![0.0; start];
+            point.arena = first..total;
             for (a, sa) in point.slots.iter().enumerate() {
                 for (b, sb) in point.slots.iter().enumerate() {
                     if sa.offset > sb.offset {
@@ -192,10 +199,12 @@ impl Schur {
                     }
                     if let Some(base) = layout.block_base(sa.var, sb.var) {
                         by_column[sb.offset].push(Term {
-                            point: p,
-                            slot_a: a,
-                            slot_b: b,
-                            base,
+                            e_start: first + sa.start,
+                            h_start: first + sb.start,
+                            base: base as u32,
+                            a_dim: sa.dim as u16,
+                            point_dim: point.dim as u16,
+                            diagonal: a == b,
                         });
                     }
                 }
@@ -222,14 +231,35 @@ impl Schur {
                 terms: std::mem::take(&mut by_column[offset]),
             });
         }
-        Some(Self { points, columns })
+        Some(Self {
+            points,
+            columns,
+            hcp: vec![0.0; total],
+            e: vec![0.0; total],
+        })
     }
 }
 
 impl Schur {
     /// Accumulates every point's `H_pp` and `H_cp` from the linearised factors.
     pub fn assemble(&mut self, layout: &Layout, lin: &Linearization, parallel: bool) {
-        for_each(&mut self.points, parallel, |point| point.assemble(layout, lin));
+        for_each(&mut self.with_blocks(), parallel, |(point, hcp, _)| {
+            point.assemble(layout, lin, hcp)
+        });
+    }
+
+    /// Every point with its own blocks of `hcp` and `e`, for work in parallel.
+    fn with_blocks(&mut self) -> Vec<(&mut Point, &mut [f64], &mut [f64])> {
+        let mut out = Vec::with_capacity(self.points.len());
+        let (mut hcp, mut e) = (&mut self.hcp[..], &mut self.e[..]);
+        for point in &mut self.points {
+            let n = point.arena.len();
+            let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
+            let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
+            (hcp, e) = (h_rest, e_rest);
+            out.push((point, h, x));
+        }
+        out
     }
 
     /// Writes the diagonal of every `H_pp` into `diagonal` (indexed by δ).
@@ -252,17 +282,19 @@ impl Schur {
         rhs: &mut [f64],
         parallel: bool,
     ) -> bool {
-        let ok = map(&mut self.points, parallel, |point| point.invert(lambda));
+        let ok = map(&mut self.with_blocks(), parallel, |(point, hcp, e)| {
+            point.invert(lambda, hcp, e)
+        });
         if !ok.into_iter().all(|x| x) {
             return false;
         }
         for point in &self.points {
             let g = &gradient[point.offset..point.offset + point.dim];
             for slot in &point.slots {
-                for k in 0..point.dim {
-                    let e = &point.e[slot.start + k * slot.dim..][..slot.dim];
+                for (k, g) in g.iter().enumerate() {
+                    let e = &self.e[point.arena.start + slot.start + k * slot.dim..][..slot.dim];
                     for (r, e) in rhs[slot.offset..slot.offset + slot.dim].iter_mut().zip(e) {
-                        *r += e * g[k];
+                        *r += e * g;
                     }
                 }
             }
@@ -277,18 +309,18 @@ impl Schur {
             rest = tail;
             chunks.push((column, chunk));
         }
-        let points = &self.points;
+        let (e, hcp) = (&self.e[..], &self.hcp[..]);
         for_each(&mut chunks, parallel, |(column, chunk)| {
-            subtract_terms(layout, points, column, chunk)
+            subtract_terms(layout, e, hcp, column, chunk)
         });
         true
     }
 
     /// Fills the eliminated part of `step` from its kept part (after the reduced solve).
     pub fn back_substitute(&mut self, gradient: &[f64], step: &mut [f64], parallel: bool) {
-        let kept = &step[..];
+        let (kept, hcp) = (&step[..], &self.hcp[..]);
         for_each(&mut self.points, parallel, |point| {
-            point.back_substitute(gradient, kept)
+            point.back_substitute(gradient, kept, &hcp[point.arena.clone()])
         });
         for point in &self.points {
             step[point.offset..point.offset + point.dim].copy_from_slice(&point.step);
@@ -296,31 +328,45 @@ impl Schur {
     }
 }
 
-/// Subtracts `E_a H_bᵀ` of every term of one column block of `S`.
-fn subtract_terms(layout: &Layout, points: &[Point], column: &Column, chunk: &mut [f64]) {
+/// Subtracts `E_a H_bᵀ` of every term of one column block of `S`, one column at a time as
+/// scaled column additions (contiguous slices, so the compiler vectorises them).
+fn subtract_terms(layout: &Layout, e: &[f64], hcp: &[f64], column: &Column, chunk: &mut [f64]) {
     for term in &column.terms {
-        let point = &points[term.point];
-        let (a, b) = (&point.slots[term.slot_a], &point.slots[term.slot_b]);
-        let diagonal = term.slot_a == term.slot_b;
-        for j in 0..column.dim {
-            let start = layout.col_start[column.offset + j] - column.values.start + term.base;
-            let rows = if diagonal { j + 1 } else { a.dim };
-            for (i, s) in chunk[start..start + rows].iter_mut().enumerate() {
-                let mut sum = 0.0;
-                for k in 0..point.dim {
-                    sum += point.e[a.start + k * a.dim + i] * point.hcp[b.start + k * b.dim + j];
+        let (a_dim, b_dim, d) = (term.a_dim as usize, column.dim, term.point_dim as usize);
+        let e = &e[term.e_start..term.e_start + a_dim * d];
+        let h = &hcp[term.h_start..term.h_start + b_dim * d];
+        for j in 0..b_dim {
+            let start =
+                layout.col_start[column.offset + j] - column.values.start + term.base as usize;
+            let rows = if term.diagonal { j + 1 } else { a_dim };
+            let target = &mut chunk[start..start + rows];
+            if d == 3 {
+                // Landmarks: one pass over the target column instead of three.
+                let (g0, g1, g2) = (h[j], h[b_dim + j], h[2 * b_dim + j]);
+                let (f0, rest) = e.split_at(a_dim);
+                let (f1, f2) = rest.split_at(a_dim);
+                for (((s, x), y), z) in target.iter_mut().zip(f0).zip(f1).zip(f2) {
+                    *s -= x * g0 + y * g1 + z * g2;
                 }
-                *s -= sum;
+                continue;
+            }
+            for k in 0..d {
+                let g = h[k * b_dim + j];
+                let f = &e[k * a_dim..k * a_dim + rows];
+                for (s, f) in target.iter_mut().zip(f) {
+                    *s -= f * g;
+                }
             }
         }
     }
 }
 
 impl Point {
-    fn assemble(&mut self, layout: &Layout, lin: &Linearization) {
+    /// Sums `H_pp` and the slots' `H_cp` (into `hcp`, the point's blocks).
+    fn assemble(&mut self, layout: &Layout, lin: &Linearization, hcp: &mut [f64]) {
         let d = self.dim;
         self.hpp.iter_mut().for_each(|x| *x = 0.0);
-        self.hcp.iter_mut().for_each(|x| *x = 0.0);
+        hcp.iter_mut().for_each(|x| *x = 0.0);
         for (f, point_column, key_slots) in &self.factors {
             let rows = layout.factors[*f].residual_dim;
             let jacobian = lin.jacobian(*f);
@@ -337,15 +383,15 @@ impl Point {
                 for k in 0..d {
                     let pk = column(point_column + k);
                     for i in 0..slot.dim {
-                        self.hcp[slot.start + k * slot.dim + i] += dot(column(key.column + i), pk);
+                        hcp[slot.start + k * slot.dim + i] += dot(column(key.column + i), pk);
                     }
                 }
             }
         }
     }
 
-    /// Inverts the damped `H_pp` and forms `E` of every slot.
-    fn invert(&mut self, lambda: f64) -> bool {
+    /// Inverts the damped `H_pp` and forms `E` of every slot (the point's blocks `hcp`, `e`).
+    fn invert(&mut self, lambda: f64, hcp: &[f64], e: &mut [f64]) -> bool {
         let d = self.dim;
         self.inverse.copy_from_slice(&self.hpp);
         for i in 0..d {
@@ -359,9 +405,9 @@ impl Point {
                 for i in 0..slot.dim {
                     let mut sum = 0.0;
                     for m in 0..d {
-                        sum += self.hcp[slot.start + m * slot.dim + i] * self.inverse[k * d + m];
+                        sum += hcp[slot.start + m * slot.dim + i] * self.inverse[k * d + m];
                     }
-                    self.e[slot.start + k * slot.dim + i] = sum;
+                    e[slot.start + k * slot.dim + i] = sum;
                 }
             }
         }
@@ -369,13 +415,13 @@ impl Point {
     }
 
     /// `δp = −(H_pp + λD)⁻¹ (g_p + H_pc δc)`.
-    fn back_substitute(&mut self, gradient: &[f64], step: &[f64]) {
+    fn back_substitute(&mut self, gradient: &[f64], step: &[f64], hcp: &[f64]) {
         let d = self.dim;
         let mut t: Vec<f64> = gradient[self.offset..self.offset + d].to_vec();
         for slot in &self.slots {
             let dc = &step[slot.offset..slot.offset + slot.dim];
             for (k, t) in t.iter_mut().enumerate() {
-                *t += dot(&self.hcp[slot.start + k * slot.dim..][..slot.dim], dc);
+                *t += dot(&hcp[slot.start + k * slot.dim..][..slot.dim], dc);
             }
         }
         for (k, s) in self.step.iter_mut().enumerate() {

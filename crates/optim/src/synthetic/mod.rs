@@ -5,9 +5,9 @@ mod bundle;
 
 pub use bundle::{BundleKeys, BundleProblem, BundleScene};
 
+use crate::camera::{Measurement, StereoPinhole};
 use crate::g2o::{Edge, PoseGraph};
 use crate::lie::{LieGroup, Se3, So3};
-use crate::camera::{Measurement, StereoPinhole};
 use crate::pose_only::PoseObservation;
 use nalgebra::{Matrix6, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
