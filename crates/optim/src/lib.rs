@@ -4,7 +4,10 @@
 //! `nalgebra::SVector`, or your own type through [`Variable`]); factors implement [`Factor`] with
 //! analytic Jacobians (or [`NumericFactor`] for prototyping), optionally behind a
 //! [`RobustKernel`]. The [`Solver`] runs Levenberg-Marquardt or Gauss-Newton on dense or sparse
-//! Cholesky; [`g2o`] reads and writes pose graphs with exactly GTSAM's objective.
+//! Cholesky, or conjugate gradients; variables marked with [`FactorGraph::eliminate`]
+//! (bundle-adjustment landmarks) are removed by the Schur complement. [`g2o`] reads and writes
+//! pose graphs with exactly GTSAM's objective, [`bal`] BAL bundle-adjustment problems with
+//! Ceres's, and [`pose_only`] is the per-frame tracking fast path.
 //!
 //! ```
 //! use slam_optim::factors::Between;
@@ -21,6 +24,32 @@
 //! let summary = Solver::default().solve(&mut graph)?;
 //! assert!(summary.final_cost < 1e-12);
 //! assert!(graph.value(b).unwrap().minus(&z).norm() < 1e-6);
+//! # Ok::<(), slam_optim::Error>(())
+//! ```
+//!
+//! Bundle adjustment: `T_cw` poses, points eliminated, ORB-SLAM2's reprojection factors.
+//!
+//! ```
+//! use slam_optim::camera::Measurement;
+//! use slam_optim::factors::Reprojection;
+//! use slam_optim::lie::{LieGroup, Se3};
+//! use slam_optim::synthetic::EUROC_RECTIFIED;
+//! use slam_optim::{FactorGraph, Solver};
+//! use nalgebra::{Vector2, Vector3, Vector6};
+//!
+//! let mut graph = FactorGraph::new();
+//! let left = graph.add_variable(Se3::identity());
+//! let right = graph.add_variable(Se3::exp(&Vector6::new(0.0, 0.01, 0.0, -0.5, 0.0, 0.0)));
+//! graph.fix(left);
+//! graph.fix(right);
+//! let point = graph.add_variable(Vector3::new(0.3, -0.2, 4.0));
+//! graph.eliminate(point);
+//! for (pose, pixel) in [(left, Vector2::new(400.0, 230.0)), (right, Vector2::new(340.0, 230.0))] {
+//!     let m = Measurement::Mono(pixel);
+//!     graph.add_factor(Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0))?;
+//! }
+//! let summary = Solver::default().solve(&mut graph)?;
+//! assert!(summary.final_cost < summary.initial_cost);
 //! # Ok::<(), slam_optim::Error>(())
 //! ```
 
