@@ -158,7 +158,8 @@ impl PreintegratedDeltas {
     }
 }
 
-/// The upper 3×3 blocks of the symmetric covariance of `[δθ, δp, δv]`.
+/// The upper 3×3 blocks of the symmetric covariance of `[δφ, δp, δv]`, with the rotation error
+/// as the left perturbation `δφ = ΔR̂·δθ` (see `Preintegrated::step`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Blocks9 {
     tt: Matrix3<f64>,
@@ -173,7 +174,7 @@ struct Blocks9 {
 /// the (isotropic) bias drift variances.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct BiasBlocks {
-    /// `[row θ/p/v][column bg/ba]`.
+    /// `[row φ/p/v][column bg/ba]`.
     cross: [[Matrix3<f64>; 2]; 3],
     /// Variance of each gyro and accel bias axis.
     gyro_var: f64,
@@ -185,6 +186,7 @@ struct BiasBlocks {
 #[derive(Debug, Clone)]
 pub struct Preintegrated {
     params: PreintegrationParams,
+    /// The deltas; `jacobians.rotation_gyro` is held as the left form `ΔR̂·∂δθ/∂bg`.
     deltas: PreintegratedDeltas,
     cov: Blocks9,
     bias_cov: Option<BiasBlocks>,
