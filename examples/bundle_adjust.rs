@@ -101,17 +101,7 @@ fn run(args: &Args) -> Result<(), String> {
             problem.points.len(),
             problem.observations.len()
         );
-        for it in &summary.iterations {
-            println!("  {it}");
-        }
-        println!(
-            "cost {:.6e} -> {:.6e} in {} iterations ({:?}), {:.3} s",
-            summary.initial_cost,
-            summary.final_cost,
-            summary.iterations.len(),
-            summary.termination,
-            seconds
-        );
+        println!("{summary}");
     }
     Ok(())
 }

@@ -122,17 +122,7 @@ fn run(args: &Args) -> Result<(), String> {
             input.num_vertices(),
             input.num_edges()
         );
-        for it in &summary.iterations {
-            println!("  {it}");
-        }
-        println!(
-            "cost {:.6e} -> {:.6e} in {} iterations ({:?}), {:.3} s",
-            summary.initial_cost,
-            summary.final_cost,
-            summary.iterations.len(),
-            summary.termination,
-            seconds
-        );
+        println!("{summary}");
         if let Some(r) = rmse {
             println!("translation RMSE to ground truth: {r:.4} m");
         }

@@ -76,6 +76,13 @@ impl FactorGraph {
         }
     }
 
+    /// Adds a variable marked for elimination (a landmark); see [`eliminate`](Self::eliminate).
+    pub fn add_eliminated_variable<V: Variable>(&mut self, value: V) -> Key<V> {
+        let key = self.add_variable(value);
+        self.eliminate(key);
+        key
+    }
+
     /// Whether a variable is marked for elimination.
     pub fn is_eliminated(&self, id: impl Into<VariableId>) -> bool {
         self.eliminated.get(id.into().0).copied().unwrap_or(false)

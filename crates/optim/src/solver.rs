@@ -156,6 +156,24 @@ pub struct SolverSummary {
     pub num_unknowns: usize,
 }
 
+impl std::fmt::Display for SolverSummary {
+    /// Every iteration on its own line, then the outcome.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for it in &self.iterations {
+            writeln!(f, "  {it}")?;
+        }
+        write!(
+            f,
+            "cost {:.6e} -> {:.6e} in {} iterations ({:?}), {:.3} s",
+            self.initial_cost,
+            self.final_cost,
+            self.iterations.len(),
+            self.termination,
+            self.total_time.as_secs_f64()
+        )
+    }
+}
+
 impl SolverSummary {
     /// Number of accepted steps.
     pub fn accepted_steps(&self) -> usize {

@@ -206,11 +206,7 @@ impl BalProblem {
         let points: Vec<_> = self
             .points
             .iter()
-            .map(|p| {
-                let key = graph.add_variable(*p);
-                graph.eliminate(key);
-                key
-            })
+            .map(|p| graph.add_eliminated_variable(*p))
             .collect();
         for (index, o) in self.observations.iter().enumerate() {
             let (Some(&c), Some(&p)) = (cameras.get(o.camera), points.get(o.point)) else {

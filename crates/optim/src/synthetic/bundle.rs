@@ -187,11 +187,7 @@ impl BundleProblem {
         let points: Vec<_> = self
             .initial_points
             .iter()
-            .map(|p| {
-                let key = graph.add_variable(*p);
-                graph.eliminate(key);
-                key
-            })
+            .map(|p| graph.add_eliminated_variable(*p))
             .collect();
         for &(c, p, pixel) in &self.observations {
             let m = Measurement::Mono(pixel);
