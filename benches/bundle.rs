@@ -9,8 +9,10 @@ use slam_optim::{Solver, SolverOptions};
 use std::hint::black_box;
 
 fn bundle(c: &mut Criterion) {
+    // Ceres's initial damping (trust region radius 1e4), as `bundle_adjust` uses.
     let serial = Solver::new(SolverOptions {
         parallel: false,
+        initial_lambda: 1e-4,
         ..SolverOptions::default()
     });
     let mut group = c.benchmark_group("bundle");

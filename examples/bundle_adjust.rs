@@ -12,6 +12,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// Ceres's initial damping `1/radius`.
+const BA_INITIAL_LAMBDA: f64 = 1e-4;
+
 #[derive(Parser)]
 #[command(about = "Bundle-adjust a BAL problem")]
 struct Args {
@@ -35,8 +38,9 @@ struct Args {
     /// Maximum number of iterations.
     #[arg(long, default_value_t = 100)]
     max_iterations: usize,
-    /// Initial Levenberg-Marquardt damping, relative to the Hessian diagonal.
-    #[arg(long, default_value_t = SolverOptions::default().initial_lambda)]
+    /// Initial Levenberg-Marquardt damping, relative to the Hessian diagonal; the default is
+    /// Ceres's (initial trust region radius 1e4), so both take the same first step.
+    #[arg(long, default_value_t = BA_INITIAL_LAMBDA)]
     initial_lambda: f64,
     /// Stop when a step decreases the cost by less than this fraction.
     #[arg(long, default_value_t = SolverOptions::default().function_tolerance)]

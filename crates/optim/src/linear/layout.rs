@@ -322,25 +322,28 @@ impl Layout {
         gradient: &mut [f64],
     ) {
         let rows = factor.residual_dim;
-        let column = |c: usize| &jacobian[c * rows..(c + 1) * rows];
+        // The columns of a variable's Jacobian block, each `rows` long.
+        let columns = |key: &KeyLayout| {
+            jacobian[key.column * rows..(key.column + key.dim) * rows].chunks_exact(rows)
+        };
         for key in &factor.keys {
             if let Some(o) = key.offset {
-                for i in 0..key.dim {
-                    gradient[o + i] += dot(column(key.column + i), residual);
+                for (g, column) in gradient[o..o + key.dim].iter_mut().zip(columns(key)) {
+                    *g += dot(column, residual);
                 }
             }
         }
         for block in &factor.blocks {
-            let a = factor.keys[block.ka];
-            let b = factor.keys[block.kb];
+            let a = &factor.keys[block.ka];
+            let b = &factor.keys[block.kb];
             let ob = b.offset.unwrap_or(0);
             let diagonal = block.ka == block.kb;
-            for j in 0..b.dim {
+            for (j, jb) in columns(b).enumerate() {
                 let start = self.col_start[ob + j] + block.base;
-                let jb = column(b.column + j);
                 let rows_in_block = if diagonal { j + 1 } else { a.dim };
-                for i in 0..rows_in_block {
-                    hessian[start + i] += dot(column(a.column + i), jb);
+                let target = &mut hessian[start..start + rows_in_block];
+                for (h, ja) in target.iter_mut().zip(columns(a)) {
+                    *h += dot(ja, jb);
                 }
             }
         }

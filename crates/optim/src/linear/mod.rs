@@ -14,7 +14,13 @@ pub(crate) use layout::{FactorLayout, Layout, Storage};
 pub(crate) use schur::damping;
 pub(crate) use system::NormalEquations;
 
-/// The inner product of two equally long slices.
+/// The inner product of two equally long slices. Jacobian columns of reprojections have two or
+/// three rows: those lengths skip the loop.
+#[inline]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(a, b)| a * b).sum()
+    match (x, y) {
+        ([x0, x1], [y0, y1]) => x0 * y0 + x1 * y1,
+        ([x0, x1, x2], [y0, y1, y2]) => x0 * y0 + x1 * y1 + x2 * y2,
+        _ => x.iter().zip(y).map(|(a, b)| a * b).sum(),
+    }
 }

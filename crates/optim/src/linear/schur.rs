@@ -370,20 +370,24 @@ impl Point {
         for (f, point_column, key_slots) in &self.factors {
             let rows = layout.factors[*f].residual_dim;
             let jacobian = lin.jacobian(*f);
-            let column = |c: usize| &jacobian[c * rows..(c + 1) * rows];
-            for j in 0..d {
-                for i in 0..d {
-                    self.hpp[j * d + i] += dot(column(point_column + i), column(point_column + j));
+            // Columns `first..first + dim` of the factor's Jacobian, each `rows` long.
+            let columns = |first: usize, dim: usize| {
+                jacobian[first * rows..(first + dim) * rows].chunks_exact(rows)
+            };
+            for (j, pj) in columns(*point_column, d).enumerate() {
+                let target = &mut self.hpp[j * d..(j + 1) * d];
+                for (h, pi) in target.iter_mut().zip(columns(*point_column, d)) {
+                    *h += dot(pi, pj);
                 }
             }
             for (key, slot) in layout.factors[*f].keys.iter().zip(key_slots) {
                 let Some(slot) = slot.map(|s| &self.slots[s]) else {
                     continue;
                 };
-                for k in 0..d {
-                    let pk = column(point_column + k);
-                    for i in 0..slot.dim {
-                        hcp[slot.start + k * slot.dim + i] += dot(column(key.column + i), pk);
+                let blocks = hcp[slot.start..slot.start + slot.dim * d].chunks_exact_mut(slot.dim);
+                for (target, pk) in blocks.zip(columns(*point_column, d)) {
+                    for (h, ki) in target.iter_mut().zip(columns(key.column, key.dim)) {
+                        *h += dot(ki, pk);
                     }
                 }
             }
