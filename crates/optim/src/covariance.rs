@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::graph::FactorGraph;
-use crate::linear::{Cholesky, Layout, NormalEquations, Storage};
+use crate::linear::{Layout, NormalEquations, Storage};
 use crate::linearization::Linearization;
 use crate::variable::VariableId;
 use nalgebra::DMatrix;
@@ -17,8 +17,8 @@ pub fn marginal_covariances(graph: &FactorGraph, ids: &[VariableId]) -> Result<V
     lin.linearize(graph, &layout, graph.values(), false)?;
     let mut equations = NormalEquations::new(&layout, false)?;
     equations.assemble(&layout, &lin, false);
-    let mut chol = Cholesky::new(&layout)?;
-    chol.factorize(&layout, &equations.hessian)
+    let chol = equations
+        .factorize_undamped(&layout)
         .map_err(|_| Error::Singular)?;
     let mut column = vec![0.0; layout.dim];
     ids.iter()

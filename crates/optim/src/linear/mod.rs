@@ -9,7 +9,6 @@ mod pcg;
 mod schur;
 mod system;
 
-pub(crate) use cholesky::Cholesky;
 pub(crate) use layout::{FactorLayout, Layout, Storage};
 pub(crate) use schur::damping;
 pub(crate) use system::NormalEquations;

@@ -27,18 +27,18 @@ pub(crate) struct Pcg {
 fn symmetric_product(layout: &Layout, values: &[f64], x: &[f64], y: &mut [f64]) {
     let n = layout.reduced_dim;
     y.iter_mut().for_each(|v| *v = 0.0);
+    // Entry (i, j) of the upper triangle also stands for (j, i).
+    let mut add = |i: usize, j: usize, a: f64| {
+        y[i] += a * x[j];
+        if i != j {
+            y[j] += a * x[i];
+        }
+    };
     for j in 0..n {
-        let rows: Box<dyn Iterator<Item = (usize, f64)>> = match layout.storage {
-            Storage::Dense => Box::new((0..=j).map(|i| (i, values[j * n + i]))),
-            Storage::Sparse => Box::new(
-                (layout.col_ptr[j]..layout.col_ptr[j + 1]).map(|k| (layout.row_idx[k], values[k])),
-            ),
-        };
-        for (i, a) in rows {
-            y[i] += a * x[j];
-            if i != j {
-                y[j] += a * x[i];
-            }
+        match layout.storage {
+            Storage::Dense => (0..=j).for_each(|i| add(i, j, values[j * n + i])),
+            Storage::Sparse => (layout.col_ptr[j]..layout.col_ptr[j + 1])
+                .for_each(|k| add(layout.row_idx[k], j, values[k])),
         }
     }
 }

@@ -43,7 +43,7 @@ struct Point {
     /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor.
     hpp: Vec<f64>,
     inverse: Vec<f64>,
-    factor: Vec<f64>,
+    cholesky_scratch: Vec<f64>,
     /// Where its slots' blocks lie in [`Schur::hcp`] and [`Schur::e`].
     arena: Range<usize>,
     /// The point's part of the step.
@@ -149,7 +149,7 @@ impl Schur {
                     slots: Vec::new(),
                     hpp: vec![0.0; dim * dim],
                     inverse: vec![0.0; dim * dim],
-                    factor: vec![0.0; dim * dim],
+                    cholesky_scratch: vec![0.0; dim * dim],
                     arena: 0..0,
                     step: vec![0.0; dim],
                 });
@@ -401,7 +401,7 @@ impl Point {
         for i in 0..d {
             self.inverse[i * d + i] += damping(lambda, self.hpp[i * d + i]);
         }
-        if !invert_spd(&mut self.inverse, d, &mut self.factor) {
+        if !invert_spd(&mut self.inverse, d, &mut self.cholesky_scratch) {
             return false;
         }
         for slot in &self.slots {

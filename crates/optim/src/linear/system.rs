@@ -14,7 +14,7 @@ pub(crate) struct NormalEquations {
     /// The diagonal of `JᵀJ` over all of δ (Marquardt's damping scale).
     pub diagonal: Vec<f64>,
     /// Upper triangle of the kept variables' `JᵀJ` in the layout's storage.
-    pub hessian: Vec<f64>,
+    hessian: Vec<f64>,
     damped: Vec<f64>,
     solver: MatrixSolver,
     schur: Option<Schur>,
@@ -63,6 +63,21 @@ impl NormalEquations {
         if let Some(schur) = &mut self.schur {
             schur.assemble(layout, lin, parallel);
             schur.write_diagonal(&mut self.diagonal);
+        }
+    }
+
+    /// Factorises the undamped matrix (covariances; built without elimination and with
+    /// `iterative = false`) and returns the factor to solve with.
+    pub fn factorize_undamped(
+        &mut self,
+        layout: &Layout,
+    ) -> Result<&mut Cholesky, NotPositiveDefinite> {
+        match &mut self.solver {
+            MatrixSolver::Cholesky(cholesky) => {
+                cholesky.factorize(layout, &self.hessian)?;
+                Ok(cholesky)
+            }
+            MatrixSolver::Iterative(_) => Err(NotPositiveDefinite),
         }
     }
 
