@@ -1,0 +1,99 @@
+//! Shared test drivers: run the tracker on a slam-sim sequence and measure it.
+
+#![allow(dead_code)]
+
+use image::GrayImage;
+use slam::{Trajectory, eval};
+use slam_optim::lie::{LieGroup, Se3};
+use slam_sim::{Imaging, Scenario, Simulation};
+use slam_vio::{
+    Camera, RgbdFrontEnd, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig,
+    TrackingState,
+};
+
+/// The tracker's camera model of a simulated camera.
+pub fn camera(c: &slam_sim::Camera) -> Camera {
+    let k = &c.intrinsics;
+    Camera::from_kalibr(
+        "pinhole",
+        &[k.fx, k.fy, k.cx, k.cy],
+        "radial-tangential",
+        &k.distortion,
+    )
+    .expect("simulated intrinsics are valid")
+}
+
+/// Outcome of a simulated run.
+#[derive(Debug)]
+pub struct Run {
+    pub frames: usize,
+    pub states: Vec<TrackingState>,
+    pub ate_rmse: f64,
+    pub keyframes: usize,
+}
+
+/// Runs stereo (`indoor-easy`) or RGB-D (`rgbd-easy`) tracking over `secs` seconds.
+pub fn run_sim(preset: &str, secs: f64, seed: u64) -> Run {
+    let scenario = Scenario::preset(preset, secs, seed).unwrap();
+    let sim = Simulation::new(&scenario).unwrap();
+    let orb = slam_orb::OrbConfig::default();
+    enum Front {
+        Stereo(StereoFrontEnd, (u32, u32)),
+        Rgbd(RgbdFrontEnd, (u32, u32)),
+    }
+    let front = match &scenario.imaging {
+        Imaging::Stereo(rig) => {
+            let (l, r) = (camera(&rig.left), camera(&rig.right));
+            let size = (rig.left.width as u32, rig.left.height as u32);
+            let rect = StereoRectification::from_body_poses(
+                &l,
+                &Se3::from_isometry(&rig.left.t_bc),
+                &r,
+                &Se3::from_isometry(&rig.right.t_bc),
+                size,
+                0.0,
+            )
+            .unwrap();
+            Front::Stereo(StereoFrontEnd::new(&rect, &l, &r, &orb).unwrap(), size)
+        }
+        Imaging::Rgbd(cam) => {
+            let size = (cam.width as u32, cam.height as u32);
+            Front::Rgbd(
+                RgbdFrontEnd::new(camera(cam), size, 40.0, &orb).unwrap(),
+                size,
+            )
+        }
+    };
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut states = Vec::new();
+    let (mut stamps, mut est, mut gt) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..sim.camera_stamps.len() {
+        let f = sim.frame(i).unwrap();
+        let t = scenario.seconds(f.stamp);
+        let image = |k: usize, size: (u32, u32)| {
+            GrayImage::from_raw(size.0, size.1, f.images[k].clone()).unwrap()
+        };
+        let frame = match &front {
+            Front::Stereo(fe, size) => fe.frame(i as u64, t, &image(0, *size), &image(1, *size)),
+            Front::Rgbd(fe, size) => fe.frame(i as u64, t, &image(0, *size), &f.depths[0]),
+        }
+        .unwrap();
+        let r = tracker.track(frame);
+        states.push(r.state);
+        if let Some(pose) = r.pose {
+            stamps.push(t);
+            est.push(pose.inverse());
+            gt.push(Se3::from_isometry(&sim.camera_pose(0, f.stamp).unwrap()));
+        }
+    }
+    let reference = Trajectory::stamped(stamps.clone(), gt).unwrap();
+    let estimate = Trajectory::stamped(stamps, est).unwrap();
+    let ev = eval::evaluate(&reference, &estimate, &eval::EvalSettings::default()).unwrap();
+    let keyframes = slam_vio::map::read(tracker.map()).keyframe_count();
+    Run {
+        frames: states.len(),
+        states,
+        ate_rmse: ev.ape.rmse,
+        keyframes,
+    }
+}

@@ -1,0 +1,191 @@
+//! The 95 real EuRoC V1_01_easy stereo frames of `$SLAM_DATA_DIR/euroc/V1_01_easy_head`:
+//! rectification from the sensor.yaml files, stereo matches, tracking never lost, and the
+//! vision rotations against the gyroscope.
+
+use std::path::PathBuf;
+
+use nalgebra::{Matrix3, Vector3};
+use slam::dataset::Euroc;
+use slam_optim::lie::{LieGroup, Se3, So3};
+use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
+use slam_vio::{
+    Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState, stereo,
+};
+
+fn sequence() -> Euroc {
+    let dir = std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR");
+    Euroc::open(PathBuf::from(dir).join("euroc/V1_01_easy_head/mav0")).unwrap()
+}
+
+fn camera(cal: &slam::dataset::CameraCalibration) -> Camera {
+    Camera::from_kalibr(
+        &cal.camera_model,
+        &cal.intrinsics,
+        &cal.distortion_model,
+        &cal.distortion_coefficients,
+    )
+    .unwrap()
+}
+
+/// Rectification and front end from the sequence's calibration, and `T_b,rect`.
+fn front_end(seq: &Euroc) -> (StereoRectification, StereoFrontEnd, Se3) {
+    let c0 = seq.cam0.as_ref().unwrap().calibration.as_ref().unwrap();
+    let c1 = seq.cam1.as_ref().unwrap().calibration.as_ref().unwrap();
+    let (l, r) = (camera(c0), camera(c1));
+    let size = (c0.resolution[0], c0.resolution[1]);
+    let rect =
+        StereoRectification::from_body_poses(&l, &c0.t_bc(), &r, &c1.t_bc(), size, 0.0).unwrap();
+    let front = StereoFrontEnd::new(&rect, &l, &r, &slam_orb::OrbConfig::default()).unwrap();
+    let t_b_rect = rect.rectified_left_pose(&c0.t_bc());
+    (rect, front, t_b_rect)
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn rectification_from_sensor_yaml_matches_orbslam2() {
+    let (rect, ..) = front_end(&sequence());
+    let k = rect.pinhole;
+    eprintln!("fx {} cx {} cy {} bf {}", k.fx, k.cx, k.cy, rect.bf);
+    assert!((k.fx - 435.2047).abs() < 0.5);
+    assert!((k.cx - 367.4517).abs() < 0.5);
+    assert!((k.cy - 252.2009).abs() < 0.5);
+    assert!((rect.bf - 47.9064).abs() < 0.1);
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn stereo_matches_tracking_and_gyroscope() {
+    let seq = sequence();
+    let (_, front, t_b_rect) = front_end(&seq);
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut poses = Vec::new();
+    let mut min_good = usize::MAX;
+    for (i, f) in seq.stereo.iter().enumerate() {
+        let (l, r) = f.load().unwrap();
+        let t = (f.stamp_ns - seq.stereo[0].stamp_ns) as f64 * 1e-9;
+        let frame = front.frame(i as u64, t, &l, &r).unwrap();
+        // Stereo matches consistent with rectified epipolar geometry: on the keypoint's row.
+        assert!(
+            frame.stereo_count() >= 400,
+            "frame {i}: {}",
+            frame.stereo_count()
+        );
+        min_good = min_good.min(row_consistent_matches(&front, &l, &r));
+        let result = tracker.track(frame);
+        assert_eq!(result.state, TrackingState::Ok, "frame {i} lost");
+        poses.push((f.stamp_ns, result.pose.unwrap()));
+    }
+    eprintln!("fewest row-consistent stereo matches in a frame: {min_good}");
+    assert!(min_good >= 400, "{min_good}");
+
+    // Vision against the gyroscope, in the IMU frame.
+    let imu = seq.imu.as_ref().unwrap();
+    let t_bi = imu.calibration.as_ref().unwrap().t_bi();
+    let t_ic = t_bi.inverse().compose(&t_b_rect);
+    let t0 = poses[0].0;
+    let samples: Vec<ImuSample> = imu
+        .samples
+        .iter()
+        .map(|s| ImuSample::new((s.stamp_ns - t0) as f64 * 1e-9, s.gyro, s.accel))
+        .collect();
+    let secs = |ns: i64| (ns - t0) as f64 * 1e-9;
+    // Vision's rotation over each interval: R_ck,ck+1 = R_cw(k) R_cw(k+1)^T, into the IMU frame.
+    let vision: Vec<So3> = poses
+        .windows(2)
+        .map(|w| {
+            let r = w[0].1.rotation.compose(&w[1].1.rotation.inverse());
+            t_ic.rotation.compose(&r).compose(&t_ic.rotation.inverse())
+        })
+        .collect();
+    let integrate = |bias: &Vector3<f64>| -> Vec<Preintegrated> {
+        poses
+            .windows(2)
+            .map(|w| {
+                let mut p = Preintegrated::new(
+                    PreintegrationParams::new(ImuNoise::euroc()),
+                    ImuBias::new(*bias, Vector3::zeros()),
+                );
+                p.integrate_between(&samples, secs(w[0].0), secs(w[1].0))
+                    .unwrap();
+                p
+            })
+            .collect()
+    };
+    // One constant gyro bias by Gauss-Newton (ORB-SLAM's first IMU initialisation step).
+    let mut bias = Vector3::zeros();
+    for _ in 0..5 {
+        let pims = integrate(&bias);
+        let (mut h, mut g) = (Matrix3::zeros(), Vector3::zeros());
+        for (p, v) in pims.iter().zip(&vision) {
+            let e = v.inverse().compose(&p.delta_rotation()).log();
+            let j = p.bias_jacobians().rotation_gyro;
+            h += j.transpose() * j;
+            g += j.transpose() * e;
+        }
+        let step = h.try_inverse().unwrap() * g;
+        bias -= step;
+        if step.norm() < 1e-9 {
+            break;
+        }
+    }
+    let mut errors: Vec<f64> = integrate(&bias)
+        .iter()
+        .zip(&vision)
+        .map(|(p, v)| {
+            v.inverse()
+                .compose(&p.delta_rotation())
+                .log()
+                .norm()
+                .to_degrees()
+        })
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    let median = errors[errors.len() / 2];
+    eprintln!(
+        "gyro bias {:.5} {:.5} {:.5} rad/s; vision vs gyro per interval: median {median:.4} deg, max {:.4} deg",
+        bias.x,
+        bias.y,
+        bias.z,
+        errors[errors.len() - 1]
+    );
+    assert!(median < 0.1, "{median}");
+    // EuRoC's ADIS16448 biases are a few 1e-3 rad/s.
+    assert!(bias.norm() < 0.05);
+}
+
+/// Stereo matches (recomputed on the rectified pair) whose right keypoint lies within 1 px of
+/// the left keypoint's row.
+fn row_consistent_matches(
+    front: &StereoFrontEnd,
+    left: &image::GrayImage,
+    right: &image::GrayImage,
+) -> usize {
+    let (rl, rr) = front.rectify(left, right).unwrap();
+    let orb = slam_orb::OrbExtractor::new(slam_orb::OrbConfig::default()).unwrap();
+    let (fl, fr) = (orb.extract(&rl), orb.extract(&rr));
+    fn side<'a>(f: &'a slam_orb::Features, image: &'a image::GrayImage) -> stereo::StereoSide<'a> {
+        stereo::StereoSide {
+            keypoints: &f.keypoints,
+            descriptors: &f.descriptors,
+            image,
+        }
+    }
+    let c = front.camera();
+    let geometry = stereo::StereoGeometry {
+        baseline: (c.bf / c.fx) as f32,
+        bf: c.bf as f32,
+    };
+    let matches = stereo::compute_stereo_matches(
+        &side(&fl, &rl),
+        &side(&fr, &rr),
+        orb.scale_factors(),
+        &geometry,
+        true,
+    );
+    matches
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| Some((fl.keypoints[i], fr.keypoints[(*m)?.right_index])))
+        .filter(|(kl, kr)| (kl.y - kr.y).abs() < 1.0)
+        .count()
+}

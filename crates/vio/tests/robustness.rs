@@ -1,0 +1,83 @@
+//! Bad input never panics: black and textureless frames lose tracking, an all-zero depth image
+//! is an error, mismatched sizes are errors.
+
+mod common;
+
+use image::GrayImage;
+use slam_optim::lie::Se3;
+use slam_sim::{Imaging, Scenario, Simulation};
+use slam_vio::{
+    RgbdFrontEnd, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState,
+};
+
+#[test]
+fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
+    let scenario = Scenario::preset("indoor-easy", 0.5, 3).unwrap();
+    let sim = Simulation::new(&scenario).unwrap();
+    let Imaging::Stereo(rig) = &scenario.imaging else {
+        unreachable!()
+    };
+    let (l, r) = (common::camera(&rig.left), common::camera(&rig.right));
+    let size = (rig.left.width as u32, rig.left.height as u32);
+    let rect = StereoRectification::from_body_poses(
+        &l,
+        &Se3::from_isometry(&rig.left.t_bc),
+        &r,
+        &Se3::from_isometry(&rig.right.t_bc),
+        size,
+        0.0,
+    )
+    .unwrap();
+    let front = StereoFrontEnd::new(&rect, &l, &r, &Default::default()).unwrap();
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let black = GrayImage::new(size.0, size.1);
+    let gray = GrayImage::from_pixel(size.0, size.1, image::Luma([128]));
+    // Before any map: black frames leave the tracker uninitialised.
+    let f = front.frame(0, 0.0, &black, &black).unwrap();
+    assert!(f.is_empty());
+    assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
+    let img = |i: usize, k: usize| {
+        GrayImage::from_raw(size.0, size.1, sim.frame(i).unwrap().images[k].clone()).unwrap()
+    };
+    let first = front.frame(1, 0.05, &img(0, 0), &img(0, 1)).unwrap();
+    assert_eq!(tracker.track(first).state, TrackingState::Ok);
+    for (id, bad) in [(2, &black), (3, &gray)] {
+        let f = front.frame(id, 0.05 * id as f64, bad, bad).unwrap();
+        assert_eq!(tracker.track(f).state, TrackingState::Lost);
+    }
+    // The next real frame is found again from the last tracked pose.
+    let again = front.frame(4, 0.2, &img(1, 0), &img(1, 1)).unwrap();
+    assert_eq!(tracker.track(again).state, TrackingState::Ok);
+    // Wrong sizes are errors.
+    assert!(
+        front
+            .frame(5, 0.25, &GrayImage::new(10, 10), &black)
+            .is_err()
+    );
+}
+
+#[test]
+fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
+    let cam = slam_vio::Camera::from_kalibr(
+        "pinhole",
+        &[525.0, 525.0, 319.5, 239.5],
+        "radial-tangential",
+        &[0.0; 4],
+    )
+    .unwrap();
+    let front = RgbdFrontEnd::new(cam, (640, 480), 40.0, &Default::default()).unwrap();
+    let textured = GrayImage::from_fn(640, 480, |x, y| {
+        image::Luma([((x / 9 + y / 7) % 2 * 150 + (x * 7 + y * 13) % 50) as u8])
+    });
+    let zeros = vec![0.0f32; 640 * 480];
+    assert!(front.frame(0, 0.0, &textured, &zeros).is_err());
+    let nan = vec![f32::NAN; 640 * 480];
+    assert!(front.frame(0, 0.0, &textured, &nan).is_err());
+    assert!(front.frame(0, 0.0, &textured, &zeros[..100]).is_err());
+    // One valid pixel: a frame, but too little depth to start a map.
+    let mut one = zeros.clone();
+    one[1000] = 1.5;
+    let f = front.frame(0, 0.0, &textured, &one).unwrap();
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
+}

@@ -1,0 +1,41 @@
+//! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, small ATE.
+//! The CI tests run a few seconds; the 30 s runs are the ignored tests (and the
+//! examples).
+
+mod common;
+
+use slam_vio::TrackingState;
+
+fn check(preset: &str, secs: f64) {
+    let run = common::run_sim(preset, secs, 7);
+    eprintln!(
+        "{preset} {secs} s: {} frames, {} keyframes, ATE RMSE {:.4} m",
+        run.frames, run.keyframes, run.ate_rmse
+    );
+    assert_eq!(run.states[0], TrackingState::Ok);
+    assert!(run.states.iter().all(|s| *s == TrackingState::Ok));
+    assert!(run.ate_rmse < 0.05, "ATE {}", run.ate_rmse);
+    assert!(run.keyframes > 1);
+}
+
+#[test]
+fn stereo_indoor_easy_short() {
+    check("indoor-easy", 4.0);
+}
+
+#[test]
+fn rgbd_easy_short() {
+    check("rgbd-easy", 3.0);
+}
+
+#[test]
+#[ignore = "30 s of rendering and tracking (run with --include-ignored)"]
+fn stereo_indoor_easy_30s() {
+    check("indoor-easy", 30.0);
+}
+
+#[test]
+#[ignore = "30 s of rendering and tracking (run with --include-ignored)"]
+fn rgbd_easy_30s() {
+    check("rgbd-easy", 30.0);
+}
