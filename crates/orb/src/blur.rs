@@ -68,12 +68,13 @@ fn blur<M: MulAdd>(level: &Level) -> Vec<u8> {
     let (w, h, s) = (level.width, level.height, level.stride);
     let (src, origin) = level.padded();
     let mut out = vec![0u8; src.len()];
-    // Horizontal pass over rows -3..h+3, sequential taps as OpenCV's row filter.
-    let rows = h + 6;
-    let mut tmp = vec![0f32; rows * w];
-    for (r, t) in tmp.chunks_exact_mut(w).enumerate() {
+    // Horizontal pass over rows -3..h+3 with sequential taps as OpenCV's row filter, into a
+    // ring of the 7 rows the vertical pass needs (small enough to stay in the L1 cache).
+    let mut ring = vec![0f32; 7 * w];
+    for r in 0..h + 6 {
         let start = origin + r * s - 3 * s - 3;
         let line = &src[start..start + w + 6];
+        let t = &mut ring[(r % 7) * w..(r % 7 + 1) * w];
         for (o, &p) in t.iter_mut().zip(&line[..w]) {
             *o = k[0] * f32::from(p);
         }
@@ -82,10 +83,13 @@ fn blur<M: MulAdd>(level: &Level) -> Vec<u8> {
                 *o = M::mul_add(ki, f32::from(p), *o);
             }
         }
-    }
-    // Vertical pass, symmetric: k3 * c + k2 * (r-1 + r+1) + k1 * (...) + k0 * (...).
-    for y in 0..h {
-        let row = |d: usize| &tmp[(y + d) * w..(y + d + 1) * w];
+        if r < 6 {
+            continue;
+        }
+        // Vertical pass for row y = r - 6, symmetric as OpenCV's column filter:
+        // k3 * c + k2 * (r-1 + r+1) + k1 * (...) + k0 * (...).
+        let y = r - 6;
+        let row = |d: usize| &ring[((y + d) % 7) * w..((y + d) % 7 + 1) * w];
         let (r0, r1, r2, r3, r4, r5, r6) = (row(0), row(1), row(2), row(3), row(4), row(5), row(6));
         let dst = &mut out[origin + y * s..origin + y * s + w];
         for x in 0..w {

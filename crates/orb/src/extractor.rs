@@ -291,16 +291,19 @@ impl OrbExtractor {
         let (buf, origin) = level.padded();
         let th_min = self.config.min_th_fast;
         let th_ini = self.config.ini_th_fast;
-        // Corners at the first threshold over the whole level; cells where FAST with
-        // non-maximum suppression finds none of them are searched again at the second one.
+        // One strength map of the level serves both thresholds of every cell: FAST with
+        // non-maximum suppression at a threshold only looks at strengths above it.
         let map = strength_map(
             buf,
             origin,
             level.stride,
             (min_x + 3, max_x - 3),
             (min_y + 3, max_y - 3),
-            th_ini,
+            th_min.min(th_ini),
         );
+        let maxima_ini = map.maxima(th_ini);
+        // the second threshold's maxima only once a cell needs them
+        let mut maxima_min = None;
 
         let mut to_distribute = Vec::new();
         let mut cell = Vec::new();
@@ -321,10 +324,10 @@ impl OrbExtractor {
                 }
                 cell.clear();
                 let (xr, yr) = ((ini_x + 3, end_x - 3), (ini_y + 3, end_y - 3));
-                detect_in(&map, xr, yr, th_ini, &mut cell);
+                detect_in(&map, &maxima_ini, xr, yr, &mut cell);
                 if cell.is_empty() {
-                    let low = strength_map(buf, origin, level.stride, xr, yr, th_min);
-                    detect_in(&low, xr, yr, th_min, &mut cell);
+                    let low = maxima_min.get_or_insert_with(|| map.maxima(th_min));
+                    detect_in(&map, low, xr, yr, &mut cell);
                 }
                 to_distribute.extend(cell.iter().map(|&(x, y, r)| Corner {
                     x: (x - min_x) as f32,

@@ -3,9 +3,12 @@
 //!
 //! A pixel is a corner at threshold `t` when 9 contiguous circle pixels are all brighter than
 //! `centre + t` or all darker than `centre - t`. Its *strength* `m` is the largest `t + 1` for
-//! which that holds (OpenCV's `cornerScore` returns `m - 1` as the response). A map of the
-//! strengths of the corners at `t` (0 elsewhere) is all that OpenCV's non-maximum suppression
-//! at `t` looks at, so one map per threshold serves every cell of a level.
+//! which that holds (OpenCV's `cornerScore` returns `m - 1` as the response): the largest,
+//! over the 16 arcs of 9, of the arc's smallest brighter (darker) difference. OpenCV's
+//! non-maximum suppression at `t` only looks at strengths above `t`, so one map of the level
+//! (strengths above the lower of the two thresholds) serves every cell at both thresholds.
+//! The map is computed 32 (or 16) pixels at a time with saturated byte arithmetic, after a
+//! cheap necessary test skips the chunks without any candidate.
 
 /// Circle offsets `(dx, dy)` in OpenCV's order (clockwise from the top).
 const CIRCLE: [(isize, isize); 16] = [
@@ -27,8 +30,11 @@ const CIRCLE: [(isize, isize); 16] = [
     (-1, 3),
 ];
 
-/// Corner strengths of a rectangle of an image: `m` for corners at the threshold it was
-/// computed with, 0 elsewhere.
+/// Corner strengths of a rectangle of an image: the strength `m` of every pixel whose `m`
+/// exceeds the *floor* threshold the map was computed with, 0 elsewhere. Values at or below the
+/// floor never change a detection at a threshold `t >= floor` (such a pixel is no corner at
+/// `t`, and a corner at `t` beats it as it beats OpenCV's 0), so one map per level serves
+/// both thresholds of ORB-SLAM2's cells.
 #[derive(Debug, Clone)]
 pub(crate) struct StrengthMap {
     /// First column and row covered, in image coordinates.
@@ -39,12 +45,6 @@ pub(crate) struct StrengthMap {
 }
 
 impl StrengthMap {
-    /// Strength at image pixel `(x, y)` (inside the covered rectangle).
-    #[inline]
-    pub fn get(&self, x: usize, y: usize) -> u8 {
-        self.data[(y - self.y0) * self.width + (x - self.x0)]
-    }
-
     /// Row `y` (image coordinate), columns `x0..x0 + width`.
     #[inline]
     pub fn row(&self, y: usize) -> &[u8] {
@@ -54,33 +54,28 @@ impl StrengthMap {
 }
 
 /// Computes the strength map over columns `x0..x1` and rows `y0..y1` of an image given as
-/// `buf` with `stride` and the index `origin` of pixel (0, 0); every pixel of the rectangle
-/// must have its whole circle inside `buf`.
+/// `buf` with `stride` and the index `origin` of pixel (0, 0), keeping strengths above
+/// `floor`; every pixel of the rectangle must have its whole circle inside `buf`.
 pub(crate) fn strength_map(
     buf: &[u8],
     origin: usize,
     stride: usize,
     (x0, x1): (usize, usize),
     (y0, y1): (usize, usize),
-    threshold: u8,
+    floor: u8,
 ) -> StrengthMap {
     let width = x1.saturating_sub(x0);
     let height = y1.saturating_sub(y0);
     let mut data = vec![0u8; width * height];
     let offsets: [isize; 16] = CIRCLE.map(|(dx, dy)| dx + dy * stride as isize);
-    let mut candidates = vec![0u8; width];
-    for (r, out) in data.chunks_exact_mut(width.max(1)).take(height).enumerate() {
-        let centre = origin + (y0 + r) * stride + x0;
-        candidate_flags(buf, centre, &offsets, threshold, &mut candidates);
-        for (c, chunk) in candidates.chunks(16).enumerate() {
-            // candidates are sparse: skip 16 pixels with one vectorised test
-            if chunk.iter().fold(0, |a, &f| a | f) == 0 {
-                continue;
-            }
-            for (i, _) in chunk.iter().enumerate().filter(|&(_, &f)| f != 0) {
-                let x = c * 16 + i;
-                out[x] = corner_strength(buf, centre + x, &offsets, threshold);
-            }
+    if width > 0 {
+        for (r, out) in data.chunks_exact_mut(width).enumerate() {
+            let centre = origin + (y0 + r) * stride + x0;
+            // the circle of every pixel of the row lies inside `buf` (the caller's guarantee)
+            let lowest = (centre as isize + offsets[8]) as usize;
+            let highest = (centre as isize + offsets[0]) as usize + width;
+            assert!(lowest <= centre && highest <= buf.len());
+            strength_row(buf, centre, &offsets, floor, out);
         }
     }
     StrengthMap {
@@ -91,59 +86,56 @@ pub(crate) fn strength_map(
     }
 }
 
-/// Flags the pixels `centre..centre + out.len()` of `buf` that may be corners at `t` (a
-/// superset of the corners; [`corner_strength`] decides). On x86-64, 32 (AVX2) or 16 (SSE2)
-/// pixels at a time as OpenCV's FAST: the quarter test, a test on the 8 even circle points,
-/// then the longest run of brighter or darker circle pixels; the row's tail goes through the
-/// scalar quarter test.
-fn candidate_flags(buf: &[u8], centre: usize, offsets: &[isize; 16], t: u8, out: &mut [u8]) {
+/// Strengths (above `floor`, else 0) of the pixels `centre..centre + out.len()` of `buf`.
+/// On x86-64, 32 (AVX2) or 16 (SSE2) pixels at a time; a row's last partial chunk is done
+/// again as the last full chunk (overlapping writes of equal values), rows narrower than 16
+/// pixels and other architectures pixel by pixel.
+fn strength_row(buf: &[u8], centre: usize, offsets: &[isize; 16], floor: u8, out: &mut [u8]) {
     let width = out.len();
     #[cfg(target_arch = "x86_64")]
-    let done = {
-        // SAFETY: the kernels read only circle pixels of pixels in `centre..centre + width`,
-        // which the caller guarantees are in `buf`; AVX2 only where the CPU has it (SSE2 is
-        // part of the x86-64 baseline). Both flag the same pixels; the tail of the row below.
-        let mut n = if std::arch::is_x86_feature_detected!("avx2") {
-            let n = unsafe { avx2_flags(buf, centre, offsets, t, out) };
-            n + unsafe { sse2_flags(buf, centre + n, offsets, t, &mut out[n..]) }
-        } else {
-            unsafe { sse2_flags(buf, centre, offsets, t, out) }
-        };
-        // the last partial chunk: once more over the last 16 pixels (flags are idempotent)
-        if n < width && width >= 16 {
-            let last = width - 16;
-            n = last + unsafe { sse2_flags(buf, centre + last, offsets, t, &mut out[last..]) };
+    if width >= 16 {
+        // SAFETY: `strength_map` checked that the circles of all pixels of
+        // `centre..centre + width` are inside `buf`; every kernel call covers a sub-range of
+        // them. AVX2 is used only where the CPU has it (SSE2 is in the x86-64 baseline).
+        unsafe {
+            if width >= 32 && std::arch::is_x86_feature_detected!("avx2") {
+                let n = avx2_strengths(buf, centre, offsets, floor, out);
+                if n < width {
+                    let last = width - 32;
+                    avx2_strengths(buf, centre + last, offsets, floor, &mut out[last..]);
+                }
+            } else {
+                let n = sse2_strengths(buf, centre, offsets, floor, out);
+                if n < width {
+                    let last = width - 16;
+                    sse2_strengths(buf, centre + last, offsets, floor, &mut out[last..]);
+                }
+            }
         }
-        n
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let done = 0;
-    let row = |k: usize| -> &[u8] {
-        let start = (centre as isize + offsets[k]) as usize + done;
-        &buf[start..start + width - done]
-    };
-    quarter_test(
-        &buf[centre + done..centre + width],
-        [row(0), row(4), row(8), row(12)],
-        t,
-        &mut out[done..],
-    );
+        return;
+    }
+    for (x, o) in out.iter_mut().enumerate() {
+        let m = corner_strength(buf, centre + x, offsets);
+        *o = if m > floor { m } else { 0 };
+    }
 }
 
-/// Defines a SIMD part of [`candidate_flags`] for one vector width; the function returns how
-/// many leading pixels it flagged (a multiple of the lane count). Every load is of the circle
-/// pixels of consecutive in-range centre pixels, which the caller guarantees are in `buf`.
+/// Defines a SIMD kernel of [`strength_row`] for one vector width: per chunk of lanes, a
+/// necessary test at `floor` (any 9-arc holds two neighbouring points of {0, 4, 8, 12}, all
+/// brighter or all darker by more than `floor`), and for chunks that pass, the strength
+/// `max over 9-arcs of min |difference|` from saturated differences, as [`corner_strength`].
+/// Returns how many leading pixels it wrote (a multiple of the lane count).
 #[cfg(target_arch = "x86_64")]
-macro_rules! simd_flags {
+macro_rules! simd_strengths {
     ($name:ident, $feature:literal, $lanes:literal, $v:ty, $loadu:ident, $storeu:ident,
-     $set1:ident, $zero:ident, $xor:ident, $and:ident, $or:ident, $adds:ident, $subs:ident,
-     $cmpgt:ident, $sub:ident, $max:ident, $movemask:ident) => {
+     $set1:ident, $zero:ident, $and:ident, $or:ident, $adds:ident, $subs:ident,
+     $min:ident, $max:ident, $cmpeq:ident, $andnot:ident, $movemask:ident) => {
         #[target_feature(enable = $feature)]
         unsafe fn $name(
             buf: &[u8],
             centre: usize,
             offsets: &[isize; 16],
-            t: u8,
+            floor: u8,
             out: &mut [u8],
         ) -> usize {
             use std::arch::x86_64::*;
@@ -153,56 +145,43 @@ macro_rules! simd_flags {
                 let load = |p: usize, k: usize| -> $v {
                     $loadu(base.offset(p as isize + offsets[k]) as *const $v)
                 };
-                let delta = $set1(i8::MIN);
-                let tv = $set1(t as i8);
-                let eight = $set1(8);
+                let fv = $set1(floor as i8);
+                let zero = $zero();
+                // a > b (unsigned) as a lane mask: the saturated difference is not 0
+                let gt = |a: $v, b: $v| $andnot($cmpeq($subs(a, b), zero), $set1(-1));
                 for c in 0..chunks {
                     let p = centre + c * $lanes;
                     let v = $loadu(base.add(p) as *const $v);
-                    let hi = $xor($adds(v, tv), delta);
-                    let lo = $xor($subs(v, tv), delta);
-                    // quarter test: two neighbouring points of {0, 4, 8, 12}
-                    let q = [0, 4, 8, 12].map(|k| $xor(load(p, k), delta));
-                    let mut any = $zero();
+                    let hi = $adds(v, fv);
+                    let lo = $subs(v, fv);
+                    let q = [0, 4, 8, 12].map(|k| load(p, k));
+                    let mut any = zero;
                     for i in 0..4 {
                         let (a, b) = (q[i], q[(i + 1) % 4]);
-                        any = $or(any, $and($cmpgt(a, hi), $cmpgt(b, hi)));
-                        any = $or(any, $and($cmpgt(lo, a), $cmpgt(lo, b)));
+                        any = $or(any, $and(gt(a, hi), gt(b, hi)));
+                        any = $or(any, $and(gt(lo, a), gt(lo, b)));
                     }
-                    // a 9-arc also holds 4 consecutive of the 8 even points
-                    let maybe = $movemask(any) != 0 && {
-                        let e = [0, 2, 4, 6, 8, 10, 12, 14].map(|k| $xor(load(p, k), delta));
-                        let pb: [$v; 8] = std::array::from_fn(|i| {
-                            $and($cmpgt(e[i], hi), $cmpgt(e[(i + 1) % 8], hi))
-                        });
-                        let pd: [$v; 8] = std::array::from_fn(|i| {
-                            $and($cmpgt(lo, e[i]), $cmpgt(lo, e[(i + 1) % 8]))
-                        });
-                        let mut any = $zero();
-                        for i in 0..8 {
-                            any = $or(any, $and(pb[i], pb[(i + 2) % 8]));
-                            any = $or(any, $and(pd[i], pd[(i + 2) % 8]));
+                    let dst = out.as_mut_ptr().add(c * $lanes) as *mut $v;
+                    if $movemask(any) == 0 {
+                        $storeu(dst, zero);
+                        continue;
+                    }
+                    let circle: [$v; 16] = std::array::from_fn(|k| load(p, k));
+                    // strength of one polarity: max over the 16 arcs of 9 of the arc's minimum
+                    let arcs = |s: [$v; 16]| -> $v {
+                        let m2: [$v; 16] = std::array::from_fn(|k| $min(s[k], s[(k + 1) & 15]));
+                        let m4: [$v; 16] = std::array::from_fn(|k| $min(m2[k], m2[(k + 2) & 15]));
+                        let mut best = zero;
+                        for k in 0..16 {
+                            let m8 = $min(m4[k], m4[(k + 4) & 15]);
+                            best = $max(best, $min(m8, s[(k + 8) & 15]));
                         }
-                        $movemask(any) != 0
+                        best
                     };
-                    let flags = if !maybe {
-                        $zero()
-                    } else {
-                        // longest run of consecutive brighter (darker) circle pixels
-                        let (mut run_b, mut run_d) = ($zero(), $zero());
-                        let (mut max_b, mut max_d) = ($zero(), $zero());
-                        for k in 0..25 {
-                            let x = $xor(load(p, k % 16), delta);
-                            let mb = $cmpgt(x, hi);
-                            let md = $cmpgt(lo, x);
-                            run_b = $and($sub(run_b, mb), mb);
-                            run_d = $and($sub(run_d, md), md);
-                            max_b = $max(max_b, run_b);
-                            max_d = $max(max_d, run_d);
-                        }
-                        $cmpgt($max(max_b, max_d), eight)
-                    };
-                    $storeu(out.as_mut_ptr().add(c * $lanes) as *mut $v, flags);
+                    let bright = arcs(circle.map(|x| $subs(x, v)));
+                    let dark = arcs(circle.map(|x| $subs(v, x)));
+                    let m = $max(bright, dark);
+                    $storeu(dst, $and(m, gt(m, fv)));
                 }
             }
             chunks * $lanes
@@ -211,8 +190,8 @@ macro_rules! simd_flags {
 }
 
 #[cfg(target_arch = "x86_64")]
-simd_flags!(
-    sse2_flags,
+simd_strengths!(
+    sse2_strengths,
     "sse2",
     16,
     __m128i,
@@ -220,20 +199,20 @@ simd_flags!(
     _mm_storeu_si128,
     _mm_set1_epi8,
     _mm_setzero_si128,
-    _mm_xor_si128,
     _mm_and_si128,
     _mm_or_si128,
     _mm_adds_epu8,
     _mm_subs_epu8,
-    _mm_cmpgt_epi8,
-    _mm_sub_epi8,
+    _mm_min_epu8,
     _mm_max_epu8,
+    _mm_cmpeq_epi8,
+    _mm_andnot_si128,
     _mm_movemask_epi8
 );
 
 #[cfg(target_arch = "x86_64")]
-simd_flags!(
-    avx2_flags,
+simd_strengths!(
+    avx2_strengths,
     "avx2",
     32,
     __m256i,
@@ -241,168 +220,310 @@ simd_flags!(
     _mm256_storeu_si256,
     _mm256_set1_epi8,
     _mm256_setzero_si256,
-    _mm256_xor_si256,
     _mm256_and_si256,
     _mm256_or_si256,
     _mm256_adds_epu8,
     _mm256_subs_epu8,
-    _mm256_cmpgt_epi8,
-    _mm256_sub_epi8,
+    _mm256_min_epu8,
     _mm256_max_epu8,
+    _mm256_cmpeq_epi8,
+    _mm256_andnot_si256,
     _mm256_movemask_epi8
 );
 
-/// Necessary condition for a corner, for a whole row at once (vectorisable): any 9-arc of
-/// the circle contains two neighbouring points of {0, 4, 8, 12}, so one such pair must be
-/// all brighter or all darker than the centre by more than `t`.
-fn quarter_test(centre: &[u8], q: [&[u8]; 4], t: u8, out: &mut [u8]) {
-    let n = centre.len();
-    let (q0, q1, q2, q3) = (&q[0][..n], &q[1][..n], &q[2][..n], &q[3][..n]);
-    for i in 0..n {
-        let hi = centre[i].saturating_add(t);
-        let lo = centre[i].saturating_sub(t);
-        let (a, b, c, d) = (q0[i], q1[i], q2[i], q3[i]);
-        let (ba, bb, bc, bd) = (a > hi, b > hi, c > hi, d > hi);
-        let (da, db, dc, dd) = (a < lo, b < lo, c < lo, d < lo);
-        let bright = (ba & bb) | (bb & bc) | (bc & bd) | (bd & ba);
-        let dark = (da & db) | (db & dc) | (dc & dd) | (dd & da);
-        out[i] = u8::from(bright | dark);
-    }
-}
-
-/// The strength `m` (OpenCV's score + 1) of the pixel at `p`, or 0 if it is not a corner at `t`.
+/// The strength `m` (OpenCV's score + 1; 0 when no arc of 9 is brighter or darker at all) of
+/// the pixel at `p`: the largest `t + 1` for which it is a corner at threshold `t`.
 #[inline]
-fn corner_strength(buf: &[u8], p: usize, offsets: &[isize; 16], t: u8) -> u8 {
-    let v = i16::from(buf[p]);
-    let mut d = [0i16; 16];
-    let (mut bright, mut dark) = (0u32, 0u32);
-    let t = i16::from(t);
-    for k in 0..16 {
-        let c = i16::from(buf[(p as isize + offsets[k]) as usize]);
-        d[k] = v - c;
-        bright |= u32::from(c - v > t) << k;
-        dark |= u32::from(v - c > t) << k;
-    }
-    if !has_arc_of_nine(bright) && !has_arc_of_nine(dark) {
-        return 0;
-    }
-    // m = max over the 16 arcs of 9 of the smallest |difference| with a consistent sign;
-    // the circle is doubled so that every arc is a contiguous (vectorisable) window.
-    let arc_min = |s: [i16; 16]| -> i16 {
-        let s2: [i16; 32] = std::array::from_fn(|k| s[k & 15]);
-        let m2: [i16; 30] = std::array::from_fn(|k| s2[k].min(s2[k + 1]));
-        let m4: [i16; 26] = std::array::from_fn(|k| m2[k].min(m2[k + 2]));
+fn corner_strength(buf: &[u8], p: usize, offsets: &[isize; 16]) -> u8 {
+    let v = buf[p];
+    let c: [u8; 16] = offsets.map(|o| buf[(p as isize + o) as usize]);
+    let arcs = |s: [u8; 16]| -> u8 {
         (0..16)
-            .map(|k| m4[k].min(m4[k + 4]).min(s2[k + 8]))
-            .fold(i16::MIN, i16::max)
+            .map(|k| (0..9).map(|j| s[(k + j) & 15]).min().unwrap_or(0))
+            .max()
+            .unwrap_or(0)
     };
-    arc_min(d).max(arc_min(d.map(|x| -x))) as u8
+    arcs(c.map(|x| x.saturating_sub(v))).max(arcs(c.map(|x| v.saturating_sub(x))))
 }
 
-/// Whether the 16-bit circular mask has 9 consecutive set bits.
+/// Packs 8 bytes that are each 0 or 1 into the low 8 bits of a word (byte `i` to bit `i`):
+/// the multiplication gathers every byte's bit into the top byte without carries.
 #[inline]
-fn has_arc_of_nine(mask: u32) -> bool {
-    let m = mask | (mask << 16);
-    let a = m & (m >> 1);
-    let b = a & (a >> 2);
-    let c = b & (b >> 4);
-    (c & (m >> 8)) != 0
+fn pack8(bytes: [u8; 8]) -> u64 {
+    u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56
+}
+
+/// The pixels of a [`StrengthMap`] above a threshold that beat all 8 neighbours, as one bit
+/// per pixel (row-major, `words` 64-bit words per row). Pixels on the edge of the map are
+/// never set: they lie on the edge of every cell rectangle containing them, where
+/// [`detect_in`] checks the neighbours itself.
+#[derive(Debug, Clone)]
+pub(crate) struct Maxima {
+    threshold: u8,
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl Maxima {
+    /// Bits of the map columns `from..to` (at most 64) of map row `r`, bit 0 = column `from`.
+    #[inline]
+    fn window(&self, r: usize, from: usize, to: usize) -> u64 {
+        let row = &self.bits[r * self.words..(r + 1) * self.words];
+        let (w, off) = (from / 64, from % 64);
+        let mut v = row[w] >> off;
+        if off > 0 && w + 1 < row.len() {
+            v |= row[w + 1] << (64 - off);
+        }
+        let len = to - from;
+        if len < 64 { v & ((1u64 << len) - 1) } else { v }
+    }
+}
+
+impl StrengthMap {
+    /// The strict local maxima above `t` (which must be at least the map's floor).
+    pub fn maxima(&self, t: u8) -> Maxima {
+        let (w, h) = (self.width, self.data.len() / self.width.max(1));
+        let words = w.div_ceil(64).max(1);
+        let mut bits = vec![0u64; words * h];
+        // one flag per pixel, padded to whole words of 8
+        let mut flags = vec![0u8; w.div_ceil(8) * 8];
+        for y in 1..h.saturating_sub(1) {
+            let rows = [y - 1, y, y + 1].map(|r| &self.data[r * w..(r + 1) * w]);
+            let bits_row = &mut bits[y * words..(y + 1) * words];
+            // columns 1..done through SIMD, the rest below
+            #[cfg(target_arch = "x86_64")]
+            let done = maxima_sse2(rows, t, bits_row);
+            #[cfg(not(target_arch = "x86_64"))]
+            let done = 1;
+            let [up, mid, down] = rows;
+            flags.fill(0);
+            for j in done..w.saturating_sub(1) {
+                let m = mid[j];
+                let beats = (m > t)
+                    & (m > up[j - 1])
+                    & (m > up[j])
+                    & (m > up[j + 1])
+                    & (m > mid[j - 1])
+                    & (m > mid[j + 1])
+                    & (m > down[j - 1])
+                    & (m > down[j])
+                    & (m > down[j + 1]);
+                flags[j] = u8::from(beats);
+            }
+            for (k, chunk) in flags.chunks_exact(8).enumerate().skip(done / 8) {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(chunk);
+                bits_row[k / 8] |= pack8(b) << (8 * (k % 8));
+            }
+        }
+        Maxima {
+            threshold: t,
+            words,
+            bits,
+        }
+    }
+}
+
+/// The maxima bits of map row `rows[1]` (with its neighbours `rows[0]`, `rows[2]`) for columns
+/// `1..done`, 16 at a time; returns `done` (1 when the row is too short).
+#[cfg(target_arch = "x86_64")]
+fn maxima_sse2(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
+    use std::arch::x86_64::*;
+    let w = rows[1].len();
+    let mut j = 1;
+    while j + 17 <= w {
+        // SAFETY: the loads read columns j - 1 .. j + 17 <= w of rows of length w
+        let not_greater = unsafe {
+            let load = |r: &[u8], c: usize| _mm_loadu_si128(r.as_ptr().add(c) as *const __m128i);
+            let m = load(rows[1], j);
+            let zero = _mm_setzero_si128();
+            // m <= n exactly where the saturated difference m - n is 0
+            let le = |n: __m128i| _mm_cmpeq_epi8(_mm_subs_epu8(m, n), zero);
+            let mut acc = le(_mm_set1_epi8(t as i8));
+            for r in rows {
+                acc = _mm_or_si128(acc, le(load(r, j - 1)));
+                acc = _mm_or_si128(acc, le(load(r, j + 1)));
+            }
+            acc = _mm_or_si128(acc, le(load(rows[0], j)));
+            acc = _mm_or_si128(acc, le(load(rows[2], j)));
+            _mm_movemask_epi8(acc) as u32
+        };
+        let beats = u64::from(!not_greater & 0xFFFF);
+        let (word, off) = (j / 64, j % 64);
+        bits_row[word] |= beats << off;
+        if off > 48 {
+            bits_row[word + 1] |= beats >> (64 - off);
+        }
+        j += 16;
+    }
+    j
 }
 
 /// FAST with non-maximum suppression inside the rectangle `x0..x1, y0..y1` alone (OpenCV's
 /// `cv::FAST` on that sub-image: pixels outside count as non-corners), keeping corners with
-/// strength above `t`. Pushes `(x, y, response)` in row-major order.
+/// strength above the threshold of `maxima`. Pushes `(x, y, response)` in row-major order.
+/// Inside the rectangle the neighbours are the map's, so the precomputed maxima answer; on
+/// its edge, the neighbours in the rectangle are compared here.
 pub(crate) fn detect_in(
     map: &StrengthMap,
+    maxima: &Maxima,
     (x0, x1): (usize, usize),
     (y0, y1): (usize, usize),
-    t: u8,
     out: &mut Vec<(usize, usize, u8)>,
 ) {
-    let at = |x: usize, y: usize| -> u8 {
-        if x < x0 || x >= x1 || y < y0 || y >= y1 {
-            0
-        } else {
-            map.get(x, y)
-        }
-    };
+    if x1 <= x0 || y1 <= y0 {
+        return;
+    }
+    let t = maxima.threshold;
+    let (c0, c1) = (x0 - map.x0, x1 - map.x0);
+    let rect = (c0, c1, y0, y1);
     for y in y0..y1 {
-        let row = &map.row(y)[x0 - map.x0..x1 - map.x0];
-        for (c, chunk) in row.chunks(16).enumerate() {
-            // most of the map is empty: skip 16 pixels with one vectorised test
-            if chunk.iter().fold(0, |a, &m| a | m) == 0 {
-                continue;
-            }
-            for (i, &m) in chunk.iter().enumerate() {
-                if m <= t {
-                    continue;
-                }
-                let x = x0 + c * 16 + i;
-                if x > x0 && x + 1 < x1 && y > y0 && y + 1 < y1 {
-                    // inside: the 8 neighbours are in the rectangle
-                    let (up, mid, down) = (map.row(y - 1), map.row(y), map.row(y + 1));
-                    let j = x - map.x0;
-                    let local_max = m > up[j - 1]
-                        && m > up[j]
-                        && m > up[j + 1]
-                        && m > mid[j - 1]
-                        && m > mid[j + 1]
-                        && m > down[j - 1]
-                        && m > down[j]
-                        && m > down[j + 1];
-                    if local_max {
-                        out.push((x, y, m - 1));
-                    }
-                    continue;
-                }
-                let beats = |nx: usize, ny: usize| m > at(nx, ny);
-                if beats(x.wrapping_sub(1), y.wrapping_sub(1))
-                    && beats(x, y.wrapping_sub(1))
-                    && beats(x + 1, y.wrapping_sub(1))
-                    && beats(x.wrapping_sub(1), y)
-                    && beats(x + 1, y)
-                    && beats(x.wrapping_sub(1), y + 1)
-                    && beats(x, y + 1)
-                    && beats(x + 1, y + 1)
-                {
-                    out.push((x, y, m - 1));
+        let row = map.row(y);
+        if y == y0 || y + 1 == y1 || c1 - c0 <= 2 {
+            for (j, &m) in row.iter().enumerate().take(c1).skip(c0) {
+                if m > t && beats_neighbours_in(map, rect, j, y) {
+                    out.push((map.x0 + j, y, m - 1));
                 }
             }
+            continue;
+        }
+        if row[c0] > t && beats_neighbours_in(map, rect, c0, y) {
+            out.push((map.x0 + c0, y, row[c0] - 1));
+        }
+        let r = y - map.y0;
+        let mut from = c0 + 1;
+        while from < c1 - 1 {
+            let to = (from + 64).min(c1 - 1);
+            let mut bits = maxima.window(r, from, to);
+            while bits != 0 {
+                let j = from + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                out.push((map.x0 + j, y, row[j] - 1));
+            }
+            from = to;
+        }
+        let last = c1 - 1;
+        if row[last] > t && beats_neighbours_in(map, rect, last, y) {
+            out.push((map.x0 + last, y, row[last] - 1));
         }
     }
+}
+
+/// Whether the pixel at map column `j`, row `y` beats its 8 neighbours, those outside the
+/// rectangle `(c0, c1, y0, y1)` (map columns, image rows) counting as 0.
+#[inline(never)]
+fn beats_neighbours_in(
+    map: &StrengthMap,
+    (c0, c1, y0, y1): (usize, usize, usize, usize),
+    j: usize,
+    y: usize,
+) -> bool {
+    let m = map.row(y)[j];
+    let at = |j: usize, y: usize| -> u8 {
+        if j < c0 || j >= c1 || y < y0 || y >= y1 {
+            0
+        } else {
+            map.row(y)[j]
+        }
+    };
+    let (jm, ym) = (j.wrapping_sub(1), y.wrapping_sub(1));
+    [
+        (jm, ym),
+        (j, ym),
+        (j + 1, ym),
+        (jm, y),
+        (j + 1, y),
+        (jm, y + 1),
+        (j, y + 1),
+        (j + 1, y + 1),
+    ]
+    .iter()
+    .all(|&(nj, ny)| m > at(nj, ny))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The SIMD flags are a superset of the corners found pixel by pixel (and equal them).
-    #[test]
-    fn flags_cover_every_corner() {
-        let (w, h) = (67usize, 23usize);
-        let img: Vec<u8> = (0..w * h)
+    fn noisy(w: usize, h: usize) -> Vec<u8> {
+        (0..w * h)
             .map(|i| {
                 let (x, y) = (i % w, i / w);
                 ((x * x + 7 * y * y + 3 * x * y) / 5 % 256) as u8
                     ^ ((i * 2_654_435_761) >> 27) as u8
             })
-            .collect();
+            .collect()
+    }
+
+    /// The SIMD rows (both widths, with their overlapping last chunk) equal the scalar
+    /// strengths pixel by pixel, for rows of every width from 1 to 70.
+    #[test]
+    fn simd_rows_equal_scalar_strengths() {
+        let (w, h) = (77usize, 23usize);
+        let img = noisy(w, h);
         let offsets: [isize; 16] = CIRCLE.map(|(dx, dy)| dx + dy * w as isize);
-        for t in [0u8, 7, 20, 60] {
-            for y in 3..h - 3 {
-                let mut flags = vec![0u8; w - 6];
-                candidate_flags(&img, y * w + 3, &offsets, t, &mut flags);
-                for (i, f) in flags.iter().enumerate() {
-                    let s = corner_strength(&img, y * w + 3 + i, &offsets, t);
-                    assert!(s == 0 || *f != 0, "t {t} ({}, {y})", i + 3);
+        let mut corners = 0;
+        for floor in [0u8, 7, 20, 60] {
+            for width in 1..=w - 6 {
+                for y in 3..h - 3 {
+                    let mut row = vec![0xAAu8; width];
+                    strength_row(&img, y * w + 3, &offsets, floor, &mut row);
+                    for (i, &m) in row.iter().enumerate() {
+                        let s = corner_strength(&img, y * w + 3 + i, &offsets);
+                        assert_eq!(m, if s > floor { s } else { 0 }, "{floor} ({}, {y})", i + 3);
+                        corners += usize::from(m > 0);
+                    }
                 }
             }
         }
+        assert!(corners > 1000);
     }
 
-    /// ORB-SLAM2's per-cell FAST at a high threshold equals suppression on the map of a lower
-    /// threshold keeping the corners above the high one (what makes one map per threshold and
-    /// per-cell rectangles valid).
+    #[test]
+    fn pack8_gathers_one_bit_per_byte() {
+        for v in 0..=255u8 {
+            let bytes: Vec<u8> = (0..8).map(|i| (v >> i) & 1).collect();
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&bytes);
+            assert_eq!(pack8(b), u64::from(v));
+        }
+    }
+
+    /// Non-maximum suppression inside a rectangle by its definition: a pixel of the rectangle
+    /// above `t` beating all 8 neighbours, neighbours outside the rectangle counting as 0.
+    fn detect_by_definition(
+        map: &StrengthMap,
+        (x0, x1): (usize, usize),
+        (y0, y1): (usize, usize),
+        t: u8,
+    ) -> Vec<(usize, usize, u8)> {
+        let at = |x: isize, y: isize| -> u8 {
+            let inside = x >= x0 as isize && x < x1 as isize && y >= y0 as isize && y < y1 as isize;
+            if inside {
+                map.row(y as usize)[x as usize - map.x0]
+            } else {
+                0
+            }
+        };
+        let mut out = Vec::new();
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let m = at(x as isize, y as isize);
+                let max = (-1..=1)
+                    .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
+                    .filter(|&d| d != (0, 0))
+                    .all(|(dx, dy)| m > at(x as isize + dx, y as isize + dy));
+                if m > t && max {
+                    out.push((x, y, m - 1));
+                }
+            }
+        }
+        out
+    }
+
+    /// ORB-SLAM2's per-cell FAST at a threshold equals suppression on a map of a lower floor
+    /// (what makes one map per level valid for both thresholds and all overlapping cells),
+    /// and the word-wise scan equals the definition on rectangles of all shapes.
     #[test]
     fn suppression_depends_only_on_corners_above_the_threshold() {
         let (w, h) = (80usize, 60usize);
@@ -416,23 +537,26 @@ mod tests {
             ((3, w - 3), (3, h - 3)),
             ((10, 41), (5, 36)),
             ((40, 77), (20, 57)),
+            ((3, 4), (3, 57)),
+            ((30, 39), (20, 21)),
         ] {
-            let (mut a, mut b) = (Vec::new(), Vec::new());
-            detect_in(&high, cx, cy, 20, &mut a);
-            detect_in(&low, cx, cy, 20, &mut b);
-            assert!(!a.is_empty());
-            assert_eq!(a, b);
+            for t in [7u8, 20, 35] {
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                detect_in(&low, &low.maxima(t), cx, cy, &mut a);
+                assert_eq!(
+                    a,
+                    detect_by_definition(&low, cx, cy, t),
+                    "{cx:?} {cy:?} {t}"
+                );
+                if t >= 20 {
+                    detect_in(&high, &high.maxima(t), cx, cy, &mut b);
+                    assert_eq!(a, b);
+                }
+            }
         }
-    }
-
-    #[test]
-    fn arc_of_nine() {
-        assert!(has_arc_of_nine(0b1_1111_1111));
-        assert!(!has_arc_of_nine(0b1111_1111));
-        // wrapping arc: bits 12..15 and 0..4
-        assert!(has_arc_of_nine(0xF01F));
-        assert!(!has_arc_of_nine(0xF00F));
-        assert!(has_arc_of_nine(0xFFFF));
+        let mut all = Vec::new();
+        detect_in(&low, &low.maxima(20), xr, yr, &mut all);
+        assert!(all.len() > 50);
     }
 
     /// Brute-force definition: the largest t for which 9 contiguous pixels are all > v + t or
@@ -453,7 +577,7 @@ mod tests {
 
     proptest::proptest! {
         #[test]
-        fn strength_equals_definition(raw in proptest::collection::vec(0u8..=255, 49), t in 0u8..40) {
+        fn strength_equals_definition(raw in proptest::collection::vec(0u8..=255, 49)) {
             // a 7x7 patch, centre 128 at (3, 3), circle pixels mostly far from the centre so
             // that corners are frequent
             let mut pixels: Vec<u8> = raw.iter().map(|&x| if x < 128 { x / 2 } else { 192 + x % 64 }).collect();
@@ -462,9 +586,7 @@ mod tests {
             let centre = 3 * 7 + 3;
             let v = i16::from(pixels[centre]);
             let circle = offsets.map(|o| i16::from(pixels[(centre as isize + o) as usize]));
-            let m = strength_by_definition(v, &circle);
-            let expected = if m > t { m } else { 0 };
-            proptest::prop_assert_eq!(corner_strength(&pixels, centre, &offsets, t), expected);
+            proptest::prop_assert_eq!(corner_strength(&pixels, centre, &offsets), strength_by_definition(v, &circle));
         }
     }
 }

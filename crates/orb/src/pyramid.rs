@@ -43,12 +43,6 @@ impl Level {
         (&self.data, Self::origin(self.stride))
     }
 
-    /// Inner row `y` (`width` pixels).
-    pub fn row(&self, y: usize) -> &[u8] {
-        let start = Self::origin(self.stride) + y * self.stride;
-        &self.data[start..start + self.width]
-    }
-
     fn row_mut(&mut self, y: usize) -> &mut [u8] {
         let start = Self::origin(self.stride) + y * self.stride;
         &mut self.data[start..start + self.width]
@@ -122,9 +116,10 @@ pub(crate) fn build(image: &GrayView<'_>, inv_scales: &[f32]) -> Vec<Level> {
     levels
 }
 
-/// The two source indices and fixed-point weights of each destination coordinate, as
-/// OpenCV's `resize` computes them for `INTER_LINEAR` (weights sum to 2048).
-fn linear_taps(src: usize, dst: usize) -> Vec<(usize, usize, i32, i32)> {
+/// The first source index and the two fixed-point weights of each destination coordinate,
+/// as OpenCV's `resize` computes them for `INTER_LINEAR` (weights sum to 2048; at the last
+/// source pixel the second weight is 0, so the second tap may read one pixel past the row).
+fn linear_taps(src: usize, dst: usize) -> Vec<(usize, i16, i16)> {
     let scale = 1.0 / (dst as f64 / src as f64);
     (0..dst)
         .map(|d| {
@@ -139,31 +134,39 @@ fn linear_taps(src: usize, dst: usize) -> Vec<(usize, usize, i32, i32)> {
                 s = src as isize - 1;
                 frac = 0.0;
             }
-            let a0 = ((1.0 - frac) * COEF_SCALE).round_ties_even() as i32;
-            let a1 = (frac * COEF_SCALE).round_ties_even() as i32;
-            let s = s as usize;
-            (s, (s + 1).min(src - 1), a0, a1)
+            let a0 = ((1.0 - frac) * COEF_SCALE).round_ties_even() as i16;
+            let a1 = (frac * COEF_SCALE).round_ties_even() as i16;
+            (s as usize, a0, a1)
         })
         .collect()
 }
 
 /// `cv::resize(src, dst, dst.size(), 0, 0, INTER_LINEAR)` on 8-bit images: a horizontal pass
-/// into 2048-scaled integers, then OpenCV's vertical rounding
-/// `((b0 * (r0 >> 4)) >> 16) + ((b1 * (r1 >> 4)) >> 16) + 2) >> 2`.
+/// into 2048-scaled sums, then OpenCV's vertical rounding
+/// `((b0 * (r0 >> 4)) >> 16) + ((b1 * (r1 >> 4)) >> 16) + 2) >> 2`. The horizontal pass keeps
+/// `sum >> 4` (at most 255 * 2048 / 16 = 32640) in 16 bits, which makes the vertical products
+/// 16 x 16 -> high 16 bits (`pmulhw`), as OpenCV's own vector path computes them.
 fn resize_linear(src: &Level, dst: &mut Level) {
     let xs = linear_taps(src.width, dst.width);
     let ys = linear_taps(src.height, dst.height);
-    let horizontal = |y: usize, out: &mut Vec<i32>| {
-        let row = src.row(y);
-        out.clear();
-        out.extend(
-            xs.iter()
-                .map(|&(s0, s1, a0, a1)| i32::from(row[s0]) * a0 + i32::from(row[s1]) * a1),
-        );
+    let (buf, origin) = src.padded();
+    // every tap reads pixels `s` and `s + 1 <= src.width` of a row extended by one pixel
+    assert!(xs.iter().all(|&(s, _, _)| s < src.width));
+    let horizontal = |y: usize, out: &mut [i16]| {
+        // the row and the margin pixel after it (read with weight 0 at the last tap)
+        let start = origin + y * src.stride;
+        let row = &buf[start..start + src.width + 1];
+        for (o, &(s, a0, a1)) in out.iter_mut().zip(&xs) {
+            // SAFETY: `s + 1 <= src.width < row.len()` (asserted above)
+            let (p, q) = unsafe { (*row.get_unchecked(s), *row.get_unchecked(s + 1)) };
+            let v = i32::from(p) * i32::from(a0) + i32::from(q) * i32::from(a1);
+            *o = (v >> 4) as i16;
+        }
     };
-    let (mut r0, mut r1) = (Vec::with_capacity(dst.width), Vec::with_capacity(dst.width));
+    let (mut r0, mut r1) = (vec![0i16; dst.width], vec![0i16; dst.width]);
     let mut cached: (usize, usize) = (usize::MAX, usize::MAX);
-    for (dy, &(y0, y1, b0, b1)) in ys.iter().enumerate() {
+    for (dy, &(y0, b0, b1)) in ys.iter().enumerate() {
+        let y1 = (y0 + 1).min(src.height - 1);
         if cached != (y0, y1) {
             if cached.1 == y0 {
                 std::mem::swap(&mut r0, &mut r1);
@@ -173,10 +176,43 @@ fn resize_linear(src: &Level, dst: &mut Level) {
             horizontal(y1, &mut r1);
             cached = (y0, y1);
         }
-        for ((o, &p), &q) in dst.row_mut(dy).iter_mut().zip(&r0).zip(&r1) {
-            let v = (((b0 * (p >> 4)) >> 16) + ((b1 * (q >> 4)) >> 16) + 2) >> 2;
-            *o = v.clamp(0, 255) as u8;
+        vertical(b0, b1, &r0, &r1, dst.row_mut(dy));
+    }
+}
+
+/// The vertical pass of [`resize_linear`] for one row: `(mulhi(b0, p) + mulhi(b1, q) + 2) >> 2`
+/// clamped to 0..=255; SSE2 (part of the x86-64 baseline) 16 pixels at a time, the rest (and
+/// other architectures) pixel by pixel.
+fn vertical(b0: i16, b1: i16, r0: &[i16], r1: &[i16], out: &mut [u8]) {
+    let n = out.len().min(r0.len()).min(r1.len());
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        while done + 16 <= n {
+            // SAFETY: reads 16 values of r0 and r1 and writes 16 bytes of out from `done`,
+            // all below n
+            unsafe {
+                let (bv0, bv1) = (_mm_set1_epi16(b0), _mm_set1_epi16(b1));
+                let two = _mm_set1_epi16(2);
+                let ld = |r: &[i16], k: usize| _mm_loadu_si128(r.as_ptr().add(k) as *const __m128i);
+                let half = |k: usize| {
+                    let s = _mm_add_epi16(
+                        _mm_mulhi_epi16(bv0, ld(r0, k)),
+                        _mm_mulhi_epi16(bv1, ld(r1, k)),
+                    );
+                    _mm_srai_epi16(_mm_add_epi16(s, two), 2)
+                };
+                let v = _mm_packus_epi16(half(done), half(done + 8));
+                _mm_storeu_si128(out.as_mut_ptr().add(done) as *mut __m128i, v);
+            }
+            done += 16;
         }
+    }
+    let mulhi = |b: i16, r: i16| ((i32::from(b) * i32::from(r)) >> 16) as i16;
+    for ((o, &p), &q) in out[done..n].iter_mut().zip(&r0[done..n]).zip(&r1[done..n]) {
+        let v = (mulhi(b0, p) + mulhi(b1, q) + 2) >> 2;
+        *o = v.clamp(0, 255) as u8;
     }
 }
 
