@@ -71,17 +71,25 @@ fn blur<M: MulAdd>(level: &Level) -> Vec<u8> {
     // Horizontal pass over rows -3..h+3 with sequential taps as OpenCV's row filter, into a
     // ring of the 7 rows the vertical pass needs (small enough to stay in the L1 cache).
     let mut ring = vec![0f32; 7 * w];
+    let mut line = vec![0f32; w + 6];
     for r in 0..h + 6 {
         let start = origin + r * s - 3 * s - 3;
-        let line = &src[start..start + w + 6];
-        let t = &mut ring[(r % 7) * w..(r % 7 + 1) * w];
-        for (o, &p) in t.iter_mut().zip(&line[..w]) {
-            *o = k[0] * f32::from(p);
+        for (f, &p) in line.iter_mut().zip(&src[start..start + w + 6]) {
+            *f = f32::from(p);
         }
-        for (i, &ki) in k.iter().enumerate().skip(1) {
-            for (o, &p) in t.iter_mut().zip(&line[i..i + w]) {
-                *o = M::mul_add(ki, f32::from(p), *o);
-            }
+        let t = &mut ring[(r % 7) * w..(r % 7 + 1) * w];
+        // the 7 taps of a pixel in registers, pixels side by side in vector lanes
+        let tap = |i: usize| &line[i..i + w];
+        let (l0, l1, l2, l3, l4, l5, l6) = (tap(0), tap(1), tap(2), tap(3), tap(4), tap(5), tap(6));
+        for x in 0..w {
+            let mut a = k[0] * l0[x];
+            a = M::mul_add(k[1], l1[x], a);
+            a = M::mul_add(k[2], l2[x], a);
+            a = M::mul_add(k[3], l3[x], a);
+            a = M::mul_add(k[4], l4[x], a);
+            a = M::mul_add(k[5], l5[x], a);
+            a = M::mul_add(k[6], l6[x], a);
+            t[x] = a;
         }
         if r < 6 {
             continue;

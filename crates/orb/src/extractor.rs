@@ -301,9 +301,7 @@ impl OrbExtractor {
             (min_y + 3, max_y - 3),
             th_min.min(th_ini),
         );
-        let maxima_ini = map.maxima(th_ini);
-        // the second threshold's maxima only once a cell needs them
-        let mut maxima_min = None;
+        let maxima = map.maxima(th_min.min(th_ini));
 
         let mut to_distribute = Vec::new();
         let mut cell = Vec::new();
@@ -324,10 +322,9 @@ impl OrbExtractor {
                 }
                 cell.clear();
                 let (xr, yr) = ((ini_x + 3, end_x - 3), (ini_y + 3, end_y - 3));
-                detect_in(&map, &maxima_ini, xr, yr, &mut cell);
+                detect_in(&map, &maxima, xr, yr, th_ini, &mut cell);
                 if cell.is_empty() {
-                    let low = maxima_min.get_or_insert_with(|| map.maxima(th_min));
-                    detect_in(&map, low, xr, yr, &mut cell);
+                    detect_in(&map, &maxima, xr, yr, th_min, &mut cell);
                 }
                 to_distribute.extend(cell.iter().map(|&(x, y, r)| Corner {
                     x: (x - min_x) as f32,

@@ -361,7 +361,8 @@ fn maxima_sse2(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
 
 /// FAST with non-maximum suppression inside the rectangle `x0..x1, y0..y1` alone (OpenCV's
 /// `cv::FAST` on that sub-image: pixels outside count as non-corners), keeping corners with
-/// strength above the threshold of `maxima`. Pushes `(x, y, response)` in row-major order.
+/// strength above `t` (at least the threshold of `maxima`, so that one set of maxima serves
+/// every higher threshold). Pushes `(x, y, response)` in row-major order.
 /// Inside the rectangle the neighbours are the map's, so the precomputed maxima answer; on
 /// its edge, the neighbours in the rectangle are compared here.
 pub(crate) fn detect_in(
@@ -369,12 +370,13 @@ pub(crate) fn detect_in(
     maxima: &Maxima,
     (x0, x1): (usize, usize),
     (y0, y1): (usize, usize),
+    t: u8,
     out: &mut Vec<(usize, usize, u8)>,
 ) {
     if x1 <= x0 || y1 <= y0 {
         return;
     }
-    let t = maxima.threshold;
+    debug_assert!(t >= maxima.threshold);
     let (c0, c1) = (x0 - map.x0, x1 - map.x0);
     let rect = (c0, c1, y0, y1);
     for y in y0..y1 {
@@ -398,7 +400,9 @@ pub(crate) fn detect_in(
             while bits != 0 {
                 let j = from + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                out.push((map.x0 + j, y, row[j] - 1));
+                if row[j] > t {
+                    out.push((map.x0 + j, y, row[j] - 1));
+                }
             }
             from = to;
         }
@@ -542,20 +546,20 @@ mod tests {
         ] {
             for t in [7u8, 20, 35] {
                 let (mut a, mut b) = (Vec::new(), Vec::new());
-                detect_in(&low, &low.maxima(t), cx, cy, &mut a);
+                detect_in(&low, &low.maxima(7), cx, cy, t, &mut a);
                 assert_eq!(
                     a,
                     detect_by_definition(&low, cx, cy, t),
                     "{cx:?} {cy:?} {t}"
                 );
                 if t >= 20 {
-                    detect_in(&high, &high.maxima(t), cx, cy, &mut b);
+                    detect_in(&high, &high.maxima(20), cx, cy, t, &mut b);
                     assert_eq!(a, b);
                 }
             }
         }
         let mut all = Vec::new();
-        detect_in(&low, &low.maxima(20), xr, yr, &mut all);
+        detect_in(&low, &low.maxima(7), xr, yr, 20, &mut all);
         assert!(all.len() > 50);
     }
 

@@ -92,7 +92,7 @@ fn fast_equals_opencv_fast() {
     let (xr, yr) = ((3, l.width - 3), (3, l.height - 3));
     let map = strength_map(buf, origin, l.stride, xr, yr, 7);
     let mut ours = Vec::new();
-    detect_in(&map, &map.maxima(7), xr, yr, &mut ours);
+    detect_in(&map, &map.maxima(7), xr, yr, 7, &mut ours);
     let theirs: Vec<(usize, usize, u8)> = f["fast7"]
         .as_array()
         .unwrap()
