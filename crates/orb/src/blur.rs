@@ -43,31 +43,40 @@ impl MulAdd for Emulated {
 }
 
 /// Blurs the inner image of `level` (reading its reflected margin), returning the blurred
-/// inner image with the level's stride and margin layout (margin left untouched at 0).
+/// inner image with the level's stride and margin layout (margin left at 0).
 pub(crate) fn gaussian_7x7(level: &Level) -> Vec<u8> {
+    let mut out = Vec::new();
+    gaussian_7x7_into(level, &mut out);
+    out
+}
+
+/// [`gaussian_7x7`] into a reused buffer: resized to the padded level, only the inner image is
+/// written (the margin keeps whatever the buffer held; nothing reads it, keypoints are at least
+/// `EDGE_THRESHOLD` pixels from the edge).
+pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
         {
             // SAFETY: the CPU supports the features the function is compiled for.
-            return unsafe { blur_fma(level) };
+            return unsafe { blur_fma(level, out) };
         }
     }
-    blur::<Emulated>(level)
+    blur::<Emulated>(level, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma,avx2")]
-fn blur_fma(level: &Level) -> Vec<u8> {
-    blur::<Fused>(level)
+fn blur_fma(level: &Level, out: &mut Vec<u8>) {
+    blur::<Fused>(level, out)
 }
 
 #[inline(always)]
-fn blur<M: MulAdd>(level: &Level) -> Vec<u8> {
+fn blur<M: MulAdd>(level: &Level, out: &mut Vec<u8>) {
     let k = kernel();
     let (w, h, s) = (level.width, level.height, level.stride);
     let (src, origin) = level.padded();
-    let mut out = vec![0u8; src.len()];
+    out.resize(src.len(), 0);
     // Horizontal pass over rows -3..h+3 with sequential taps as OpenCV's row filter, into a
     // ring of the 7 rows the vertical pass needs (small enough to stay in the L1 cache).
     let mut ring = vec![0f32; 7 * w];
@@ -108,7 +117,6 @@ fn blur<M: MulAdd>(level: &Level) -> Vec<u8> {
             dst[x] = cv_round(acc).clamp(0, 255) as u8;
         }
     }
-    out
 }
 
 #[cfg(test)]
@@ -139,8 +147,9 @@ mod tests {
             .collect();
         let view = crate::view::GrayView::new(&data, 97, 61, 97).unwrap();
         let levels = crate::pyramid::build(&view, &[1.0]);
-        let a = blur::<Emulated>(&levels[0]);
-        let b = blur::<Fused>(&levels[0]);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        blur::<Emulated>(&levels[0], &mut a);
+        blur::<Fused>(&levels[0], &mut b);
         assert_eq!(a, b);
     }
 }

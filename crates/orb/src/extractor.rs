@@ -2,7 +2,7 @@
 //! cells with threshold fallback, quadtree distribution, intensity-centroid orientation,
 //! Gaussian blur and rBRIEF), levels optionally in parallel.
 
-use crate::blur::gaussian_7x7;
+use crate::blur::{gaussian_7x7, gaussian_7x7_into};
 use crate::descriptor::{Descriptor, describe};
 use crate::distribute::{Corner, distribute};
 use crate::error::{Error, Result};
@@ -17,6 +17,12 @@ const CELL: f32 = 30.0;
 const PATCH_SIZE: f32 = 31.0;
 /// Largest offset of a rotated rBRIEF sample from its keypoint (radius 18.4, rounded).
 const DESCRIPTOR_RADIUS: usize = 18;
+
+thread_local! {
+    /// The blurred level of the thread's last description, reused to spare an allocation and
+    /// its zeroing per level (rayon workers each have their own).
+    static BLURRED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
 
 /// Parameters of ORB-SLAM2's extractor; `Default` is its EuRoC stereo setting.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,30 +248,32 @@ impl OrbExtractor {
             return (Vec::new(), Vec::new());
         }
         let (buf, origin) = level.padded();
-        let blurred = gaussian_7x7(level);
         let scale = self.scale_factors[index];
         let size = (PATCH_SIZE * scale) as i32 as f32;
         let mut keypoints = Vec::with_capacity(corners.len());
         let mut descriptors = Vec::with_capacity(corners.len());
-        for (x, y, response) in corners {
-            let centre = origin + y * level.stride + x;
-            let angle = ic_angle(buf, centre, level.stride, &self.umax);
-            descriptors.push(describe(&blurred, centre, level.stride, angle));
-            let (fx, fy) = (x as f32, y as f32);
-            let (x0, y0) = if index == 0 {
-                (fx, fy)
-            } else {
-                (fx * scale, fy * scale)
-            };
-            keypoints.push(KeyPoint {
-                x: x0,
-                y: y0,
-                size,
-                angle,
-                response,
-                octave: index as u32,
-            });
-        }
+        BLURRED.with_borrow_mut(|blurred| {
+            gaussian_7x7_into(level, blurred);
+            for &(x, y, response) in &corners {
+                let centre = origin + y * level.stride + x;
+                let angle = ic_angle(buf, centre, level.stride, &self.umax);
+                descriptors.push(describe(blurred, centre, level.stride, angle));
+                let (fx, fy) = (x as f32, y as f32);
+                let (x0, y0) = if index == 0 {
+                    (fx, fy)
+                } else {
+                    (fx * scale, fy * scale)
+                };
+                keypoints.push(KeyPoint {
+                    x: x0,
+                    y: y0,
+                    size,
+                    angle,
+                    response,
+                    octave: index as u32,
+                });
+            }
+        });
         (keypoints, descriptors)
     }
 

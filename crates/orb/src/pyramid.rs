@@ -28,13 +28,25 @@ impl Level {
         EDGE_THRESHOLD * stride + EDGE_THRESHOLD
     }
 
+    /// A level whose every byte the caller writes (inner pixels, then [`Level::fill_border`]),
+    /// in a buffer from the thread's pool.
     fn with_size(width: usize, height: usize) -> Self {
         let stride = width + 2 * EDGE_THRESHOLD;
+        let len = stride * (height + 2 * EDGE_THRESHOLD);
+        let mut data = POOL.with_borrow_mut(|pool| {
+            // the smallest buffer that fits, else the largest (grown below)
+            let fit = (0..pool.len())
+                .filter(|&i| pool[i].capacity() >= len)
+                .min_by_key(|&i| pool[i].capacity());
+            let pick = fit.or_else(|| (0..pool.len()).max_by_key(|&i| pool[i].capacity()));
+            pick.map(|i| pool.swap_remove(i)).unwrap_or_default()
+        });
+        data.resize(len, 0);
         Self {
             width,
             height,
             stride,
-            data: vec![0; stride * (height + 2 * EDGE_THRESHOLD)],
+            data,
         }
     }
 
@@ -67,6 +79,28 @@ impl Level {
                 .copy_within(bottom * s..(bottom + 1) * s, (e + h - 1 + i) * s);
         }
     }
+}
+
+/// Levels return their buffers to a per-thread pool, so that extracting frame after frame
+/// allocates (and zeroes) no pyramid memory after the first frame.
+impl Drop for Level {
+    fn drop(&mut self) {
+        let data = std::mem::take(&mut self.data);
+        // (not during the thread's own teardown, when the pool may be gone)
+        let _ = POOL.try_with(|pool| {
+            let mut pool = pool.borrow_mut();
+            if pool.len() < POOL_SIZE {
+                pool.push(data);
+            }
+        });
+    }
+}
+
+/// Buffers kept per thread: the levels of two pyramids.
+const POOL_SIZE: usize = 64;
+
+thread_local! {
+    static POOL: std::cell::RefCell<Vec<Vec<u8>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// OpenCV's `borderInterpolate` for `BORDER_REFLECT_101`, also for margins wider than the image.
