@@ -63,12 +63,17 @@ impl Level {
     /// Fills the margin by `BORDER_REFLECT_101` of the inner pixels (`gfedcb|abcdefgh|gfedcba`).
     fn fill_border(&mut self) {
         let (w, h, s, e) = (self.width, self.height, self.stride, EDGE_THRESHOLD);
-        for y in 0..h {
-            let base = (y + e) * s;
-            for i in 1..=e {
-                self.data[base + e - i] = self.data[base + e + reflect_101(-(i as isize), w)];
-                self.data[base + e + w - 1 + i] =
-                    self.data[base + e + reflect_101((w - 1 + i) as isize, w)];
+        // the source column of every margin column, left then right
+        let left: Vec<usize> = (1..=e).map(|i| reflect_101(-(i as isize), w)).collect();
+        let right: Vec<usize> = (1..=e)
+            .map(|i| reflect_101((w - 1 + i) as isize, w))
+            .collect();
+        for row in self.data[e * s..(e + h) * s].chunks_exact_mut(s) {
+            for (i, &src) in left.iter().enumerate() {
+                row[e - 1 - i] = row[e + src];
+            }
+            for (i, &src) in right.iter().enumerate() {
+                row[e + w + i] = row[e + src];
             }
         }
         for i in 1..=e {
