@@ -26,6 +26,23 @@ const POINTS: ([f32; 512], [f32; 512]) = {
 /// Describes the keypoint at pixel `centre` of the blurred image `buf` (row stride `stride`),
 /// oriented `angle_deg` degrees; all pattern points (radius <= 18.4) must be inside `buf`.
 pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2. (Wider vectors only: Rust never contracts the
+        // multiply-adds below into FMAs, so the offsets round as OpenCV's.)
+        return unsafe { describe_avx2(buf, centre, stride, angle_deg) };
+    }
+    describe_with(buf, centre, stride, angle_deg)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn describe_avx2(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
+    describe_with(buf, centre, stride, angle_deg)
+}
+
+#[inline(always)]
+fn describe_with(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
     let angle = angle_deg * (std::f64::consts::PI / 180.0) as f32;
     let (a, b) = (f64::from(angle).cos() as f32, f64::from(angle).sin() as f32);
     // Rotated sample offsets, in single precision without fused multiply-adds as OpenCV.
