@@ -123,23 +123,24 @@ impl ImageEffects {
             * (1.0
                 + self.exposure_variation
                     * (std::f64::consts::TAU * t / self.exposure_period).sin());
-        let mut signal: Vec<f32> = match self.outage_at(t) {
+        let signal: Vec<f32> = match self.outage_at(t) {
             Some(OutageKind::Black) => vec![0.0; radiance.len()],
             Some(OutageKind::Blur) => box_blur(radiance, width, OUTAGE_BLUR_RADIUS),
             None => radiance.to_vec(),
         };
         let mut rng = rng(seed, Stream::ImageNoise, stream);
-        for s in signal.iter_mut() {
-            let n: f64 = if self.noise_sigma > 0.0 {
-                StandardNormal.sample(&mut rng)
-            } else {
-                0.0
-            };
-            *s = (*s as f64 * gain + n * self.noise_sigma) as f32;
-        }
         signal
             .iter()
-            .map(|&v| v.round().clamp(0.0, 255.0) as u8)
+            .map(|&s| {
+                let n: f64 = if self.noise_sigma > 0.0 {
+                    StandardNormal.sample(&mut rng)
+                } else {
+                    0.0
+                };
+                let v = (s as f64 * gain + n * self.noise_sigma) as f32;
+                // Round half up of the clamped value (`round` is a libm call on x86-64).
+                (v.clamp(0.0, 255.0) + 0.5) as u8
+            })
             .collect()
     }
 }

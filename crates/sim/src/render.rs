@@ -5,7 +5,9 @@
 //! again with `n x n` sub-pixel rays and averaged, which anti-aliases silhouettes at a few
 //! percent of the cost of supersampling everything. Rays are precomputed per camera (the
 //! distortion is inverted once), and quads are culled per 16x16 tile by the bounding box of
-//! their projection, so a pixel tests only the few quads that can cover it.
+//! their projection, so a pixel tests only the few quads that can cover it; a tile's quads are
+//! sorted by the distance of their plane, which bounds the distance of any hit, so a ray stops
+//! testing as soon as the remaining quads are all farther than its nearest hit.
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
@@ -60,6 +62,8 @@ struct CamQuad {
     n: Vector3<f64>,
     n_dot_o: f64,
     inv_norm_n: f64,
+    /// Distance of the quad's plane from the camera centre: no ray hits the quad nearer.
+    distance: f64,
     /// Texels per unit of the quad coordinates `s` and `r` (`|u|` and `|v|` times the density).
     texels_s: f64,
     texels_r: f64,
@@ -78,6 +82,11 @@ impl CamQuad {
     fn hit(&self, d: &Vector3<f64>, index: usize, t_max: f64) -> Option<Hit> {
         let denom = self.n.dot(d);
         if denom >= 0.0 {
+            return None;
+        }
+        // `t = n_dot_o / denom` with both negative: `t < t_max` iff `n_dot_o > t_max · denom`,
+        // which rejects occluded quads without the division.
+        if self.n_dot_o <= t_max * denom {
             return None;
         }
         let t = self.n_dot_o / denom;
@@ -209,13 +218,15 @@ impl Renderer {
             let v = t_cw.rotation * q.v;
             let n = u.cross(&v);
             let (uu, uv, vv) = (u.dot(&u), u.dot(&v), v.dot(&v));
+            let inv_norm_n = 1.0 / n.norm();
             let cq = CamQuad {
                 origin,
                 u,
                 v,
                 n,
                 n_dot_o: n.dot(&origin),
-                inv_norm_n: 1.0 / n.norm(),
+                inv_norm_n,
+                distance: n.dot(&origin).abs() * inv_norm_n,
                 texels_s: q.u.norm() * q.texels_per_metre,
                 texels_r: q.v.norm() * q.texels_per_metre,
                 texels_per_metre: q.texels_per_metre,
@@ -235,17 +246,25 @@ impl Renderer {
             );
             quads.push(cq);
         }
+        // Nearest plane first (ties by index, so the order is deterministic).
+        let mut order: Vec<u32> = (0..quads.len() as u32).collect();
+        order.sort_by(|&a, &b| {
+            quads[a as usize]
+                .distance
+                .total_cmp(&quads[b as usize].distance)
+                .then(a.cmp(&b))
+        });
         let candidates = self
             .tiles
             .iter()
             .map(|t| {
-                boxes
+                order
                     .iter()
-                    .enumerate()
-                    .filter_map(|(i, b)| {
-                        let b = b.as_ref()?;
-                        (b[0] <= t[1] && b[1] >= t[0] && b[2] <= t[3] && b[3] >= t[2])
-                            .then_some(i as u32)
+                    .copied()
+                    .filter(|&i| {
+                        boxes[i as usize].as_ref().is_some_and(|b| {
+                            b[0] <= t[1] && b[1] >= t[0] && b[2] <= t[3] && b[3] >= t[2]
+                        })
                     })
                     .collect()
             })
@@ -261,46 +280,34 @@ impl Renderer {
     pub fn render(&self, world: &World, t_wc: &Isometry3<f64>) -> Rendered {
         let view = self.view(world, t_wc);
         let w = self.width;
-        // Pass 1: one ray per pixel centre.
-        let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
-        let row1 = |(y, row): (usize, &mut [(u32, f32, f32)])| {
-            for (x, px) in row.iter_mut().enumerate() {
-                let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
-                let i = y * w + x;
-                let d = self.directions[i];
-                *px = match view.cast(&d, cands) {
-                    Some(hit) => (
-                        hit.quad as u32,
-                        view.shade(&hit, &d, self.pixel_angle[i]) as f32,
-                        (hit.t * d.z) as f32,
-                    ),
-                    None => (SKY, world.sky as f32, 0.0),
-                };
-            }
-        };
-        for_rows(&mut first, w, row1);
-        // Pass 2: supersample the pixels on geometric edges.
+        let first = self.centre_rays(&view, true);
         let mut radiance: Vec<f32> = first.iter().map(|p| p.1).collect();
+        let depth = first.iter().map(|p| p.2).collect();
+        let ids: Vec<u32> = first.iter().map(|p| p.0).collect();
+        drop(first);
+        // Pass 2: supersample the pixels on geometric edges.
         if self.supersampling > 1 {
             let n = self.supersampling;
+            let offsets: Vec<(f64, f64)> = (0..n * n)
+                .map(|k| {
+                    let at = |i: usize| (i as f64 + 0.5) / n as f64 - 0.5;
+                    (at(k % n), at(k / n))
+                })
+                .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
                 for (x, out) in row.iter_mut().enumerate() {
-                    if !self.on_edge(&first, x, y) {
+                    if !self.on_edge(&ids, x, y) {
                         continue;
                     }
                     let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
                     let angle = self.pixel_angle[y * w + x] / n as f64;
                     let mut sum = 0.0;
-                    for sy in 0..n {
-                        for sx in 0..n {
-                            let du = (sx as f64 + 0.5) / n as f64 - 0.5;
-                            let dv = (sy as f64 + 0.5) / n as f64 - 0.5;
-                            let d = direction(&self.ray_at(x as f64 + du, y as f64 + dv));
-                            sum += match view.cast(&d, cands) {
-                                Some(hit) => view.shade(&hit, &d, angle),
-                                None => world.sky,
-                            };
-                        }
+                    for &(du, dv) in &offsets {
+                        let d = direction(&self.ray_at(x as f64 + du, y as f64 + dv));
+                        sum += match view.cast(&d, cands) {
+                            Some(hit) => view.shade(&hit, &d, angle),
+                            None => world.sky,
+                        };
                     }
                     *out = (sum / (n * n) as f64) as f32;
                 }
@@ -311,17 +318,57 @@ impl Renderer {
             width: w,
             height: self.height,
             radiance,
-            depth: first.iter().map(|p| p.2).collect(),
+            depth,
         }
     }
 
-    /// True if a 8-neighbour of `(x, y)` sees another quad (or the sky).
-    fn on_edge(&self, first: &[(u32, f32, f32)], x: usize, y: usize) -> bool {
+    /// The depth of every pixel-centre ray, without shading or supersampling: what a frame
+    /// whose image is black still reports (the same values as [`Renderer::render`]'s depth).
+    pub fn depth(&self, world: &World, t_wc: &Isometry3<f64>) -> Vec<f32> {
+        let view = self.view(world, t_wc);
+        self.centre_rays(&view, false)
+            .into_iter()
+            .map(|p| p.2)
+            .collect()
+    }
+
+    /// Pass 1, one ray per pixel centre: `(quad or SKY, radiance, depth)` of every pixel; the
+    /// radiance is left 0 unless `shade`.
+    fn centre_rays(&self, view: &View, shade: bool) -> Vec<(u32, f32, f32)> {
         let w = self.width;
-        let id = first[y * w + x].0;
+        let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
+        let sky = view.world.sky as f32;
+        let row = |(y, row): (usize, &mut [(u32, f32, f32)])| {
+            for (x, px) in row.iter_mut().enumerate() {
+                let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
+                let i = y * w + x;
+                let d = self.directions[i];
+                *px = match view.cast(&d, cands) {
+                    Some(hit) => (
+                        hit.quad as u32,
+                        if shade {
+                            view.shade(&hit, &d, self.pixel_angle[i]) as f32
+                        } else {
+                            0.0
+                        },
+                        (hit.t * d.z) as f32,
+                    ),
+                    None => (SKY, if shade { sky } else { 0.0 }, 0.0),
+                };
+            }
+        };
+        for_rows(&mut first, w, row);
+        first
+    }
+
+    /// True if a 8-neighbour of `(x, y)` sees another quad (or the sky).
+    #[inline]
+    fn on_edge(&self, ids: &[u32], x: usize, y: usize) -> bool {
+        let w = self.width;
+        let id = ids[y * w + x];
         let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
         let (y0, y1) = (y.saturating_sub(1), (y + 1).min(self.height - 1));
-        (y0..=y1).any(|yy| (x0..=x1).any(|xx| first[yy * w + xx].0 != id))
+        (y0..=y1).any(|yy| ids[yy * w + x0..=yy * w + x1].iter().any(|&o| o != id))
     }
 }
 
@@ -331,7 +378,11 @@ impl View<'_> {
         let mut best: Option<Hit> = None;
         let mut best_t = f64::INFINITY;
         for &qi in candidates {
-            if let Some(hit) = self.quads[qi as usize].hit(d, qi as usize, best_t) {
+            let quad = &self.quads[qi as usize];
+            if quad.distance >= best_t {
+                break; // this quad and all after it are farther than the hit
+            }
+            if let Some(hit) = quad.hit(d, qi as usize, best_t) {
                 best_t = hit.t;
                 best = Some(hit);
             }
@@ -428,6 +479,17 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn depth_only_pass_agrees_with_the_full_render() {
+        let world = World::outdoor(2);
+        let cam = Camera::euroc_cam0();
+        let r = Renderer::new(&cam, 3);
+        let t_wc = Trajectory::outdoor_loop(2).state(5.0).pose() * cam.t_bc;
+        let full = r.render(&world, &t_wc);
+        assert_eq!(r.depth(&world, &t_wc), full.depth);
+        assert!(full.depth.iter().filter(|&&z| z > 0.0).count() > full.depth.len() / 2);
     }
 
     #[test]

@@ -41,6 +41,22 @@ pub enum Imaging {
 }
 
 impl Imaging {
+    /// The stereo rig, if this is one.
+    pub fn stereo(&self) -> Option<&StereoRig> {
+        match self {
+            Imaging::Stereo(rig) => Some(rig),
+            Imaging::Rgbd(_) => None,
+        }
+    }
+
+    /// The RGB-D camera, if this is one.
+    pub fn rgbd(&self) -> Option<&Camera> {
+        match self {
+            Imaging::Rgbd(cam) => Some(cam),
+            Imaging::Stereo(_) => None,
+        }
+    }
+
     /// The cameras (left, right or the single RGB-D one).
     pub fn cameras(&self) -> Vec<&Camera> {
         match self {
@@ -302,7 +318,13 @@ impl Simulation {
             .enumerate()
         {
             let pose = |t: f64| s.trajectory.state(t).pose() * cam.t_bc;
-            let sub_times = s.effects.exposure_times(t);
+            // A black frame shows nothing of the scene: only its depth is rendered.
+            let black = s.effects.outage_at(t) == Some(OutageKind::Black);
+            let sub_times = if black {
+                Vec::new()
+            } else {
+                s.effects.exposure_times(t)
+            };
             let mut radiance = vec![0.0f32; cam.width * cam.height];
             let mut depth = None;
             for &ts in &sub_times {
@@ -315,7 +337,7 @@ impl Simulation {
                 }
             }
             // Depth of the frame's own instant, so that it stays exact under motion blur.
-            let depth = depth.unwrap_or_else(|| renderer.render(&self.world, &pose(t)).depth);
+            let depth = depth.unwrap_or_else(|| renderer.depth(&self.world, &pose(t)));
             images.push(
                 s.effects
                     .expose(&radiance, cam.width, t, s.seed, (index * 4 + c) as u64),

@@ -124,18 +124,21 @@ impl Level {
         self.texels[self.index(x, y)]
     }
 
-    /// Bilinear lookup with wrap-around; `(x, y)` in texels of this level.
+    /// Bilinear lookup with wrap-around; `(x, y)` in texels of this level. The texel position
+    /// is split in `f64` (exact for any texture size), the blend is in `f32`: the texels are
+    /// 8-bit, so single precision loses nothing and converts and blends faster.
     #[inline]
-    fn bilinear(&self, x: f64, y: f64) -> f64 {
+    fn bilinear(&self, x: f64, y: f64) -> f32 {
         let (w, h) = (self.width, self.height);
         let (x0, fx) = split(x - 0.5);
         let (y0, fy) = split(y - 0.5);
+        let (fx, fy) = (fx as f32, fy as f32);
         let xi = wrap(x0, w);
         let yi = wrap(y0, h);
         let xj = if xi + 1 == w { 0 } else { xi + 1 };
         let yj = if yi + 1 == h { 0 } else { yi + 1 };
-        let (a, b) = (self.get(xi, yi) as f64, self.get(xj, yi) as f64);
-        let (c, d) = (self.get(xi, yj) as f64, self.get(xj, yj) as f64);
+        let (a, b) = (self.get(xi, yi) as f32, self.get(xj, yi) as f32);
+        let (c, d) = (self.get(xi, yj) as f32, self.get(xj, yj) as f32);
         let top = a + (b - a) * fx;
         let bottom = c + (d - c) * fx;
         top + (bottom - top) * fy
@@ -246,16 +249,17 @@ impl Texture {
         let l0 = lod as usize; // lod ≥ 0: truncation is the floor
         let frac = lod - l0 as f64;
         let at = |level: usize| {
-            let scale = 1.0 / (1u64 << level) as f64;
+            // 2^-level from its exponent bits: exact, and no division in the inner loop.
+            let scale = f64::from_bits((1023 - level as u64) << 52);
             self.levels[level].bilinear(x * scale, y * scale)
         };
         let v0 = at(l0);
         let v = if frac < 1e-3 || l0 + 1 >= self.levels.len() {
             v0
         } else {
-            v0 + (at(l0 + 1) - v0) * frac
+            v0 + (at(l0 + 1) - v0) * frac as f32
         };
-        v * (1.0 / 255.0)
+        v as f64 * (1.0 / 255.0)
     }
 }
 

@@ -135,32 +135,55 @@ impl Trajectory {
     /// Like EuRoC's "easy" Vicon-room flights: about 0.5 m/s and 0.5 rad/s, inside the free
     /// space of [`crate::World::indoor_room`] (|x|, |y| ≤ 2.3 m, 0.8 ≤ z ≤ 2.2 m).
     pub fn indoor_easy(seed: u64) -> Self {
-        let mut r = rng(seed, Stream::World, 1);
-        Trajectory {
-            position: [
-                channel(&mut r, 0.0, 0.0, &[(1.6, 0.26), (0.35, 0.61)]),
-                channel(&mut r, 0.0, 0.0, &[(1.6, 0.21), (0.35, 0.53)]),
-                channel(&mut r, 1.5, 0.0, &[(0.35, 0.33), (0.1, 0.9)]),
+        Self::indoor(
+            seed,
+            1,
+            0.25,
+            [
+                &[(1.6, 0.26), (0.35, 0.61)],
+                &[(1.6, 0.21), (0.35, 0.53)],
+                &[(0.35, 0.33), (0.1, 0.9)],
+                &[(0.45, 0.55), (0.15, 1.3)],
+                &[(0.08, 0.7), (0.03, 1.9)],
+                &[(0.08, 0.8), (0.03, 2.1)],
             ],
-            yaw: channel(&mut r, 0.0, 0.25, &[(0.45, 0.55), (0.15, 1.3)]),
-            pitch: channel(&mut r, 0.0, 0.0, &[(0.08, 0.7), (0.03, 1.9)]),
-            roll: channel(&mut r, 0.0, 0.0, &[(0.08, 0.8), (0.03, 2.1)]),
-            mounting: euroc_mounting(),
-        }
+        )
     }
 
     /// Like EuRoC's "difficult" flights: about 1.5 m/s, fast spins above 2 rad/s, stronger tilt.
     pub fn indoor_difficult(seed: u64) -> Self {
-        let mut r = rng(seed, Stream::World, 2);
-        Trajectory {
-            position: [
-                channel(&mut r, 0.0, 0.0, &[(1.75, 0.7), (0.3, 1.7)]),
-                channel(&mut r, 0.0, 0.0, &[(1.75, 0.62), (0.3, 1.5)]),
-                channel(&mut r, 1.5, 0.0, &[(0.4, 0.9), (0.12, 2.3)]),
+        Self::indoor(
+            seed,
+            2,
+            0.7,
+            [
+                &[(1.75, 0.7), (0.3, 1.7)],
+                &[(1.75, 0.62), (0.3, 1.5)],
+                &[(0.4, 0.9), (0.12, 2.3)],
+                &[(1.2, 1.3), (0.2, 2.9)],
+                &[(0.2, 1.3), (0.06, 3.1)],
+                &[(0.2, 1.5), (0.06, 3.3)],
             ],
-            yaw: channel(&mut r, 0.0, 0.7, &[(1.2, 1.3), (0.2, 2.9)]),
-            pitch: channel(&mut r, 0.0, 0.0, &[(0.2, 1.3), (0.06, 3.1)]),
-            roll: channel(&mut r, 0.0, 0.0, &[(0.2, 1.5), (0.06, 3.3)]),
+        )
+    }
+
+    /// A flight around the middle of the room at 1.5 m height: the sinusoids `(amplitude,
+    /// rad/s)` of x, y, z, yaw, pitch and roll (jittered, random phases from the world stream
+    /// `stream` of `seed`), and a steady yaw rate.
+    fn indoor(seed: u64, stream: u64, yaw_rate: f64, terms: [&[(f64, f64)]; 6]) -> Self {
+        let mut r = rng(seed, Stream::World, stream);
+        let (offsets, rates) = (
+            [0.0, 0.0, 1.5, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, yaw_rate, 0.0, 0.0],
+        );
+        // `from_fn` walks forward, so the random draws follow x, y, z, yaw, pitch, roll.
+        let [x, y, z, yaw, pitch, roll] =
+            std::array::from_fn(|i| channel(&mut r, offsets[i], rates[i], terms[i]));
+        Trajectory {
+            position: [x, y, z],
+            yaw,
+            pitch,
+            roll,
             mounting: euroc_mounting(),
         }
     }

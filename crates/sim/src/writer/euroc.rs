@@ -3,10 +3,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file};
+use super::{
+    Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
+};
 use crate::camera::Camera;
-use crate::error::{Error, Result};
-use crate::scenario::{Imaging, Simulation};
+use crate::error::Result;
+use crate::scenario::Simulation;
 
 /// Writes a stereo simulation under `dir/mav0`: each camera's PNGs (`data/<ns>.png`), `data.csv`
 /// and `sensor.yaml`; `imu0/data.csv` (`w_RS_S` then `a_RS_S`); the ground truth at IMU rate
@@ -18,15 +20,7 @@ pub fn write_euroc(
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    let rig = match &sim.scenario.imaging {
-        Imaging::Stereo(rig) => rig,
-        Imaging::Rgbd(_) => {
-            return Err(Error::InvalidConfig {
-                what: "imaging",
-                value: "RGB-D scenarios are written by write_tum".into(),
-            });
-        }
-    };
+    let rig = (sim.scenario.imaging.stereo()).ok_or_else(|| wrong_layout("RGB-D", "write_tum"))?;
     let mav = dir.join("mav0");
     let mut summary = Summary::default();
     let cams = [("cam0", &rig.left), ("cam1", &rig.right)];

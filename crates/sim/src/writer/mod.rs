@@ -48,6 +48,14 @@ pub fn write(
     }
 }
 
+/// The error of a writer handed the other layout's imaging sensor.
+pub(crate) fn wrong_layout(kind: &str, writer: &str) -> Error {
+    Error::InvalidConfig {
+        what: "imaging",
+        value: format!("{kind} scenarios are written by {writer}"),
+    }
+}
+
 pub(crate) fn create_dir(path: &Path) -> Result<()> {
     std::fs::create_dir_all(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),

@@ -2,11 +2,13 @@
 //! `accelerometer.txt`, plus `imu.txt` and `calibration.yaml` for visual-inertial use.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use super::{Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file};
-use crate::error::{Error, Result};
-use crate::scenario::{Imaging, Simulation};
+use super::{
+    Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
+};
+use crate::error::Result;
+use crate::scenario::Simulation;
 
 /// Depth PNG units per metre (TUM: 5000, i.e. 0.2 mm; 0 = no depth, max 13.1 m).
 pub const DEPTH_SCALE: f64 = 5000.0;
@@ -47,15 +49,7 @@ pub fn write_tum(
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    let cam = match &sim.scenario.imaging {
-        Imaging::Rgbd(cam) => cam,
-        Imaging::Stereo(_) => {
-            return Err(Error::InvalidConfig {
-                what: "imaging",
-                value: "stereo scenarios are written by write_euroc".into(),
-            });
-        }
-    };
+    let cam = (sim.scenario.imaging.rgbd()).ok_or_else(|| wrong_layout("stereo", "write_euroc"))?;
     let mut summary = Summary::default();
     create_dir(&dir.join("rgb"))?;
     create_dir(&dir.join("depth"))?;
@@ -66,28 +60,20 @@ pub fn write_tum(
         sim,
         |frame| {
             let stamp = tum_stamp(frame.stamp);
+            let encode = |folder: &str, data: &[u8], color| -> Result<(Vec<u8>, PathBuf)> {
+                let path = dir.join(folder).join(format!("{stamp}.png"));
+                Ok((png(cam.width, cam.height, data, color, &path)?, path))
+            };
             let rgb: Vec<u8> = frame.images[0].iter().flat_map(|&g| [g, g, g]).collect();
-            let rgb_path = dir.join("rgb").join(format!("{stamp}.png"));
-            let rgb = png(
-                cam.width,
-                cam.height,
-                &rgb,
-                image::ExtendedColorType::Rgb8,
-                &rgb_path,
-            )?;
             let depth: Vec<u8> = depth_to_u16(&frame.depths[0])
                 .iter()
                 .flat_map(|d| d.to_ne_bytes())
                 .collect();
-            let depth_path = dir.join("depth").join(format!("{stamp}.png"));
-            let depth = png(
-                cam.width,
-                cam.height,
-                &depth,
-                image::ExtendedColorType::L16,
-                &depth_path,
-            )?;
-            Ok((stamp, [(rgb, rgb_path), (depth, depth_path)]))
+            let files = [
+                encode("rgb", &rgb, image::ExtendedColorType::Rgb8)?,
+                encode("depth", &depth, image::ExtendedColorType::L16)?,
+            ];
+            Ok((stamp, files))
         },
         |i, (stamp, files)| {
             for (bytes, path) in files {
