@@ -191,11 +191,22 @@ fn resize_linear(src: &Level, dst: &mut Level) {
     let (buf, origin) = src.padded();
     // every tap reads pixels `s` and `s + 1 <= src.width` of a row extended by one pixel
     assert!(xs.iter().all(|&(s, _, _)| s < src.width));
+    #[cfg(target_arch = "x86_64")]
+    let blocks = std::arch::is_x86_feature_detected!("ssse3").then(|| shuffle_blocks(&xs));
     let horizontal = |y: usize, out: &mut [i16]| {
-        // the row and the margin pixel after it (read with weight 0 at the last tap)
+        // the row and the margin pixels after it: the last tap reads one with weight 0, the
+        // 16-byte loads of the shuffled blocks up to 15
         let start = origin + y * src.stride;
-        let row = &buf[start..start + src.width + 1];
-        for (o, &(s, a0, a1)) in out.iter_mut().zip(&xs) {
+        let row = &buf[start..start + src.width + 16];
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if let Some(blocks) = &blocks {
+            // SAFETY: SSSE3 is present; every block's load `s0..s0 + 16` lies in `row`
+            // (`s0 < src.width`)
+            unsafe { horizontal_ssse3(row, blocks, out) };
+            done = blocks.len() * 8;
+        }
+        for (o, &(s, a0, a1)) in out.iter_mut().zip(&xs).skip(done) {
             // SAFETY: `s + 1 <= src.width < row.len()` (asserted above)
             let (p, q) = unsafe { (*row.get_unchecked(s), *row.get_unchecked(s + 1)) };
             let v = i32::from(p) * i32::from(a0) + i32::from(q) * i32::from(a1);
@@ -216,6 +227,66 @@ fn resize_linear(src: &Level, dst: &mut Level) {
             cached = (y0, y1);
         }
         vertical(b0, b1, &r0, &r1, dst.row_mut(dy));
+    }
+}
+
+/// Eight consecutive outputs of the horizontal pass whose taps lie in 16 source bytes from
+/// `s0`: a byte shuffle puts their pixel pairs side by side, then one multiply-add per half.
+#[cfg(target_arch = "x86_64")]
+struct ShuffleBlock {
+    s0: usize,
+    shuffle: [u8; 16],
+    weights: [i16; 16],
+}
+
+/// The leading blocks of 8 taps that a 16-byte window covers (all of them for the pyramid's
+/// scale factors below 2); the rest of the row goes pixel by pixel.
+#[cfg(target_arch = "x86_64")]
+fn shuffle_blocks(taps: &[(usize, i16, i16)]) -> Vec<ShuffleBlock> {
+    taps.chunks_exact(8)
+        .map_while(|t| {
+            let s0 = t[0].0;
+            (t[7].0 + 1 - s0 < 16).then(|| {
+                let mut shuffle = [0u8; 16];
+                let mut weights = [0i16; 16];
+                for (k, &(s, a0, a1)) in t.iter().enumerate() {
+                    shuffle[2 * k] = (s - s0) as u8;
+                    shuffle[2 * k + 1] = (s + 1 - s0) as u8;
+                    weights[2 * k] = a0;
+                    weights[2 * k + 1] = a1;
+                }
+                ShuffleBlock {
+                    s0,
+                    shuffle,
+                    weights,
+                }
+            })
+        })
+        .collect()
+}
+
+/// The horizontal pass for the outputs of `blocks` (`8 * blocks.len()` leading outputs).
+///
+/// # Safety
+/// The CPU must have SSSE3, `row` must hold 16 bytes from every block's `s0`, and `out` at
+/// least `8 * blocks.len()` values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "ssse3")]
+unsafe fn horizontal_ssse3(row: &[u8], blocks: &[ShuffleBlock], out: &mut [i16]) {
+    use std::arch::x86_64::*;
+    let zero = _mm_setzero_si128();
+    for (b, block) in blocks.iter().enumerate() {
+        // SAFETY: the caller's guarantees for the load at `s0` and the store at `8 * b`
+        unsafe {
+            let load = |p: *const u8| _mm_loadu_si128(p as *const __m128i);
+            let v = load(row.as_ptr().add(block.s0));
+            let pairs = _mm_shuffle_epi8(v, load(block.shuffle.as_ptr()));
+            let w = block.weights.as_ptr() as *const u8;
+            let lo = _mm_madd_epi16(_mm_unpacklo_epi8(pairs, zero), load(w));
+            let hi = _mm_madd_epi16(_mm_unpackhi_epi8(pairs, zero), load(w.add(16)));
+            let sums = _mm_packs_epi32(_mm_srai_epi32(lo, 4), _mm_srai_epi32(hi, 4));
+            _mm_storeu_si128(out.as_mut_ptr().add(8 * b) as *mut __m128i, sums);
+        }
     }
 }
 
