@@ -122,7 +122,7 @@ fn centroids(pairs: &[AlignmentPair], min: usize) -> Result<(Vector3<f64>, Vecto
         if !(finite && p.weight.is_finite() && p.weight > 0.0) {
             return Err(Error::NonFinite {
                 what: format!("alignment pair {i} (positions or weight <= 0)"),
-                value: format!("{:?}", p),
+                value: format!("{p:?}"),
             });
         }
         w_sum += p.weight;
@@ -207,7 +207,7 @@ pub fn umeyama(
     }
     let rot = u * d * v_t;
     let scale = if with_scale {
-        if !(var_o > 0.0) {
+        if var_o <= 0.0 || var_o.is_nan() {
             return Err(Error::Degenerate("all ENU positions coincide".into()));
         }
         (svd.singular_values.component_mul(&d.diagonal())).sum() / var_o
@@ -252,7 +252,7 @@ impl Aligner {
     /// Adds a pair (times must increase) and drops those older than the window.
     pub fn push(&mut self, pair: AlignmentPair) -> Result<()> {
         if let Some(last) = self.pairs.back()
-            && !(pair.t > last.t)
+            && (pair.t <= last.t || pair.t.is_nan())
         {
             return Err(Error::NonIncreasingTime {
                 what: "alignment pair",

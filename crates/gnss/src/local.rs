@@ -264,8 +264,8 @@ mod tests {
         frame.ecef_to_enu_batch(&ecef, &mut enu2).unwrap();
         let mut ned = vec![Vector3::zeros(); points.len()];
         frame.geodetic_to_ned_batch(&points, &mut ned).unwrap();
-        for i in 0..points.len() {
-            assert_eq!(enu[i], frame.geodetic_to_enu(&points[i]));
+        for (i, p) in points.iter().enumerate() {
+            assert_eq!(enu[i], frame.geodetic_to_enu(p));
             assert_eq!(back[i], frame.enu_to_geodetic(&enu[i]));
             assert_eq!(geo[i], Geodetic::from_ecef(&ecef[i]));
             assert_eq!(ned[i], enu_to_ned(&enu[i]));

@@ -32,8 +32,8 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 /// `(sin x, cos x)`. NaN and infinities give NaN, as the standard library does.
 #[inline(always)]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    // `!(a < b)` so that NaN takes the library path too.
-    if !(x.abs() < 1.0e5) {
+    // NaN skips this branch and comes out of the polynomials as NaN.
+    if x.abs() >= 1.0e5 {
         return x.sin_cos();
     }
     let k = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;

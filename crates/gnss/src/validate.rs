@@ -275,7 +275,7 @@ impl Validator {
                 .cholesky()
                 .map(|ch| d.dot(&ch.solve(&d)))
                 .unwrap_or(f64::INFINITY);
-            if !(mahalanobis2 <= c.innovation_chi2) {
+            if mahalanobis2.is_nan() || mahalanobis2 > c.innovation_chi2 {
                 return Err(Rejection::Innovation {
                     mahalanobis2,
                     gate: c.innovation_chi2,
