@@ -295,8 +295,9 @@ impl Renderer {
                 })
                 .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
+                let edges = self.edges_of_row(&ids, y);
                 for (x, out) in row.iter_mut().enumerate() {
-                    if !self.on_edge(&ids, x, y) {
+                    if !edges[x] {
                         continue;
                     }
                     let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
@@ -361,14 +362,26 @@ impl Renderer {
         first
     }
 
-    /// True if a 8-neighbour of `(x, y)` sees another quad (or the sky).
-    #[inline]
-    fn on_edge(&self, ids: &[u32], x: usize, y: usize) -> bool {
+    /// Which pixels of row `y` have an 8-neighbour that sees another quad (or the sky): the
+    /// pixels on geometric edges. Row against row, so the comparisons run as straight loops.
+    fn edges_of_row(&self, ids: &[u32], y: usize) -> Vec<bool> {
         let w = self.width;
-        let id = ids[y * w + x];
-        let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-        let (y0, y1) = (y.saturating_sub(1), (y + 1).min(self.height - 1));
-        (y0..=y1).any(|yy| ids[yy * w + x0..=yy * w + x1].iter().any(|&o| o != id))
+        let row = &ids[y * w..(y + 1) * w];
+        let mut edges = vec![false; w];
+        for yy in y.saturating_sub(1)..=(y + 1).min(self.height - 1) {
+            let other = &ids[yy * w..(yy + 1) * w];
+            // Same column, then the left and right neighbours.
+            for ((e, a), b) in edges.iter_mut().zip(row).zip(other) {
+                *e |= a != b;
+            }
+            for ((e, a), b) in edges[1..].iter_mut().zip(&row[1..]).zip(other) {
+                *e |= a != b;
+            }
+            for ((e, a), b) in edges.iter_mut().zip(row).zip(&other[1..]) {
+                *e |= a != b;
+            }
+        }
+        edges
     }
 }
 
@@ -477,6 +490,29 @@ mod tests {
                     "pixel {i}: {} vs {z}",
                     img.depth[i]
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn edge_rows_agree_with_the_eight_neighbour_definition() {
+        let r = Renderer::new(&Camera::euroc_cam0(), 3);
+        let (w, h) = r.size();
+        // Blocky ids: a few regions with straight and diagonal borders.
+        let ids: Vec<u32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                ((x / 37 + y / 23 + (x + y) / 101) % 3) as u32
+            })
+            .collect();
+        for y in [0, 1, 22, 23, 240, h - 1] {
+            let edges = r.edges_of_row(&ids, y);
+            for x in 0..w {
+                let id = ids[y * w + x];
+                let brute = (y.saturating_sub(1)..=(y + 1).min(h - 1)).any(|yy| {
+                    (x.saturating_sub(1)..=(x + 1).min(w - 1)).any(|xx| ids[yy * w + xx] != id)
+                });
+                assert_eq!(edges[x], brute, "({x}, {y})");
             }
         }
     }

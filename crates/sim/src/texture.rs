@@ -67,22 +67,22 @@ struct Level {
     texels: Vec<u8>,
 }
 
-/// Integer part (floor) and fraction of `x`, without a libm call (`floor` is not inlined on
-/// baseline x86-64, and this is the renderer's innermost loop).
-#[inline]
-fn split(x: f64) -> (i64, f64) {
-    let i = x as i64;
-    let i = if (i as f64) > x { i - 1 } else { i };
-    (i, x - i as f64)
-}
+/// Fractional bits of the texel coordinates in [`Texture::sample`]: 1/4096 texel, far below
+/// what an 8-bit blend resolves.
+const FIXED_BITS: u32 = 12;
+const FIXED_ONE: i64 = 1 << FIXED_BITS;
 
-/// `i mod n` in `0..n`; the division only runs when `i` is outside the first period.
+/// `i mod n` in `0..n`; the division only runs when `i` is outside the first two periods (a
+/// repeating texture is read at most a few periods past its origin).
 #[inline]
 fn wrap(i: i64, n: usize) -> usize {
-    if i >= 0 && (i as usize) < n {
+    let n_i = n as i64;
+    if i >= 0 && i < n_i {
         i as usize
+    } else if i >= n_i && i < 2 * n_i {
+        (i - n_i) as usize
     } else {
-        i.rem_euclid(n as i64) as usize
+        i.rem_euclid(n_i) as usize
     }
 }
 
@@ -124,21 +124,33 @@ impl Level {
         self.texels[self.index(x, y)]
     }
 
-    /// Bilinear lookup with wrap-around; `(x, y)` in texels of this level. The texel position
-    /// is split in `f64` (exact for any texture size), the blend is in `f32`: the texels are
-    /// 8-bit, so single precision loses nothing and converts and blends faster.
+    /// Bilinear lookup with wrap-around at `(x, y)` in fixed point (units of `1/FIXED_ONE` texel of
+    /// this level, already shifted by half a texel so that texel centres are integers): the
+    /// integer part is a shift, and the four texels are read from one block when they share it
+    /// (49 times in 64). The blend is in `f32`: the texels are 8-bit, so single precision loses
+    /// nothing.
     #[inline]
-    fn bilinear(&self, x: f64, y: f64) -> f32 {
+    fn bilinear(&self, x: i64, y: i64) -> f32 {
         let (w, h) = (self.width, self.height);
-        let (x0, fx) = split(x - 0.5);
-        let (y0, fy) = split(y - 0.5);
-        let (fx, fy) = (fx as f32, fy as f32);
-        let xi = wrap(x0, w);
-        let yi = wrap(y0, h);
-        let xj = if xi + 1 == w { 0 } else { xi + 1 };
-        let yj = if yi + 1 == h { 0 } else { yi + 1 };
-        let (a, b) = (self.get(xi, yi) as f32, self.get(xj, yi) as f32);
-        let (c, d) = (self.get(xi, yj) as f32, self.get(xj, yj) as f32);
+        let xi = wrap(x >> FIXED_BITS, w);
+        let yi = wrap(y >> FIXED_BITS, h);
+        let fx = (x & (FIXED_ONE - 1)) as f32 * (1.0 / FIXED_ONE as f32);
+        let fy = (y & (FIXED_ONE - 1)) as f32 * (1.0 / FIXED_ONE as f32);
+        let (a, b, c, d) = if xi & 7 != 7 && yi & 7 != 7 && xi + 1 < w && yi + 1 < h {
+            let i = self.index(xi, yi);
+            let t = &self.texels[i..i + 10];
+            (t[0], t[1], t[8], t[9])
+        } else {
+            let xj = if xi + 1 == w { 0 } else { xi + 1 };
+            let yj = if yi + 1 == h { 0 } else { yi + 1 };
+            (
+                self.get(xi, yi),
+                self.get(xj, yi),
+                self.get(xi, yj),
+                self.get(xj, yj),
+            )
+        };
+        let (a, b, c, d) = (a as f32, b as f32, c as f32, d as f32);
         let top = a + (b - a) * fx;
         let bottom = c + (d - c) * fx;
         top + (bottom - top) * fy
@@ -248,10 +260,12 @@ impl Texture {
         let lod = lod.min(max_level);
         let l0 = lod as usize; // lod ≥ 0: truncation is the floor
         let frac = lod - l0 as f64;
+        // Level-0 coordinates in fixed point; level l is a shift by l (an arithmetic shift
+        // floors), then half a texel to put the texel centres on integers.
+        let (xq, yq) = ((x * FIXED_ONE as f64) as i64, (y * FIXED_ONE as f64) as i64);
         let at = |level: usize| {
-            // 2^-level from its exponent bits: exact, and no division in the inner loop.
-            let scale = f64::from_bits((1023 - level as u64) << 52);
-            self.levels[level].bilinear(x * scale, y * scale)
+            let half = FIXED_ONE / 2;
+            self.levels[level].bilinear((xq >> level) - half, (yq >> level) - half)
         };
         let v0 = at(l0);
         let v = if frac < 1e-3 || l0 + 1 >= self.levels.len() {
@@ -390,12 +404,7 @@ mod tests {
 
     #[test]
     fn fast_helpers_agree_with_libm() {
-        for &x in &[-3.5, -1.0, -0.25, 0.0, 0.75, 2.0, 1e6 + 0.5] {
-            let (i, f) = split(x);
-            assert_eq!(i as f64, x.floor());
-            assert!((f - (x - x.floor())).abs() < 1e-12);
-        }
-        for &(i, n) in &[(-1i64, 5usize), (7, 5), (3, 5), (-11, 5)] {
+        for &(i, n) in &[(-1i64, 5usize), (7, 5), (3, 5), (-11, 5), (12, 5), (10, 5)] {
             assert_eq!(wrap(i, n) as i64, i.rem_euclid(n as i64));
         }
         for k in 0..1000 {
