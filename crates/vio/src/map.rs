@@ -86,6 +86,9 @@ pub struct MapPoint {
     pub position: Vector3<f64>,
     /// Observing keyframe → keypoint index.
     pub observations: BTreeMap<KeyFrameId, usize>,
+    /// Observations counted as ORB-SLAM2 does: 2 for one with depth (stereo / RGB-D), 1 for a
+    /// monocular one; the keyframe decision compares it with its minimum.
+    pub n_obs: usize,
     /// The observation's descriptor with the least median distance to the others.
     pub descriptor: Descriptor,
     /// Mean unit vector from the observing camera centres to the point.
@@ -122,6 +125,15 @@ pub struct Map {
     points: BTreeMap<MapPointId, MapPoint>,
     next_keyframe: u64,
     next_point: u64,
+}
+
+/// ORB-SLAM2's weight of an observation: 2 with a right-image column, else 1.
+fn observation_weight(kf: &KeyFrame, index: usize) -> usize {
+    if kf.u_right.get(index).is_some_and(Option::is_some) {
+        2
+    } else {
+        1
+    }
 }
 
 /// The map shared between threads (tracking writes it now; local mapping and loop closing will).
@@ -233,6 +245,7 @@ impl Map {
                 id,
                 position,
                 observations: BTreeMap::new(),
+                n_obs: 0,
                 descriptor,
                 normal: Vector3::zeros(),
                 min_distance: 0.0,
@@ -258,7 +271,9 @@ impl Map {
             return false;
         };
         *slot = Some(mp);
-        point.observations.insert(kf, index);
+        if point.observations.insert(kf, index).is_none() {
+            point.n_obs += observation_weight(frame, index);
+        }
         self.compute_distinctive_descriptor(mp);
         true
     }
@@ -271,6 +286,7 @@ impl Map {
         if let Some(index) = point.observations.remove(&kf)
             && let Some(frame) = self.keyframes.get_mut(&kf)
         {
+            point.n_obs = point.n_obs.saturating_sub(observation_weight(frame, index));
             frame.map_points[index] = None;
         }
         if point.observations.is_empty() {
@@ -493,6 +509,7 @@ mod tests {
         assert_eq!(map.keyframe(a).unwrap().best_covisible(1), vec![b]);
         let p0 = map.point(points[0]).unwrap();
         assert_eq!(p0.observations.len(), 3);
+        assert_eq!(p0.n_obs, 3); // monocular observations weigh 1
         // The normal points from the centres (x = 0, 0.5, 1) towards (0, 0, 3).
         assert!(p0.normal.z > 0.9 && p0.normal.x < 0.0);
         assert!(p0.max_distance > p0.min_distance && p0.min_distance > 0.0);

@@ -36,7 +36,7 @@ pub struct Projection {
 /// (ORB-SLAM2's `isInFrustum` with `viewingCosLimit` 0.5).
 pub fn in_frustum(frame: &Frame, t_cw: &Se3, p: &MapPoint) -> Option<Projection> {
     let pc = t_cw.act(&p.position);
-    if !(pc.z > 0.0) {
+    if pc.z.is_nan() || pc.z <= 0.0 {
         return None;
     }
     let c = &frame.camera;
@@ -88,7 +88,7 @@ pub fn search_from_last_frame(current: &mut Frame, last: &Frame, map: &Map, th: 
         }
         let Some(point) = map.point(id) else { continue };
         let pc = t_cw.act(&point.position);
-        if !(pc.z > 0.0) {
+        if pc.z.is_nan() || pc.z <= 0.0 {
             continue;
         }
         let c = &current.camera;

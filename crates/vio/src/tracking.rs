@@ -415,10 +415,7 @@ impl Tracker {
                 kf.map_points
                     .iter()
                     .flatten()
-                    .filter(|id| {
-                        map.point(**id)
-                            .is_some_and(|p| p.observations.len() >= min_obs)
-                    })
+                    .filter(|id| map.point(**id).is_some_and(|p| p.n_obs >= min_obs))
                     .count()
             });
         let close = self.config.close_depth_baselines * frame.baseline();

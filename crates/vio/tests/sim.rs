@@ -1,13 +1,14 @@
 //! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, small ATE.
-//! The CI tests run a few seconds; the 30 s runs are the ignored tests (and the
+//! The CI tests run a few seconds rendered without supersampling (rendering dominates their
+//! time); the 30 s runs with the presets' rendering are the ignored tests (and the
 //! examples).
 
 mod common;
 
 use slam_vio::TrackingState;
 
-fn check(preset: &str, secs: f64) {
-    let run = common::run_sim(preset, secs, 7);
+fn check(preset: &str, secs: f64, supersampling: usize) {
+    let run = common::run_sim(preset, secs, 7, supersampling);
     eprintln!(
         "{preset} {secs} s: {} frames, {} keyframes, ATE RMSE {:.4} m",
         run.frames, run.keyframes, run.ate_rmse
@@ -20,22 +21,22 @@ fn check(preset: &str, secs: f64) {
 
 #[test]
 fn stereo_indoor_easy_short() {
-    check("indoor-easy", 4.0);
+    check("indoor-easy", 4.0, 1);
 }
 
 #[test]
 fn rgbd_easy_short() {
-    check("rgbd-easy", 3.0);
+    check("rgbd-easy", 3.0, 1);
 }
 
 #[test]
 #[ignore = "30 s of rendering and tracking (run with --include-ignored)"]
 fn stereo_indoor_easy_30s() {
-    check("indoor-easy", 30.0);
+    check("indoor-easy", 30.0, 3);
 }
 
 #[test]
 #[ignore = "30 s of rendering and tracking (run with --include-ignored)"]
 fn rgbd_easy_30s() {
-    check("rgbd-easy", 30.0);
+    check("rgbd-easy", 30.0, 3);
 }

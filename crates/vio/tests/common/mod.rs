@@ -32,9 +32,11 @@ pub struct Run {
     pub keyframes: usize,
 }
 
-/// Runs stereo (`indoor-easy`) or RGB-D (`rgbd-easy`) tracking over `secs` seconds.
-pub fn run_sim(preset: &str, secs: f64, seed: u64) -> Run {
-    let scenario = Scenario::preset(preset, secs, seed).unwrap();
+/// Runs stereo (`indoor-easy`) or RGB-D (`rgbd-easy`) tracking over `secs` seconds, rendering
+/// with `supersampling²` samples per pixel (the presets use 3).
+pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run {
+    let mut scenario = Scenario::preset(preset, secs, seed).unwrap();
+    scenario.supersampling = supersampling;
     let sim = Simulation::new(&scenario).unwrap();
     let orb = slam_orb::OrbConfig::default();
     enum Front {
