@@ -9,7 +9,7 @@ use slam::dataset::Euroc;
 use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
 use slam_vio::{
-    Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState, stereo,
+    Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState,
 };
 
 fn sequence() -> Euroc {

@@ -40,8 +40,8 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
     let sim = Simulation::new(&scenario).unwrap();
     let orb = slam_orb::OrbConfig::default();
     enum Front {
-        Stereo(StereoFrontEnd, (u32, u32)),
-        Rgbd(RgbdFrontEnd, (u32, u32)),
+        Stereo(Box<StereoFrontEnd>, (u32, u32)),
+        Rgbd(Box<RgbdFrontEnd>, (u32, u32)),
     }
     let front = match &scenario.imaging {
         Imaging::Stereo(rig) => {
@@ -56,12 +56,15 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
                 0.0,
             )
             .unwrap();
-            Front::Stereo(StereoFrontEnd::new(&rect, &l, &r, &orb).unwrap(), size)
+            Front::Stereo(
+                Box::new(StereoFrontEnd::new(&rect, &l, &r, &orb).unwrap()),
+                size,
+            )
         }
         Imaging::Rgbd(cam) => {
             let size = (cam.width as u32, cam.height as u32);
             Front::Rgbd(
-                RgbdFrontEnd::new(camera(cam), size, 40.0, &orb).unwrap(),
+                Box::new(RgbdFrontEnd::new(camera(cam), size, 40.0, &orb).unwrap()),
                 size,
             )
         }
