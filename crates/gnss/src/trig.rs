@@ -6,6 +6,10 @@
 //! to the standard library), then fdlibm's minimax kernels on [-π/4, π/4] with its compensated
 //! `1 - z/2` for the cosine. Both results are within one ulp of the exact values (the tests
 //! compare with the standard library over random angles), i.e. below 1e-9 m on the Earth.
+#![allow(
+    clippy::excessive_precision,
+    reason = "fdlibm's published constants, kept digit for digit"
+)]
 
 /// π/2 to 33 bits, so that `k · PIO2_HI` is exact for |k| < 2²⁰.
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;

@@ -64,7 +64,8 @@ fn enu_and_ned_equal_pymap3d_and_geographiclib_within_100_km() {
     for r in &rows {
         let frame = LocalFrame::new(deg(r[0], r[1], r[2])).unwrap();
         let g = deg(r[3], r[4], r[5]);
-        assert!((-500.0..=10_000.0).contains(&g.altitude));
+        // Drawn as ENU up in -500 m .. 10 km; the Earth's curvature adds up to ~400 m at 70 km.
+        assert!((-500.0..=10_500.0).contains(&g.altitude), "{}", g.altitude);
         let enu = frame.geodetic_to_enu(&g);
         let pymap3d = Vector3::new(r[6], r[7], r[8]);
         let geographiclib = Vector3::new(r[9], r[10], r[11]);
