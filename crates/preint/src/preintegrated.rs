@@ -30,6 +30,7 @@ use crate::error::{Error, Result, non_finite};
 use crate::noise::ImuNoise;
 use crate::so3::{Increment, mul_skew, skew_mul};
 use crate::types::{ImuBias, ImuSample, NavState};
+use multiversion::multiversion;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 use slam_optim::lie::{LieGroup, So3};
 
@@ -274,104 +275,15 @@ impl Preintegrated {
     /// then the identity on `δφ` and every product with it is a cross product, which halves the
     /// cost of a step. The accessors convert to the right perturbation of the module docs.
     fn step(&mut self, gyro: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) {
-        let d = &mut self.deltas;
-        let w = (gyro - d.bias.gyro) * dt;
-        let a = accel - d.bias.accel;
-        let inc = Increment::new(&w);
-        let r = d.rotation;
-        let ra = r * a;
-        let u = ra * dt;
-        let half_dt = 0.5 * dt;
-        let dt2_2 = half_dt * dt;
-        // K = ΔR·Exp(w)·Jr(w) = ΔR·Jl(w): how gyro noise moves δφ.
-        let (r_next, k) = inc.apply(&r);
-
-        // Bias Jacobians, from the values before the step; [u]×·J for the rotated acceleration.
-        let j = &mut d.jacobians;
-        let u_jrg = skew_mul(&u, &j.rotation_gyro);
-        j.position_accel += j.velocity_accel * dt - r * dt2_2;
-        j.position_gyro += j.velocity_gyro * dt - u_jrg * half_dt;
-        j.velocity_accel -= r * dt;
-        j.velocity_gyro -= u_jrg;
-        j.rotation_gyro -= k * dt;
-
-        // Mean, with the rotation before the step.
-        d.position += d.velocity * dt + ra * dt2_2;
-        d.velocity += ra * dt;
-        d.rotation = r_next;
-        d.dt += dt;
-
-        // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
-        let c = &self.cov;
-        let (pvt, ppt) = (c.tv.transpose(), c.tp.transpose());
-        let u_tt = skew_mul(&u, &c.tt);
-        let u_tp = skew_mul(&u, &c.tp);
-        let u_tv = skew_mul(&u, &c.tv);
-        let x_vt = pvt - u_tt;
-        let x_vv = c.vv - u_tv;
-        let x_pt = ppt + pvt * dt - u_tt * half_dt;
-        let x_pp = c.pp + c.pv.transpose() * dt - u_tp * half_dt;
-        let x_pv = c.pv + c.vv * dt - u_tv * half_dt;
-        // X·Lᵀ: the θ columns of X times −Uᵀ = U.
-        let tt_u = mul_skew(&c.tt, &u);
-        let pt_u = mul_skew(&x_pt, &u);
-        let mut next = Blocks9 {
-            tt: c.tt,
-            tp: c.tp + c.tv * dt + tt_u * half_dt,
-            tv: c.tv + tt_u,
-            pp: x_pp + x_pv * dt + pt_u * half_dt,
-            pv: x_pv + pt_u,
-            vv: x_vv + mul_skew(&x_vt, &u),
-        };
-
-        let n = &self.params.noise;
-        let mut gyro_var = n.gyro_noise_density.powi(2) / dt;
-        let mut accel_var = n.accel_noise_density.powi(2) / dt;
-        if let Some(b) = &mut self.bias_cov {
-            // The bias error enters like the white noise, through G = −[K dt; ½ΔR dt²; ΔR dt]:
-            // P_xx += L C Gᵀ + G Cᵀ Lᵀ + G P_bb Gᵀ, C ← L C + G P_bb.
-            let [[c_tg, c_ta], [c_pg, c_pa], [c_vg, c_va]] = b.cross;
-            let lc = |ct: Matrix3<f64>, cp: Matrix3<f64>, cv: Matrix3<f64>| {
-                let uc = skew_mul(&u, &ct);
-                [ct, cp + cv * dt - uc * half_dt, cv - uc]
-            };
-            let lg = lc(c_tg, c_pg, c_vg);
-            let la = lc(c_ta, c_pa, c_va);
-            let (kt, rt) = (k.transpose(), r.transpose());
-            // L C Gᵀ, column blocks θ (from bg) and p, v (from ba).
-            let kt_dt = kt * -dt;
-            let cg_k = [lg[0] * kt_dt, lg[1] * kt_dt, lg[2] * kt_dt];
-            let ca_r = [la[0] * rt, la[1] * rt, la[2] * rt];
-            let lcg = [
-                [cg_k[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
-                [cg_k[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],
-                [cg_k[2], ca_r[2] * -dt2_2, ca_r[2] * -dt],
-            ];
-            next.tt += lcg[0][0] + lcg[0][0].transpose();
-            next.tp += lcg[0][1] + lcg[1][0].transpose();
-            next.tv += lcg[0][2] + lcg[2][0].transpose();
-            next.pp += lcg[1][1] + lcg[1][1].transpose();
-            next.pv += lcg[1][2] + lcg[2][1].transpose();
-            next.vv += lcg[2][2] + lcg[2][2].transpose();
-            // G P_bb Gᵀ has the form of the white noise: fold it into the variances.
-            gyro_var += b.gyro_var;
-            accel_var += b.accel_var;
-            let (sg, sa) = (b.gyro_var, b.accel_var);
-            b.cross = [
-                [lg[0] - k * (dt * sg), la[0]],
-                [lg[1], la[1] - r * (dt2_2 * sa)],
-                [lg[2], la[2] - r * (dt * sa)],
-            ];
-            b.gyro_var += n.gyro_random_walk.powi(2) * dt;
-            b.accel_var += n.accel_random_walk.powi(2) * dt;
-        }
-        // White noise through [K dt; 0; 0] (gyro) and [0; ½ΔR dt²; ΔR dt] (accel, ΔR ΔRᵀ = I).
-        next.tt += inc.rotated_jr_jrt(&(r * w)) * (gyro_var * dt * dt);
-        let i = Matrix3::identity();
-        next.pp += i * (accel_var * dt2_2 * dt2_2);
-        next.pv += i * (accel_var * dt2_2 * dt);
-        next.vv += i * (accel_var * dt * dt);
-        self.cov = next;
+        propagate(
+            &mut self.deltas,
+            &mut self.cov,
+            self.bias_cov.as_mut(),
+            &self.params.noise,
+            gyro,
+            accel,
+            dt,
+        );
     }
 
     /// Integrates a time-ordered sample stream over `[t_start, t_end]` the way ORB-SLAM3 does:
@@ -577,6 +489,119 @@ impl Preintegrated {
         }
         moved
     }
+}
+
+/// The body of [`Preintegrated::step`], compiled for the baseline CPU and for AVX2 / AVX-512
+/// (selected once at run time): the wider register files remove most of the spills of the
+/// 3×3 block arithmetic. Rust never contracts `a·b + c` into an FMA by itself, so every version
+/// rounds the same way and gives bit-identical results.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+fn propagate(
+    d: &mut PreintegratedDeltas,
+    cov: &mut Blocks9,
+    bias_cov: Option<&mut BiasBlocks>,
+    noise: &ImuNoise,
+    gyro: &Vector3<f64>,
+    accel: &Vector3<f64>,
+    dt: f64,
+) {
+    let w = (gyro - d.bias.gyro) * dt;
+    let a = accel - d.bias.accel;
+    let inc = Increment::new(&w);
+    let r = d.rotation;
+    let ra = r * a;
+    let u = ra * dt;
+    let half_dt = 0.5 * dt;
+    let dt2_2 = half_dt * dt;
+    // K = ΔR·Exp(w)·Jr(w) = ΔR·Jl(w): how gyro noise moves δφ.
+    let (r_next, k) = inc.apply(&r);
+
+    // Bias Jacobians, from the values before the step; [u]×·J for the rotated acceleration.
+    let j = &mut d.jacobians;
+    let u_jrg = skew_mul(&u, &j.rotation_gyro);
+    j.position_accel += j.velocity_accel * dt - r * dt2_2;
+    j.position_gyro += j.velocity_gyro * dt - u_jrg * half_dt;
+    j.velocity_accel -= r * dt;
+    j.velocity_gyro -= u_jrg;
+    j.rotation_gyro -= k * dt;
+
+    // Mean, with the rotation before the step.
+    d.position += d.velocity * dt + ra * dt2_2;
+    d.velocity += ra * dt;
+    d.rotation = r_next;
+    d.dt += dt;
+
+    // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
+    let c = &*cov;
+    let (pvt, ppt) = (c.tv.transpose(), c.tp.transpose());
+    let u_tt = skew_mul(&u, &c.tt);
+    let u_tp = skew_mul(&u, &c.tp);
+    let u_tv = skew_mul(&u, &c.tv);
+    let x_vt = pvt - u_tt;
+    let x_vv = c.vv - u_tv;
+    let x_pt = ppt + pvt * dt - u_tt * half_dt;
+    let x_pp = c.pp + c.pv.transpose() * dt - u_tp * half_dt;
+    let x_pv = c.pv + c.vv * dt - u_tv * half_dt;
+    // X·Lᵀ: the θ columns of X times −Uᵀ = U.
+    let tt_u = mul_skew(&c.tt, &u);
+    let pt_u = mul_skew(&x_pt, &u);
+    let mut next = Blocks9 {
+        tt: c.tt,
+        tp: c.tp + c.tv * dt + tt_u * half_dt,
+        tv: c.tv + tt_u,
+        pp: x_pp + x_pv * dt + pt_u * half_dt,
+        pv: x_pv + pt_u,
+        vv: x_vv + mul_skew(&x_vt, &u),
+    };
+
+    let n = noise;
+    let mut gyro_var = n.gyro_noise_density.powi(2) / dt;
+    let mut accel_var = n.accel_noise_density.powi(2) / dt;
+    if let Some(b) = bias_cov {
+        // The bias error enters like the white noise, through G = −[K dt; ½ΔR dt²; ΔR dt]:
+        // P_xx += L C Gᵀ + G Cᵀ Lᵀ + G P_bb Gᵀ, C ← L C + G P_bb.
+        let [[c_tg, c_ta], [c_pg, c_pa], [c_vg, c_va]] = b.cross;
+        let lc = |ct: Matrix3<f64>, cp: Matrix3<f64>, cv: Matrix3<f64>| {
+            let uc = skew_mul(&u, &ct);
+            [ct, cp + cv * dt - uc * half_dt, cv - uc]
+        };
+        let lg = lc(c_tg, c_pg, c_vg);
+        let la = lc(c_ta, c_pa, c_va);
+        let (kt, rt) = (k.transpose(), r.transpose());
+        // L C Gᵀ, column blocks θ (from bg) and p, v (from ba).
+        let kt_dt = kt * -dt;
+        let cg_k = [lg[0] * kt_dt, lg[1] * kt_dt, lg[2] * kt_dt];
+        let ca_r = [la[0] * rt, la[1] * rt, la[2] * rt];
+        let lcg = [
+            [cg_k[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
+            [cg_k[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],
+            [cg_k[2], ca_r[2] * -dt2_2, ca_r[2] * -dt],
+        ];
+        next.tt += lcg[0][0] + lcg[0][0].transpose();
+        next.tp += lcg[0][1] + lcg[1][0].transpose();
+        next.tv += lcg[0][2] + lcg[2][0].transpose();
+        next.pp += lcg[1][1] + lcg[1][1].transpose();
+        next.pv += lcg[1][2] + lcg[2][1].transpose();
+        next.vv += lcg[2][2] + lcg[2][2].transpose();
+        // G P_bb Gᵀ has the form of the white noise: fold it into the variances.
+        gyro_var += b.gyro_var;
+        accel_var += b.accel_var;
+        let (sg, sa) = (b.gyro_var, b.accel_var);
+        b.cross = [
+            [lg[0] - k * (dt * sg), la[0]],
+            [lg[1], la[1] - r * (dt2_2 * sa)],
+            [lg[2], la[2] - r * (dt * sa)],
+        ];
+        b.gyro_var += n.gyro_random_walk.powi(2) * dt;
+        b.accel_var += n.accel_random_walk.powi(2) * dt;
+    }
+    // White noise through [K dt; 0; 0] (gyro) and [0; ½ΔR dt²; ΔR dt] (accel, ΔR ΔRᵀ = I).
+    next.tt += inc.rotated_jr_jrt(&(r * w)) * (gyro_var * dt * dt);
+    let i = Matrix3::identity();
+    next.pp += i * (accel_var * dt2_2 * dt2_2);
+    next.pv += i * (accel_var * dt2_2 * dt);
+    next.vv += i * (accel_var * dt * dt);
+    *cov = next;
 }
 
 /// Errors for non-finite samples and non-increasing timestamps.

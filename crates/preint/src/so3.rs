@@ -20,7 +20,7 @@ pub(crate) struct Increment {
 }
 
 impl Increment {
-    #[inline]
+    #[inline(always)]
     pub fn new(w: &Vector3<f64>) -> Self {
         let t2 = w.norm_squared();
         let (sinc, a, b) = if t2 < SERIES_ANGLE * SERIES_ANGLE {
@@ -47,7 +47,7 @@ impl Increment {
 
     /// `(R·Exp(w), R·Jl(w))` from the shared products `R[w]×` and `R[w]×² = (Rw)wᵀ − θ²R`,
     /// cheaper than forming both matrices and multiplying twice.
-    #[inline]
+    #[inline(always)]
     pub fn apply(&self, r: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
         let rh = mul_skew(r, &self.w);
         let rh2 = (r * self.w) * self.w.transpose() - r * self.theta2;
@@ -58,7 +58,7 @@ impl Increment {
     }
 
     /// `R Jr(w) Jr(w)ᵀ Rᵀ = I + c·[Rw]×²` with `c = 2b − a² − b²θ²` (as `[w]×³ = −θ²[w]×`).
-    #[inline]
+    #[inline(always)]
     pub fn rotated_jr_jrt(&self, rw: &Vector3<f64>) -> Matrix3<f64> {
         let i = Matrix3::identity();
         let c = 2.0 * self.b - self.a * self.a - self.b * self.b * self.theta2;
@@ -73,7 +73,7 @@ pub(crate) fn exp_and_right_jacobian(w: &Vector3<f64>) -> (Matrix3<f64>, Matrix3
 }
 
 /// `[u]× m`, column by column `u × m_k` (written out: the compiler keeps it in registers).
-#[inline]
+#[inline(always)]
 pub(crate) fn skew_mul(u: &Vector3<f64>, m: &Matrix3<f64>) -> Matrix3<f64> {
     let (x, y, z) = (u.x, u.y, u.z);
     Matrix3::new(
@@ -90,7 +90,7 @@ pub(crate) fn skew_mul(u: &Vector3<f64>, m: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 /// `m [u]×`.
-#[inline]
+#[inline(always)]
 pub(crate) fn mul_skew(m: &Matrix3<f64>, u: &Vector3<f64>) -> Matrix3<f64> {
     let (x, y, z) = (u.x, u.y, u.z);
     Matrix3::new(
