@@ -3,6 +3,7 @@
 use super::layout::{Layout, Storage};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
     factorize_symbolic_cholesky,
@@ -19,6 +20,24 @@ pub(crate) struct NotPositiveDefinite;
 fn pattern(layout: &Layout) -> SymbolicSparseColMatRef<'_, usize> {
     let n = layout.reduced_dim;
     SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx)
+}
+
+/// Mean width of the kept variables' blocks from which the supernodal factorisation is always
+/// used: every block column is a ready-made supernode, and faer's dense kernels on 6-wide
+/// panels beat column-by-column updates even where the fill is low (a chain like
+/// parking-garage: 2.2x faster), while 3-wide Se2 blocks stay faster simplicial.
+const SUPERNODAL_BLOCK_WIDTH: usize = 6;
+
+/// faer's choice between simplicial and supernodal, forced to supernodal for wide blocks.
+fn supernodal_threshold(layout: &Layout) -> SupernodalThreshold {
+    let blocks = (layout.offsets.iter().zip(&layout.eliminated))
+        .filter(|(offset, eliminated)| offset.is_some() && !**eliminated)
+        .count();
+    if blocks > 0 && layout.reduced_dim >= SUPERNODAL_BLOCK_WIDTH * blocks {
+        SupernodalThreshold::FORCE_SUPERNODAL
+    } else {
+        SupernodalThreshold::AUTO
+    }
 }
 
 /// A reusable Cholesky solver for one [`Layout`].
@@ -45,7 +64,10 @@ impl Cholesky {
                     pattern(layout),
                     Side::Upper,
                     SymmetricOrdering::Amd,
-                    CholeskySymbolicParams::default(),
+                    CholeskySymbolicParams {
+                        supernodal_flop_ratio_threshold: supernodal_threshold(layout),
+                        ..Default::default()
+                    },
                 )
                 .map_err(|e| crate::Error::LinearSolver(format!("{e:?}")))?;
                 let req = StackReq::or(
