@@ -54,7 +54,7 @@ fn main() {
 
 /// Where the stereo pairs come from.
 enum Source {
-    Real(Euroc),
+    Real(Box<Euroc>),
     Sim(Box<Simulation>),
 }
 
@@ -89,8 +89,11 @@ impl Source {
     }
 }
 
+/// A camera model, its `T_bc` and its image size.
+type CameraMount = (Camera, Se3, (u32, u32));
+
 /// Camera model, `T_bc` and image size of each camera.
-fn calibration(source: &Source) -> Result<[(Camera, Se3, (u32, u32)); 2], Failure> {
+fn calibration(source: &Source) -> Result<[CameraMount; 2], Failure> {
     match source {
         Source::Real(seq) => {
             let cal = |c: &Option<slam::dataset::euroc::Camera>| -> Result<_, Failure> {
@@ -160,7 +163,10 @@ fn progress(n: usize, hidden: bool) -> ProgressBar {
 
 fn run(args: &Args) -> Result<(), Failure> {
     let (source, name) = match &args.mav0 {
-        Some(dir) => (Source::Real(Euroc::open(dir)?), dir.display().to_string()),
+        Some(dir) => (
+            Source::Real(Box::new(Euroc::open(dir)?)),
+            dir.display().to_string(),
+        ),
         None => {
             let scenario = Scenario::preset("indoor-easy", args.seconds, args.seed)?;
             let name = format!(
