@@ -12,16 +12,17 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+#[path = "common/vo_run.rs"]
+mod vo_run;
+use vo_run::{RunStats, progress};
+
 use clap::Parser;
 use image::GrayImage;
-use indicatif::{ProgressBar, ProgressStyle};
 use slam::dataset::{CameraCalibration, Euroc};
 use slam::{Trajectory, TrajectoryFormat, eval};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{
-    Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState,
-};
+use slam_vio::{Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig};
 
 #[derive(Parser, Debug)]
 #[command(about = "Stereo visual odometry on a EuRoC sequence (or a simulated one)")]
@@ -150,17 +151,6 @@ fn ground_truth(source: &Source) -> Option<Trajectory> {
     }
 }
 
-fn progress(n: usize, hidden: bool) -> ProgressBar {
-    if hidden {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(n as u64);
-    if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg} ETA {eta}") {
-        bar.set_style(style);
-    }
-    bar
-}
-
 fn run(args: &Args) -> Result<(), Failure> {
     let (source, name) = match &args.mav0 {
         Some(dir) => (
@@ -185,20 +175,14 @@ fn run(args: &Args) -> Result<(), Failure> {
     let n = source.len();
     let bar = progress(n, args.json);
     let (mut stamps, mut cameras, mut bodies) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut tracked, mut lost) = (0usize, 0usize);
-    let mut times = Vec::with_capacity(n);
+    let mut stats = RunStats::default();
     for i in 0..n {
         let (stamp_ns, left, right) = source.pair(i)?;
         let t = stamp_ns as f64 * 1e-9;
         let start = Instant::now();
         let frame = front.frame(i as u64, t, &left, &right)?;
         let result = tracker.track(frame);
-        times.push(start.elapsed().as_secs_f64() * 1e3);
-        match result.state {
-            TrackingState::Ok => tracked += 1,
-            TrackingState::Lost => lost += 1,
-            TrackingState::NotInitialized => {}
-        }
+        stats.record(result.state, start.elapsed().as_secs_f64() * 1e3);
         if let Some(t_cw) = result.pose {
             let t_wc = t_cw.inverse();
             stamps.push(t);
@@ -209,65 +193,21 @@ fn run(args: &Args) -> Result<(), Failure> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    report(
-        args, &name, &source, stamps, cameras, bodies, tracked, lost, times, &tracker,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn report(
-    args: &Args,
-    name: &str,
-    source: &Source,
-    stamps: Vec<f64>,
-    cameras: Vec<Se3>,
-    bodies: Vec<Se3>,
-    tracked: usize,
-    lost: usize,
-    mut times: Vec<f64>,
-    tracker: &Tracker,
-) -> Result<(), Failure> {
-    let frames = times.len();
     if let Some(out) = &args.output {
         let trajectory = Trajectory::stamped(stamps.clone(), cameras).ok_or("bad stamps")?;
         trajectory.write(out, TrajectoryFormat::Tum)?;
     }
-    let ate = ground_truth(source).and_then(|gt| {
+    let ate = ground_truth(&source).and_then(|gt| {
         let est = Trajectory::stamped(stamps, bodies)?;
         eval::evaluate(&gt, &est, &eval::EvalSettings::default()).ok()
     });
-    times.sort_by(f64::total_cmp);
-    let median = times.get(frames / 2).copied().unwrap_or(f64::NAN);
-    let (keyframes, points) = {
-        let map = slam_vio::map::read(tracker.map());
-        (map.keyframe_count(), map.point_count())
-    };
-    if args.json {
-        let json = serde_json::json!({
-            "sequence": name,
-            "frames": frames,
-            "tracked": tracked,
-            "lost": lost,
-            "median_frame_ms": median,
-            "ate_rmse": ate.as_ref().map(|e| e.ape.rmse),
-            "keyframes": keyframes,
-            "map_points": points,
-        });
-        println!("{json}");
-    } else {
-        println!("{name}: {frames} frames, {tracked} tracked, {lost} lost");
-        println!("map: {keyframes} keyframes, {points} points");
-        println!("median frame time {median:.2} ms (rectify + 2x ORB + stereo + tracking)");
-        match ate {
-            Some(e) => println!(
-                "ATE RMSE {:.4} m over {} poses (SE3 alignment)",
-                e.ape.rmse, e.pairs
-            ),
-            None => println!("no ground truth: no ATE"),
-        }
-        if let Some(out) = &args.output {
-            println!("trajectory written to {}", out.display());
-        }
-    }
+    stats.print(
+        &name,
+        &tracker,
+        ate.as_ref(),
+        "rectify + 2x ORB + stereo + tracking",
+        args.output.as_deref(),
+        args.json,
+    );
     Ok(())
 }

@@ -12,9 +12,12 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+#[path = "common/vo_run.rs"]
+mod vo_run;
+use vo_run::{RunStats, progress};
+
 use clap::Parser;
 use image::GrayImage;
-use indicatif::{ProgressBar, ProgressStyle};
 use slam::dataset::TumRgbd;
 use slam::{Trajectory, TrajectoryFormat, eval};
 use slam_optim::lie::{LieGroup, Se3};
@@ -175,20 +178,9 @@ fn run(args: &Args) -> Result<(), Failure> {
     let front = RgbdFrontEnd::new(camera, size, args.bf, &slam_orb::OrbConfig::default())?;
     let mut tracker = Tracker::new(TrackerConfig::default());
     let n = source.len();
-    let bar = if args.json {
-        ProgressBar::hidden()
-    } else {
-        let bar = ProgressBar::new(n as u64);
-        if let Ok(style) =
-            ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg} ETA {eta}")
-        {
-            bar.set_style(style);
-        }
-        bar
-    };
+    let bar = progress(n, args.json);
     let (mut stamps, mut poses) = (Vec::new(), Vec::new());
-    let (mut tracked, mut lost) = (0usize, 0usize);
-    let mut times = Vec::with_capacity(n);
+    let mut stats = RunStats::default();
     for i in 0..n {
         let (t, gray, depth) = source.input(i)?;
         let start = Instant::now();
@@ -196,13 +188,8 @@ fn run(args: &Args) -> Result<(), Failure> {
         let result = front
             .frame(i as u64, t, &gray, &depth)
             .map(|f| tracker.track(f));
-        times.push(start.elapsed().as_secs_f64() * 1e3);
         let state = result.as_ref().map_or(TrackingState::Lost, |r| r.state);
-        match state {
-            TrackingState::Ok => tracked += 1,
-            TrackingState::Lost => lost += 1,
-            TrackingState::NotInitialized => {}
-        }
+        stats.record(state, start.elapsed().as_secs_f64() * 1e3);
         if let Some(t_cw) = result.as_ref().ok().and_then(|r| r.pose) {
             stamps.push(t);
             poses.push(t_cw.inverse());
@@ -211,7 +198,6 @@ fn run(args: &Args) -> Result<(), Failure> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let frames = times.len();
     let estimate = Trajectory::stamped(stamps, poses).ok_or("bad stamps")?;
     if let Some(out) = &args.output {
         estimate.write(out, TrajectoryFormat::Tum)?;
@@ -219,38 +205,13 @@ fn run(args: &Args) -> Result<(), Failure> {
     let ate = source
         .ground_truth()
         .and_then(|gt| eval::evaluate(&gt, &estimate, &eval::EvalSettings::default()).ok());
-    times.sort_by(f64::total_cmp);
-    let median = times.get(frames / 2).copied().unwrap_or(f64::NAN);
-    let (keyframes, points) = {
-        let map = slam_vio::map::read(tracker.map());
-        (map.keyframe_count(), map.point_count())
-    };
-    if args.json {
-        let json = serde_json::json!({
-            "sequence": name,
-            "frames": frames,
-            "tracked": tracked,
-            "lost": lost,
-            "median_frame_ms": median,
-            "ate_rmse": ate.as_ref().map(|e| e.ape.rmse),
-            "keyframes": keyframes,
-            "map_points": points,
-        });
-        println!("{json}");
-    } else {
-        println!("{name}: {frames} frames, {tracked} tracked, {lost} lost");
-        println!("map: {keyframes} keyframes, {points} points");
-        println!("median frame time {median:.2} ms (ORB + undistortion + depth + tracking)");
-        match ate {
-            Some(e) => println!(
-                "ATE RMSE {:.4} m over {} poses (SE3 alignment)",
-                e.ape.rmse, e.pairs
-            ),
-            None => println!("no ground truth: no ATE"),
-        }
-        if let Some(out) = &args.output {
-            println!("trajectory written to {}", out.display());
-        }
-    }
+    stats.print(
+        &name,
+        &tracker,
+        ate.as_ref(),
+        "ORB + undistortion + depth + tracking",
+        args.output.as_deref(),
+        args.json,
+    );
     Ok(())
 }
