@@ -4,11 +4,8 @@
 mod common;
 
 use image::GrayImage;
-use slam_optim::lie::Se3;
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{
-    RgbdFrontEnd, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState,
-};
+use slam_vio::{RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
 
 #[test]
 fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
@@ -17,18 +14,7 @@ fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
     let Imaging::Stereo(rig) = &scenario.imaging else {
         unreachable!()
     };
-    let (l, r) = (common::camera(&rig.left), common::camera(&rig.right));
-    let size = (rig.left.width as u32, rig.left.height as u32);
-    let rect = StereoRectification::from_body_poses(
-        &l,
-        &Se3::from_isometry(&rig.left.t_bc),
-        &r,
-        &Se3::from_isometry(&rig.right.t_bc),
-        size,
-        0.0,
-    )
-    .unwrap();
-    let front = StereoFrontEnd::new(&rect, &l, &r, &Default::default()).unwrap();
+    let (front, size) = common::stereo_front_end(rig, &Default::default());
     let mut tracker = Tracker::new(TrackerConfig::default());
     let black = GrayImage::new(size.0, size.1);
     let gray = GrayImage::from_pixel(size.0, size.1, image::Luma([128]));

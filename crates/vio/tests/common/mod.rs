@@ -23,6 +23,26 @@ pub fn camera(c: &slam_sim::Camera) -> Camera {
     .expect("simulated intrinsics are valid")
 }
 
+/// The stereo front end of a simulated rig (rectified with its own calibration) and the image
+/// size.
+pub fn stereo_front_end(
+    rig: &slam_sim::StereoRig,
+    orb: &slam_orb::OrbConfig,
+) -> (StereoFrontEnd, (u32, u32)) {
+    let (l, r) = (camera(&rig.left), camera(&rig.right));
+    let size = (rig.left.width as u32, rig.left.height as u32);
+    let rect = StereoRectification::from_body_poses(
+        &l,
+        &Se3::from_isometry(&rig.left.t_bc),
+        &r,
+        &Se3::from_isometry(&rig.right.t_bc),
+        size,
+        0.0,
+    )
+    .unwrap();
+    (StereoFrontEnd::new(&rect, &l, &r, orb).unwrap(), size)
+}
+
 /// Outcome of a simulated run.
 #[derive(Debug)]
 pub struct Run {
@@ -45,21 +65,8 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
     }
     let front = match &scenario.imaging {
         Imaging::Stereo(rig) => {
-            let (l, r) = (camera(&rig.left), camera(&rig.right));
-            let size = (rig.left.width as u32, rig.left.height as u32);
-            let rect = StereoRectification::from_body_poses(
-                &l,
-                &Se3::from_isometry(&rig.left.t_bc),
-                &r,
-                &Se3::from_isometry(&rig.right.t_bc),
-                size,
-                0.0,
-            )
-            .unwrap();
-            Front::Stereo(
-                Box::new(StereoFrontEnd::new(&rect, &l, &r, &orb).unwrap()),
-                size,
-            )
+            let (front, size) = stereo_front_end(rig, &orb);
+            Front::Stereo(Box::new(front), size)
         }
         Imaging::Rgbd(cam) => {
             let size = (cam.width as u32, cam.height as u32);
