@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunStats, progress};
+use vo_run::{RunOptions, RunStats, progress};
 
 use clap::Parser;
 use image::GrayImage;
@@ -29,18 +29,8 @@ use slam_vio::{Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConf
 struct Args {
     /// The `mav0` folder (or its parent); without it, a simulated indoor-easy sequence.
     mav0: Option<PathBuf>,
-    /// Write the camera trajectory here (TUM format).
-    #[arg(long)]
-    output: Option<PathBuf>,
-    /// Length of the simulated sequence, seconds.
-    #[arg(long, default_value_t = 30.0)]
-    seconds: f64,
-    /// Seed of the simulated sequence.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Print one JSON object instead of the human summary (and no progress bar).
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    run: RunOptions,
 }
 
 type Failure = Box<dyn std::error::Error>;
@@ -158,10 +148,10 @@ fn run(args: &Args) -> Result<(), Failure> {
             dir.display().to_string(),
         ),
         None => {
-            let scenario = Scenario::preset("indoor-easy", args.seconds, args.seed)?;
+            let scenario = Scenario::preset("indoor-easy", args.run.seconds, args.run.seed)?;
             let name = format!(
                 "simulated indoor-easy, {} s, seed {}",
-                args.seconds, args.seed
+                args.run.seconds, args.run.seed
             );
             (Source::Sim(Box::new(Simulation::new(&scenario)?)), name)
         }
@@ -173,7 +163,7 @@ fn run(args: &Args) -> Result<(), Failure> {
     let mut tracker = Tracker::new(TrackerConfig::default());
 
     let n = source.len();
-    let bar = progress(n, args.json);
+    let bar = progress(n, args.run.json);
     let (mut stamps, mut cameras, mut bodies) = (Vec::new(), Vec::new(), Vec::new());
     let mut stats = RunStats::default();
     for i in 0..n {
@@ -193,7 +183,7 @@ fn run(args: &Args) -> Result<(), Failure> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    if let Some(out) = &args.output {
+    if let Some(out) = &args.run.output {
         let trajectory = Trajectory::stamped(stamps.clone(), cameras).ok_or("bad stamps")?;
         trajectory.write(out, TrajectoryFormat::Tum)?;
     }
@@ -206,8 +196,8 @@ fn run(args: &Args) -> Result<(), Failure> {
         &tracker,
         ate.as_ref(),
         "rectify + 2x ORB + stereo + tracking",
-        args.output.as_deref(),
-        args.json,
+        args.run.output.as_deref(),
+        args.run.json,
     );
     Ok(())
 }

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunStats, progress};
+use vo_run::{RunOptions, RunStats, progress};
 
 use clap::Parser;
 use image::GrayImage;
@@ -29,9 +29,6 @@ use slam_vio::{Camera, RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
 struct Args {
     /// The sequence folder (rgb.txt, depth.txt, ...); without it, a simulated rgbd-easy one.
     dir: Option<PathBuf>,
-    /// Write the camera trajectory here (TUM format).
-    #[arg(long)]
-    output: Option<PathBuf>,
     /// Pinhole of a real sequence: fx,fy,cx,cy.
     #[arg(long, value_delimiter = ',', default_values_t = [525.0, 525.0, 319.5, 239.5])]
     intrinsics: Vec<f64>,
@@ -41,15 +38,8 @@ struct Args {
     /// Virtual fx · baseline, pixel·metres.
     #[arg(long, default_value_t = 40.0)]
     bf: f64,
-    /// Length of the simulated sequence, seconds.
-    #[arg(long, default_value_t = 30.0)]
-    seconds: f64,
-    /// Seed of the simulated sequence.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Print one JSON object instead of the human summary (and no progress bar).
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    run: RunOptions,
 }
 
 type Failure = Box<dyn std::error::Error>;
@@ -151,7 +141,7 @@ fn run(args: &Args) -> Result<(), Failure> {
             )
         }
         None => {
-            let scenario = Scenario::preset("rgbd-easy", args.seconds, args.seed)?;
+            let scenario = Scenario::preset("rgbd-easy", args.run.seconds, args.run.seed)?;
             let Imaging::Rgbd(cam) = &scenario.imaging else {
                 return Err("rgbd-easy is not RGB-D".into());
             };
@@ -165,7 +155,7 @@ fn run(args: &Args) -> Result<(), Failure> {
             let size = (cam.width as u32, cam.height as u32);
             let name = format!(
                 "simulated rgbd-easy, {} s, seed {}",
-                args.seconds, args.seed
+                args.run.seconds, args.run.seed
             );
             (
                 Source::Sim(Box::new(Simulation::new(&scenario)?)),
@@ -178,7 +168,7 @@ fn run(args: &Args) -> Result<(), Failure> {
     let front = RgbdFrontEnd::new(camera, size, args.bf, &slam_orb::OrbConfig::default())?;
     let mut tracker = Tracker::new(TrackerConfig::default());
     let n = source.len();
-    let bar = progress(n, args.json);
+    let bar = progress(n, args.run.json);
     let (mut stamps, mut poses) = (Vec::new(), Vec::new());
     let mut stats = RunStats::default();
     for i in 0..n {
@@ -199,7 +189,7 @@ fn run(args: &Args) -> Result<(), Failure> {
     }
     bar.finish_and_clear();
     let estimate = Trajectory::stamped(stamps, poses).ok_or("bad stamps")?;
-    if let Some(out) = &args.output {
+    if let Some(out) = &args.run.output {
         estimate.write(out, TrajectoryFormat::Tum)?;
     }
     let ate = source
@@ -210,8 +200,8 @@ fn run(args: &Args) -> Result<(), Failure> {
         &tracker,
         ate.as_ref(),
         "ORB + undistortion + depth + tracking",
-        args.output.as_deref(),
-        args.json,
+        args.run.output.as_deref(),
+        args.run.json,
     );
     Ok(())
 }

@@ -4,7 +4,24 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use slam::eval::Evaluation;
 use slam_vio::{Tracker, TrackingState};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The options both examples share: the simulated default sequence and the outputs.
+#[derive(clap::Args, Debug)]
+pub struct RunOptions {
+    /// Write the camera trajectory here (TUM format).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Length of the simulated sequence, seconds.
+    #[arg(long, default_value_t = 30.0)]
+    pub seconds: f64,
+    /// Seed of the simulated sequence.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object instead of the human summary (and no progress bar).
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// A progress bar over `n` frames, hidden when the output is JSON.
 pub fn progress(n: usize, hidden: bool) -> ProgressBar {
