@@ -2,7 +2,7 @@
 //! extracts them: per-image extraction time (decode excluded), keypoints per level, and
 //! optionally a picture of the keypoints with their scale and orientation.
 //!
-//! `orb_extract IMAGE_OR_DIR [--features N] [--threads N] [--draw OUT.png] [--export OUT.json] [--json]`
+//! `orb_extract IMAGE_OR_DIR [--features N] [--orb-slam2] [--threads N] [--draw OUT.png] [--export OUT.json] [--json]`
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -18,6 +18,11 @@ struct Args {
     /// Features wanted per image.
     #[arg(long, default_value_t = 1200)]
     features: usize,
+    /// ORB-SLAM2's exact keypoint selection (every cell without a corner at FAST 20 searched
+    /// again at 7) instead of the default, which uses the lower threshold only on levels whose
+    /// strong corners do not fill the quota.
+    #[arg(long)]
+    orb_slam2: bool,
     /// Threads for the pyramid levels (1 = serial; default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -67,7 +72,11 @@ fn run(args: Args) -> Result<(), String> {
     let config = OrbConfig {
         n_features: args.features,
         parallel: threads > 1,
-        ..OrbConfig::default()
+        ..if args.orb_slam2 {
+            OrbConfig::orb_slam2()
+        } else {
+            OrbConfig::default()
+        }
     };
     let n_levels = config.n_levels;
     let extractor = OrbExtractor::new(config).map_err(|e| e.to_string())?;

@@ -24,7 +24,31 @@ thread_local! {
     static BLURRED: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Parameters of ORB-SLAM2's extractor; `Default` is its EuRoC stereo setting.
+/// When corners of the minimum FAST threshold are searched for and enter the quadtree.
+///
+/// ORB-SLAM2 searches every 30-pixel cell that has no corner at the initial threshold again at
+/// the minimum threshold, and those weak corners compete in the quadtree like the others: in
+/// textureless parts of the image a quadtree node holds nothing else, so its weak corner is
+/// kept. On the 95 EuRoC V1_01 frames a third of the keypoints (386 of 1206) come from that
+/// fallback, and only 40 % of them survive a consecutive-frame RANSAC check (81 % of the others).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Fallback {
+    /// ORB-SLAM2's `ComputeKeyPointsOctTree`: every cell without a corner at the initial
+    /// threshold is searched again at the minimum threshold.
+    EmptyCells,
+    /// A level keeps only corners of the initial threshold when they fill its quota after the
+    /// quadtree; a level where they do not is detected as ORB-SLAM2 does it ([`EmptyCells`]).
+    /// The minimum threshold remains the safety net of weakly textured images and small levels.
+    ///
+    /// [`EmptyCells`]: Fallback::EmptyCells
+    #[default]
+    ShortLevels,
+}
+
+/// Parameters of ORB-SLAM2's extractor; `Default` is its EuRoC stereo setting (1200 / 1.2 / 8 /
+/// 20 / 7) with the [`Fallback::ShortLevels`] policy, [`OrbConfig::orb_slam2`] the same with
+/// ORB-SLAM2's exact [`Fallback::EmptyCells`].
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct OrbConfig {
@@ -36,8 +60,11 @@ pub struct OrbConfig {
     pub n_levels: usize,
     /// FAST threshold tried first in every cell.
     pub ini_th_fast: u8,
-    /// FAST threshold of the second try in cells where the first found nothing.
+    /// FAST threshold of the second try (see [`Fallback`]).
     pub min_th_fast: u8,
+    /// Where the second try at `min_th_fast` happens.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub fallback: Fallback,
     /// Run the levels on rayon's pool (needs the `parallel` feature; same output either way).
     pub parallel: bool,
 }
@@ -50,7 +77,19 @@ impl Default for OrbConfig {
             n_levels: 8,
             ini_th_fast: 20,
             min_th_fast: 7,
+            fallback: Fallback::ShortLevels,
             parallel: true,
+        }
+    }
+}
+
+impl OrbConfig {
+    /// ORB-SLAM2's `ORBextractor` exactly (EuRoC setting, [`Fallback::EmptyCells`]): the
+    /// keypoints its C++ code selects.
+    pub fn orb_slam2() -> Self {
+        Self {
+            fallback: Fallback::EmptyCells,
+            ..Self::default()
         }
     }
 }
@@ -277,9 +316,49 @@ impl OrbExtractor {
         (keypoints, descriptors)
     }
 
-    /// ORB-SLAM2's `ComputeKeyPointsOctTree` for one level: FAST per cell, then the quadtree.
-    /// Returns `(x, y, response)` in level pixel coordinates.
+    /// ORB-SLAM2's `ComputeKeyPointsOctTree` for one level: FAST per cell, then the quadtree,
+    /// with the minimum threshold where [`Fallback`] says. Returns `(x, y, response)` in level
+    /// pixel coordinates.
     fn detect(&self, level: &Level, wanted: usize) -> Vec<(usize, usize, f32)> {
+        let Some(cells) = Cells::of(level) else {
+            return Vec::new();
+        };
+        let (th_ini, th_min) = (self.config.ini_th_fast, self.config.min_th_fast);
+        let mut kept = Vec::new();
+        if self.config.fallback == Fallback::ShortLevels {
+            kept = cells.distribute(cells.corners(level, th_ini, None), wanted);
+        }
+        if kept.len() < wanted {
+            kept = cells.distribute(cells.corners(level, th_ini, Some(th_min)), wanted);
+        }
+        kept.into_iter()
+            .map(|c| {
+                (
+                    c.x as usize + cells.min_x,
+                    c.y as usize + cells.min_y,
+                    c.response,
+                )
+            })
+            .collect()
+    }
+}
+
+/// ORB-SLAM2's cell layout of a level: the detection area inside the 16-pixel border (19 minus
+/// FAST's radius 3), cut into cells of about [`CELL`] pixels that overlap by 6 pixels.
+struct Cells {
+    min_x: usize,
+    min_y: usize,
+    max_x: usize,
+    max_y: usize,
+    n_cols: usize,
+    n_rows: usize,
+    w_cell: usize,
+    h_cell: usize,
+}
+
+impl Cells {
+    /// `None` when the level is too small for any cell.
+    fn of(level: &Level) -> Option<Self> {
         let border = EDGE_THRESHOLD - 3;
         let (min_x, min_y) = (border, border);
         let (max_x, max_y) = (
@@ -288,17 +367,29 @@ impl OrbExtractor {
         );
         // FAST needs 3 pixels around every tested pixel: at least 7 pixels per side.
         if max_x < min_x + 7 || max_y < min_y + 7 {
-            return Vec::new();
+            return None;
         }
         let (width, height) = ((max_x - min_x) as f32, (max_y - min_y) as f32);
         let n_cols = ((width / CELL) as usize).max(1);
         let n_rows = ((height / CELL) as usize).max(1);
-        let w_cell = (width / n_cols as f32).ceil() as usize;
-        let h_cell = (height / n_rows as f32).ceil() as usize;
+        Some(Self {
+            min_x,
+            min_y,
+            max_x,
+            max_y,
+            n_cols,
+            n_rows,
+            w_cell: (width / n_cols as f32).ceil() as usize,
+            h_cell: (height / n_rows as f32).ceil() as usize,
+        })
+    }
 
+    /// FAST corners of every cell at `th_ini`, and at `th_min` in the cells where `th_ini`
+    /// found none (when given), in the coordinates of the detection area.
+    fn corners(&self, level: &Level, th_ini: u8, th_min: Option<u8>) -> Vec<Corner> {
+        let (min_x, max_x, min_y, max_y) = (self.min_x, self.max_x, self.min_y, self.max_y);
         let (buf, origin) = level.padded();
-        let th_min = self.config.min_th_fast;
-        let th_ini = self.config.ini_th_fast;
+        let floor = th_min.map_or(th_ini, |t| t.min(th_ini));
         // One strength map of the level serves both thresholds of every cell: FAST with
         // non-maximum suppression at a threshold only looks at strengths above it.
         let map = strength_map(
@@ -307,49 +398,47 @@ impl OrbExtractor {
             level.stride,
             (min_x + 3, max_x - 3),
             (min_y + 3, max_y - 3),
-            th_min.min(th_ini),
+            floor,
         );
-        let maxima = map.maxima(th_min.min(th_ini));
+        let maxima = map.maxima(floor);
 
-        let mut to_distribute = Vec::new();
+        let mut corners = Vec::new();
         let mut cell = Vec::new();
-        for i in 0..n_rows {
-            let ini_y = min_y + i * h_cell;
+        for i in 0..self.n_rows {
+            let ini_y = min_y + i * self.h_cell;
             if ini_y + 3 >= max_y {
                 continue;
             }
-            let end_y = (ini_y + h_cell + 6).min(max_y);
-            for j in 0..n_cols {
-                let ini_x = min_x + j * w_cell;
+            let end_y = (ini_y + self.h_cell + 6).min(max_y);
+            for j in 0..self.n_cols {
+                let ini_x = min_x + j * self.w_cell;
                 if ini_x + 6 >= max_x {
                     continue;
                 }
-                let end_x = (ini_x + w_cell + 6).min(max_x);
+                let end_x = (ini_x + self.w_cell + 6).min(max_x);
                 if end_x < ini_x + 7 || end_y < ini_y + 7 {
                     continue;
                 }
                 cell.clear();
                 let (xr, yr) = ((ini_x + 3, end_x - 3), (ini_y + 3, end_y - 3));
                 detect_in(&map, &maxima, xr, yr, th_ini, &mut cell);
-                if cell.is_empty() {
-                    detect_in(&map, &maxima, xr, yr, th_min, &mut cell);
+                if let Some(t) = th_min.filter(|_| cell.is_empty()) {
+                    detect_in(&map, &maxima, xr, yr, t, &mut cell);
                 }
-                to_distribute.extend(cell.iter().map(|&(x, y, r)| Corner {
+                corners.extend(cell.iter().map(|&(x, y, r)| Corner {
                     x: (x - min_x) as f32,
                     y: (y - min_y) as f32,
                     response: f32::from(r),
                 }));
             }
         }
-        distribute(
-            to_distribute,
-            (max_x - min_x) as i32,
-            (max_y - min_y) as i32,
-            wanted,
-        )
-        .into_iter()
-        .map(|c| (c.x as usize + min_x, c.y as usize + min_y, c.response))
-        .collect()
+        corners
+    }
+
+    /// The quadtree over the detection area.
+    fn distribute(&self, corners: Vec<Corner>, wanted: usize) -> Vec<Corner> {
+        let (w, h) = (self.max_x - self.min_x, self.max_y - self.min_y);
+        distribute(corners, w as i32, h as i32, wanted)
     }
 }
 

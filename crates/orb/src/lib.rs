@@ -35,7 +35,7 @@ mod view;
 
 pub use descriptor::Descriptor;
 pub use error::{Error, Result};
-pub use extractor::{Features, KeyPoint, OrbConfig, OrbExtractor};
+pub use extractor::{Fallback, Features, KeyPoint, OrbConfig, OrbExtractor};
 pub use grid::FeatureGrid;
 pub use matching::{BruteForceMatcher, Match, RotationHistogram, TH_HIGH, TH_LOW, hamming};
 pub use orientation::fast_atan2;

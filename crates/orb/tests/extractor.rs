@@ -1,7 +1,7 @@
 //! Properties of the extractor on generated images: counts, bounds, quotas, determinism,
 //! serial = parallel, invariance, and the degenerate inputs of the issue.
 
-use slam_orb::{BruteForceMatcher, Error, GrayView, OrbConfig, OrbExtractor, TH_LOW};
+use slam_orb::{BruteForceMatcher, Error, Fallback, GrayView, OrbConfig, OrbExtractor, TH_LOW};
 
 /// A textured test image: blobs and edges at several scales (deterministic).
 fn textured(w: u32, h: u32, seed: u32) -> image::GrayImage {
@@ -124,9 +124,62 @@ fn a_shifted_image_gives_shifted_matching_features() {
     );
 }
 
+/// Blobs whose contrast (at most 17 grey levels) passes FAST at the minimum threshold 7 but
+/// never at the initial 20.
+fn faint(x: u32, y: u32) -> u8 {
+    let blob = ((x / 5 + y / 7) % 2 + (x / 13 + y / 3) % 2) as u8;
+    120 + 7 * blob + ((x * 7 + y * 3) % 4) as u8
+}
+
+#[test]
+fn weak_corners_only_where_a_level_needs_them() {
+    let e = |config: OrbConfig| OrbExtractor::new(config).unwrap();
+    let (short, orb_slam2) = (e(OrbConfig::default()), e(OrbConfig::orb_slam2()));
+    assert_eq!(OrbConfig::default().fallback, Fallback::ShortLevels);
+    assert_eq!(orb_slam2.config().fallback, Fallback::EmptyCells);
+
+    // textured left half, faint right half: the strong corners fill every level's quota
+    let tex = textured(752, 480, 11);
+    let img = image::GrayImage::from_fn(752, 480, |x, y| {
+        image::Luma([if x < 376 {
+            tex.get_pixel(x, y)[0]
+        } else {
+            faint(x, y)
+        }])
+    });
+    let (a, b) = (short.extract(&img), orb_slam2.extract(&img));
+    assert!(
+        a.len() >= 1200 && b.len() >= 1200,
+        "{} {}",
+        a.len(),
+        b.len()
+    );
+    assert!(a.keypoints.iter().all(|k| k.response >= 20.0));
+    // ORB-SLAM2 searches the faint cells again at 7 and keeps their weak corners
+    let weak_right = |f: &slam_orb::Features| {
+        f.keypoints
+            .iter()
+            .filter(|k| k.response < 20.0 && k.x > 400.0)
+            .count()
+    };
+    assert!(weak_right(&b) > 100, "{}", weak_right(&b));
+    assert_eq!(weak_right(&a), 0);
+
+    // only faint blobs: no level has strong corners, both policies detect as ORB-SLAM2
+    let img = image::GrayImage::from_fn(640, 480, |x, y| image::Luma([faint(x, y)]));
+    let (a, b) = (short.extract(&img), orb_slam2.extract(&img));
+    assert!(a.len() > 600, "{}", a.len());
+    assert_eq!(a, b);
+}
+
 #[test]
 fn degenerate_images_give_empty_results() {
-    let e = extractor(true);
+    for config in [OrbConfig::default(), OrbConfig::orb_slam2()] {
+        degenerate_images_give_empty_results_with(&OrbExtractor::new(config).unwrap());
+    }
+}
+
+fn degenerate_images_give_empty_results_with(e: &OrbExtractor) {
     for (w, h) in [
         (0, 0),
         (0, 10),

@@ -30,8 +30,8 @@ fn hex_to_desc(s: &str) -> [u8; 32] {
 #[ignore = "needs SLAM_DATA_DIR"]
 fn descriptors_are_bit_compatible_with_opencv() {
     let f = fixture();
-    // OpenCV's ORB pyramid: scale 1.2, 8 levels
-    let extractor = OrbExtractor::new(OrbConfig::default()).unwrap();
+    // OpenCV's ORB pyramid: scale 1.2, 8 levels (description does not depend on the fallback)
+    let extractor = OrbExtractor::new(OrbConfig::orb_slam2()).unwrap();
     let mut level0 = (0usize, 0usize, 0usize); // keypoints, equal descriptors, equal angles
     let mut upper = (0usize, 0usize); // bits compared, bits equal
     for entry in f["images"].as_array().unwrap() {
@@ -73,4 +73,55 @@ fn descriptors_are_bit_compatible_with_opencv() {
     assert_eq!(level0.2, level0.0, "level-0 angles equal to OpenCV's");
     let agreement = upper.1 as f64 / upper.0 as f64;
     assert!(agreement >= 0.99, "upper-level bit agreement {agreement}");
+}
+
+/// ORB-SLAM2's level-0 selection (cell FAST with the 20 -> 7 fallback and `DistributeOctTree`,
+/// ported to Python on `cv2.FAST` by `tools/fixtures/orb/orbslam2_level0.py`): the ORB-SLAM2
+/// preset selects exactly its keypoints; the default replaces the weak fallback corners by
+/// corners of the initial threshold.
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn orb_slam2_preset_selects_orb_slam2s_keypoints() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tools/fixtures/orb/orbslam2_level0.json"
+    );
+    let f: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("fixture")).expect("json");
+    let level0 = |e: &OrbExtractor, img: &image::GrayImage| {
+        let mut k: Vec<(u32, u32, u32)> = e
+            .extract(img)
+            .keypoints
+            .iter()
+            .filter(|k| k.octave == 0)
+            .map(|k| (k.x as u32, k.y as u32, k.response as u32))
+            .collect();
+        k.sort_unstable();
+        k
+    };
+    let orb_slam2 = OrbExtractor::new(OrbConfig::orb_slam2()).unwrap();
+    let default = OrbExtractor::new(OrbConfig::default()).unwrap();
+    let images = f["images"].as_array().unwrap();
+    assert_eq!(images.len(), 5);
+    for entry in images {
+        let img = image::open(data_dir().join(entry["path"].as_str().unwrap()))
+            .expect("image")
+            .to_luma8();
+        let theirs: Vec<(u32, u32, u32)> = entry["keypoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|k| {
+                let v = |i: usize| k[i].as_f64().unwrap() as u32;
+                (v(0), v(1), v(2))
+            })
+            .collect();
+        assert!(
+            theirs.iter().any(|k| k.2 < 20),
+            "the frame uses the fallback"
+        );
+        assert_eq!(level0(&orb_slam2, &img), theirs);
+        let strong = level0(&default, &img);
+        assert!(strong.len() >= 261 && strong.iter().all(|k| k.2 >= 20));
+    }
 }
