@@ -1,8 +1,8 @@
 //! Geodetic → ENU over 1e6 points (a 2 km × 3 km × 500 m grid around Zurich, the points of
-//! `tools/fixtures/gnss/time_pymap3d.py`): the batch on rayon's pool (both cores) and a plain
-//! serial loop. Peers, measured in the same minute: pymap3d's vectorised `geodetic2enu` (that
-//! script) and the `map_3d` crate (a scratch crate outside the repository); see
-//! crates/gnss/README.md.
+//! `tools/fixtures/gnss/time_pymap3d.py`): the column (structure of arrays, vectorised) and
+//! point-slice batches on rayon's pool (both cores), and a plain single-point loop. Peers,
+//! measured in the same minute: pymap3d's vectorised `geodetic2enu` (that script) and the
+//! `map_3d` crate (a scratch crate outside the repository); see crates/gnss/README.md.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
@@ -42,6 +42,18 @@ fn geodetic_to_enu(c: &mut Criterion) {
                 .geodetic_to_enu_batch(black_box(&input), &mut out)
                 .expect("equal lengths");
             black_box(&out);
+        })
+    });
+    let lat: Vec<f64> = input.iter().map(|p| p.latitude).collect();
+    let lon: Vec<f64> = input.iter().map(|p| p.longitude).collect();
+    let alt: Vec<f64> = input.iter().map(|p| p.altitude).collect();
+    let (mut e, mut n, mut u) = (vec![0.0; N], vec![0.0; N], vec![0.0; N]);
+    g.bench_function("geodetic_to_enu_1e6_columns", |b| {
+        b.iter(|| {
+            frame
+                .geodetic_to_enu_columns(black_box(&lat), &lon, &alt, &mut e, &mut n, &mut u)
+                .expect("equal lengths");
+            black_box((&e, &n, &u));
         })
     });
     g.bench_function("geodetic_to_enu_1e6_serial", |b| {

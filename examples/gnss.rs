@@ -15,7 +15,7 @@
 //! off by 3e-4 rad/s and 0.03 m/s²) and runs with GPS, and a second one without. Reported: the
 //! position RMS and worst heading error against the ground truth, the final position σ of both,
 //! the fixes used/rejected, and the time of geodetic → ENU over `--points` points (best of 5,
-//! batch on rayon's pool and serial).
+//! columns and batch on rayon's pool, single-point loop).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -327,7 +327,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
 
     // Geodetic -> ENU speed on the grid of tools/fixtures/gnss/time_pymap3d.py.
-    let (batch_s, serial_s) = if args.points > 0 {
+    let (batch_s, serial_s, columns_s) = if args.points > 0 {
         let o = Geodetic::from_degrees(47.376887, 8.547657, 490.0)?;
         let zurich = LocalFrame::new(o)?;
         let pts: Vec<Geodetic> = (0..args.points)
@@ -351,9 +351,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 *o = zurich.geodetic_to_enu(std::hint::black_box(p));
             }
         });
-        (Some(batch), Some(serial))
+        let lat: Vec<f64> = pts.iter().map(|p| p.latitude).collect();
+        let lon: Vec<f64> = pts.iter().map(|p| p.longitude).collect();
+        let alt: Vec<f64> = pts.iter().map(|p| p.altitude).collect();
+        let mut enu = [
+            vec![0.0; pts.len()],
+            vec![0.0; pts.len()],
+            vec![0.0; pts.len()],
+        ];
+        let columns = best_of_5(|| {
+            let [e, n, u] = &mut enu;
+            zurich
+                .geodetic_to_enu_columns(&lat, &lon, &alt, e, n, u)
+                .expect("equal lengths");
+        });
+        (Some(batch), Some(serial), Some(columns))
     } else {
-        (None, None)
+        (None, None, None)
     };
 
     let report = json!({
@@ -383,6 +397,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "points": args.points,
             "batch_s": batch_s,
             "serial_s": serial_s,
+            "columns_s": columns_s,
             "threads": rayon::current_num_threads(),
         },
     });
@@ -406,10 +421,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "without GPS: final error {blind_err:.2} m, final sigma {:.2} m",
             sigma(&blind.estimate())
         );
-        if let (Some(b), Some(s)) = (batch_s, serial_s) {
+        if let (Some(b), Some(s), Some(c)) = (batch_s, serial_s, columns_s) {
             println!(
-                "geodetic -> ENU over {} points: batch {:.2} ms ({} threads), serial {:.2} ms",
+                "geodetic -> ENU over {} points: columns {:.2} ms and batch {:.2} ms ({} threads), serial {:.2} ms",
                 args.points,
+                c * 1e3,
                 b * 1e3,
                 rayon::current_num_threads(),
                 s * 1e3

@@ -9,8 +9,9 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{Error, Result};
-use crate::trig::sin_cos;
+use crate::trig::{SMALL, sin_cos, sin_cos_small};
 use crate::wgs84::{E2, Geodetic, prime_vertical_radius};
+use multiversion::multiversion;
 
 /// `(1 − e²)`.
 const E2M: f64 = 1.0 - E2;
@@ -75,20 +76,102 @@ impl LocalFrame {
     /// Geodetic → ENU (see the module docs for how).
     #[inline]
     pub fn geodetic_to_enu(&self, g: &Geodetic) -> Vector3<f64> {
-        let (sphi, cphi) = sin_cos(g.latitude);
-        let (sdl, cdl) = sin_cos(g.longitude - self.origin.longitude);
+        let dl = g.longitude - self.origin.longitude;
+        let [e, n, u] = self.enu_from_trig(sin_cos(g.latitude), sin_cos(dl), g.altitude);
+        Vector3::new(e, n, u)
+    }
+
+    /// East, north, up from the sine and cosine of the latitude and of the longitude difference
+    /// and the height: the shared arithmetic of the single-point and batch paths (the same
+    /// operations in the same order, so both give the same bits).
+    #[inline(always)]
+    fn enu_from_trig(&self, (sphi, cphi): (f64, f64), (sdl, cdl): (f64, f64), h: f64) -> [f64; 3] {
         let n = prime_vertical_radius(sphi);
-        let r = (n + g.altitude) * cphi;
+        let r = (n + h) * cphi;
         // ECEF rotated by the reference longitude, minus the reference (which lies at
         // (origin_r, 0, z0) there).
         let t = r * cdl - self.origin_r;
         let east = r * sdl;
-        let dz = (E2M * n + g.altitude) * sphi - self.origin_ecef.z;
-        Vector3::new(
+        let dz = (E2M * n + h) * sphi - self.origin_ecef.z;
+        [
             east,
             self.cos_lat * dz - self.sin_lat * t,
             self.cos_lat * t + self.sin_lat * dz,
-        )
+        ]
+    }
+
+    /// Geodetic → ENU over columns (structure of arrays: latitudes and longitudes in radians,
+    /// heights; east, north, up out), the layout of numpy-style callers and the fastest path:
+    /// the loop vectorises (AVX2 or AVX-512 chosen at run time) and runs on rayon's pool with
+    /// the `parallel` feature. The results equal [`LocalFrame::geodetic_to_enu`]'s bit for bit.
+    /// An error if the six lengths differ.
+    #[allow(clippy::too_many_arguments, reason = "three columns in, three out")]
+    pub fn geodetic_to_enu_columns(
+        &self,
+        latitude: &[f64],
+        longitude: &[f64],
+        altitude: &[f64],
+        east: &mut [f64],
+        north: &mut [f64],
+        up: &mut [f64],
+    ) -> Result<()> {
+        let len = latitude.len();
+        for other in [
+            longitude.len(),
+            altitude.len(),
+            east.len(),
+            north.len(),
+            up.len(),
+        ] {
+            if other != len {
+                return Err(Error::LengthMismatch {
+                    input: len,
+                    output: other,
+                });
+            }
+        }
+        #[cfg(feature = "parallel")]
+        {
+            use rayon::prelude::*;
+            east.par_chunks_mut(CHUNK)
+                .zip(north.par_chunks_mut(CHUNK))
+                .zip(up.par_chunks_mut(CHUNK))
+                .zip(latitude.par_chunks(CHUNK))
+                .zip(longitude.par_chunks(CHUNK))
+                .zip(altitude.par_chunks(CHUNK))
+                .for_each(|(((((e, n), u), la), lo), h)| {
+                    self.enu_columns(la, lo, h, e, n, u);
+                });
+        }
+        #[cfg(not(feature = "parallel"))]
+        self.enu_columns(latitude, longitude, altitude, east, north, up);
+        Ok(())
+    }
+
+    /// The column kernel on equal-length slices: the branch-free sine and cosine for every
+    /// point, then the rare angles beyond the polynomial's range again through the scalar path.
+    fn enu_columns(
+        &self,
+        lat: &[f64],
+        lon: &[f64],
+        alt: &[f64],
+        east: &mut [f64],
+        north: &mut [f64],
+        up: &mut [f64],
+    ) {
+        enu_kernel(self, lat, lon, alt, east, north, up);
+        for i in 0..lat.len() {
+            let dl = lon[i] - self.origin.longitude;
+            if lat[i].abs() >= SMALL || dl.abs() >= SMALL {
+                let g = Geodetic {
+                    latitude: lat[i],
+                    longitude: lon[i],
+                    altitude: alt[i],
+                };
+                let v = self.geodetic_to_enu(&g);
+                (east[i], north[i], up[i]) = (v.x, v.y, v.z);
+            }
+        }
     }
 
     /// ENU → geodetic.
@@ -116,13 +199,40 @@ impl LocalFrame {
         self.enu_to_geodetic(&enu_to_ned(ned))
     }
 
-    /// Geodetic → ENU over a slice, in parallel with the `parallel` feature (same results).
+    /// Geodetic → ENU over a slice, in parallel with the `parallel` feature (same results as
+    /// [`LocalFrame::geodetic_to_enu`], bit for bit). Blocks of points are transposed into
+    /// columns for the vectorised kernel of [`LocalFrame::geodetic_to_enu_columns`].
     pub fn geodetic_to_enu_batch(
         &self,
         input: &[Geodetic],
         out: &mut [Vector3<f64>],
     ) -> Result<()> {
-        convert_batch(input, out, |g| self.geodetic_to_enu(g))
+        convert_chunks(input, out, |i, o| self.enu_aos(i, o))
+    }
+
+    /// [`LocalFrame::geodetic_to_enu_batch`] on one chunk, through stack columns of `BLOCK`
+    /// points.
+    fn enu_aos(&self, input: &[Geodetic], out: &mut [Vector3<f64>]) {
+        const BLOCK: usize = 256;
+        let mut cols = [[0.0; BLOCK]; 6];
+        for (i, o) in input.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+            let m = i.len();
+            let [la, lo, h, e, n, u] = &mut cols;
+            for (k, g) in i.iter().enumerate() {
+                (la[k], lo[k], h[k]) = (g.latitude, g.longitude, g.altitude);
+            }
+            self.enu_columns(
+                &la[..m],
+                &lo[..m],
+                &h[..m],
+                &mut e[..m],
+                &mut n[..m],
+                &mut u[..m],
+            );
+            for (k, v) in o.iter_mut().enumerate() {
+                *v = Vector3::new(e[k], n[k], u[k]);
+            }
+        }
     }
 
     /// ENU → geodetic over a slice.
@@ -169,15 +279,39 @@ pub fn ecef_to_geodetic_batch(input: &[Vector3<f64>], out: &mut [Geodetic]) -> R
 }
 
 /// Points per parallel task: large enough that scheduling costs nothing next to the trig.
-#[cfg(feature = "parallel")]
 const CHUNK: usize = 8192;
 
-/// `out[i] = f(&input[i])`, on rayon's pool with the `parallel` feature; an error if the
-/// lengths differ.
-pub fn convert_batch<I: Sync, O: Send>(
+/// The vectorised loop of [`LocalFrame::enu_columns`], compiled also for AVX-512 and AVX2
+/// (selected once at run time). Rust never contracts `a·b + c` into an FMA by itself, so every
+/// version rounds the same way as the scalar path.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn enu_kernel(
+    frame: &LocalFrame,
+    lat: &[f64],
+    lon: &[f64],
+    alt: &[f64],
+    east: &mut [f64],
+    north: &mut [f64],
+    up: &mut [f64],
+) {
+    let m = lat.len();
+    // Re-slicing to one length lets the compiler drop the bounds checks.
+    let (lon, alt) = (&lon[..m], &alt[..m]);
+    let (east, north, up) = (&mut east[..m], &mut north[..m], &mut up[..m]);
+    let lon0 = frame.origin.longitude;
+    for i in 0..m {
+        let trig_lat = sin_cos_small(lat[i]);
+        let trig_dl = sin_cos_small(lon[i] - lon0);
+        [east[i], north[i], up[i]] = frame.enu_from_trig(trig_lat, trig_dl, alt[i]);
+    }
+}
+
+/// `f(input chunk, output chunk)` over chunks of [`CHUNK`] points, on rayon's pool with the
+/// `parallel` feature; an error if the lengths differ.
+fn convert_chunks<I: Sync, O: Send>(
     input: &[I],
     out: &mut [O],
-    f: impl Fn(&I) -> O + Sync,
+    f: impl Fn(&[I], &mut [O]) + Sync,
 ) -> Result<()> {
     if input.len() != out.len() {
         return Err(Error::LengthMismatch {
@@ -190,11 +324,25 @@ pub fn convert_batch<I: Sync, O: Send>(
         use rayon::prelude::*;
         out.par_chunks_mut(CHUNK)
             .zip(input.par_chunks(CHUNK))
-            .for_each(|(o, i)| o.iter_mut().zip(i).for_each(|(o, i)| *o = f(i)));
+            .for_each(|(o, i)| f(i, o));
     }
     #[cfg(not(feature = "parallel"))]
-    out.iter_mut().zip(input).for_each(|(o, i)| *o = f(i));
+    out.chunks_mut(CHUNK)
+        .zip(input.chunks(CHUNK))
+        .for_each(|(o, i)| f(i, o));
     Ok(())
+}
+
+/// `out[i] = f(&input[i])`, on rayon's pool with the `parallel` feature; an error if the
+/// lengths differ.
+pub fn convert_batch<I: Sync, O: Send>(
+    input: &[I],
+    out: &mut [O],
+    f: impl Fn(&I) -> O + Sync,
+) -> Result<()> {
+    convert_chunks(input, out, |i, o| {
+        o.iter_mut().zip(i).for_each(|(o, i)| *o = f(i))
+    })
 }
 
 #[cfg(test)]
@@ -279,6 +427,53 @@ mod tests {
             Error::LengthMismatch {
                 input: 20_000,
                 output: 3
+            }
+        ));
+    }
+
+    #[test]
+    fn columns_equal_the_single_point_path() {
+        let frame = zurich();
+        // Odd length (a partial vector at the end), with angles beyond the polynomial's range,
+        // a NaN and an infinity among ordinary points.
+        let m = 10_001;
+        let mut lat: Vec<f64> = (0..m).map(|i| 0.82 + 1e-6 * i as f64).collect();
+        let mut lon: Vec<f64> = (0..m).map(|i| 0.15 - 2e-6 * i as f64).collect();
+        let alt: Vec<f64> = (0..m).map(|i| -500.0 + i as f64).collect();
+        (lat[17], lon[18], lat[19], lon[20]) = (2.5e5, -3.0e6, f64::NAN, f64::INFINITY);
+        let (mut e, mut n, mut u) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        frame
+            .geodetic_to_enu_columns(&lat, &lon, &alt, &mut e, &mut n, &mut u)
+            .unwrap();
+        let points: Vec<Geodetic> = (0..m)
+            .map(|i| Geodetic {
+                latitude: lat[i],
+                longitude: lon[i],
+                altitude: alt[i],
+            })
+            .collect();
+        let mut aos = vec![Vector3::zeros(); m];
+        frame.geodetic_to_enu_batch(&points, &mut aos).unwrap();
+        for (i, p) in points.iter().enumerate() {
+            let v = frame.geodetic_to_enu(p);
+            let bits = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+            assert!(
+                bits(e[i], v.x) && bits(n[i], v.y) && bits(u[i], v.z),
+                "{i}: {v}"
+            );
+            assert!(bits(aos[i].x, v.x) && bits(aos[i].y, v.y) && bits(aos[i].z, v.z));
+        }
+        assert!(e[19].is_nan() && n[20].is_nan());
+        // The far-out angles went through the standard library's reduction: finite values.
+        assert!(e[17].is_finite() && e[18].is_finite());
+        let err = frame
+            .geodetic_to_enu_columns(&lat, &lon[..5], &alt, &mut e, &mut n, &mut u)
+            .unwrap_err();
+        assert!(matches!(
+            err,
+            Error::LengthMismatch {
+                input: 10_001,
+                output: 5
             }
         ));
     }

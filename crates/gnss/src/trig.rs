@@ -33,14 +33,29 @@ const C4: f64 = -2.755_731_435_139_066_330_35e-07;
 const C5: f64 = 2.087_572_321_298_174_827_90e-09;
 const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 
+/// Largest |x| the polynomial path of [`sin_cos`] serves; larger angles go to the standard
+/// library (the two-part π/2 reduction is exact only for a few million quadrants).
+pub(crate) const SMALL: f64 = 1.0e5;
+
 /// `(sin x, cos x)`. NaN and infinities give NaN, as the standard library does.
 #[inline(always)]
 pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     // NaN skips this branch and comes out of the polynomials as NaN.
-    if x.abs() >= 1.0e5 {
+    if x.abs() >= SMALL {
         return x.sin_cos();
     }
-    let k = (x * std::f64::consts::FRAC_2_PI + ROUND) - ROUND;
+    sin_cos_small(x)
+}
+
+/// [`sin_cos`] for |x| < [`SMALL`] (or NaN), without a branch, so that a loop over it
+/// vectorises: the quadrant comes from the bits of the rounded `2x/π` and selects and negates
+/// the two kernels with bit operations. Larger arguments give wrong values, not NaN.
+#[inline(always)]
+pub(crate) fn sin_cos_small(x: f64) -> (f64, f64) {
+    let t = x * std::f64::consts::FRAC_2_PI + ROUND;
+    let k = t - ROUND;
+    // t = 1.5·2⁵² + k with unit spacing: its low mantissa bits are k modulo 4 (two's complement).
+    let q = t.to_bits();
     let r = (x - k * PIO2_HI) - k * PIO2_LO;
     let z = r * r;
     let s = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
@@ -48,12 +63,11 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let w = 1.0 - hz;
     let c =
         w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))));
-    match (k as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // Quadrant k: (s, c), (c, −s), (−s, −c), (−c, s).
+    let (a, b) = if q & 1 == 0 { (s, c) } else { (c, s) };
+    let sin = f64::from_bits(a.to_bits() ^ ((q & 2) << 62));
+    let cos = f64::from_bits(b.to_bits() ^ ((q.wrapping_add(1) & 2) << 62));
+    (sin, cos)
 }
 
 #[cfg(test)]
