@@ -1,7 +1,7 @@
 //! GPS fixes from the true trajectory: ENU position around a WGS84 reference, converted to
 //! latitude/longitude/altitude, with white noise, dropouts and outliers.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -193,6 +193,13 @@ pub struct GpsFix {
     pub outlier: bool,
 }
 
+/// The true antenna position in O at time `t`: `T_ow · (p_wb + R_wb · antenna)`, transformed as a
+/// point (an `Isometry3` times a `Vector3` would apply only the rotation).
+pub fn antenna_enu(trajectory: &Trajectory, config: &GpsConfig, t: f64) -> Vector3<f64> {
+    let s = trajectory.state(t);
+    (config.t_ow * Point3::from(s.position + s.rotation * config.antenna)).coords
+}
+
 /// The fixes at times `times` (seconds), without those lost to dropouts; deterministic in `seed`.
 pub fn synthesize(
     trajectory: &Trajectory,
@@ -217,8 +224,7 @@ pub fn synthesize(
         if lost || config.dropouts.iter().any(|&(a, b)| t >= a && t < b) {
             continue;
         }
-        let s = trajectory.state(t);
-        let true_enu = config.t_ow * (s.position + s.rotation * config.antenna);
+        let true_enu = antenna_enu(trajectory, config, t);
         let mut enu = true_enu + noise;
         if outlier {
             enu += Vector3::new(direction.cos(), direction.sin(), 0.0) * config.outlier_magnitude;
@@ -324,12 +330,40 @@ mod tests {
                 assert!(h > 10.0, "{h}");
             }
         }
-        // The truth is the antenna on the trajectory, in O.
+        // The truth is the antenna on the trajectory, in O: the full transform of the point.
         let s = traj.state(fixes[0].t);
-        assert!(
-            (config.t_ow * (s.position + s.rotation * config.antenna) - fixes[0].true_enu).norm()
-                < 1e-12
-        );
+        let antenna_w = Point3::from(s.position + s.rotation * config.antenna);
+        assert!(((config.t_ow * antenna_w).coords - fixes[0].true_enu).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_translation_of_t_ow_shifts_the_truth_by_exactly_itself() {
+        let traj = Trajectory::outdoor_loop(4);
+        let rotation = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.6);
+        let offset = Vector3::new(120.0, -35.0, 2.0);
+        let rotated = GpsConfig {
+            t_ow: Isometry3::from_parts(Translation3::identity(), rotation),
+            dropout_probability: 0.0,
+            ..Default::default()
+        };
+        let shifted = GpsConfig {
+            t_ow: Isometry3::from_parts(Translation3::from(offset), rotation),
+            ..rotated.clone()
+        };
+        let times: Vec<f64> = (0..50).map(|i| i as f64 * 0.2).collect();
+        let a = synthesize(&traj, &rotated, &times, 5);
+        let b = synthesize(&traj, &shifted, &times, 5);
+        assert_eq!(a.len(), times.len());
+        assert_eq!(a.len(), b.len());
+        for (fa, fb) in a.iter().zip(&b) {
+            assert!((fb.true_enu - fa.true_enu - offset).norm() < 1e-9);
+            // The same noise draws: the measurement moves with the truth.
+            assert!((fb.enu - fa.enu - offset).norm() < 1e-9);
+            // And the rotation part is applied: the antenna is the rotated body point.
+            let s = traj.state(fa.t);
+            let expected = rotation * (s.position + s.rotation * rotated.antenna);
+            assert!((fa.true_enu - expected).norm() < 1e-9);
+        }
     }
 
     #[test]
