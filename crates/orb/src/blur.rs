@@ -50,24 +50,37 @@ pub(crate) fn gaussian_7x7(level: &Level) -> Vec<u8> {
     out
 }
 
-/// [`gaussian_7x7`] into a reused buffer: resized to the padded level, only the inner image is
-/// written (the margin keeps whatever the buffer held; nothing reads it, keypoints are at least
-/// `EDGE_THRESHOLD` pixels from the edge).
+/// [`gaussian_7x7`] into a reused buffer: grown to the padded level if shorter (never shrunk,
+/// so that the levels of the next image need no zeroing), only the inner image is written (the
+/// margin and any tail keep whatever the buffer held; nothing reads them, keypoints are at
+/// least `EDGE_THRESHOLD` pixels from the edge).
 pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx2")
-        {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("fma") && has!("avx512f") && has!("avx512bw") {
             // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { blur_avx512(level, out) };
+        }
+        if has!("fma") && has!("avx2") {
+            // SAFETY: as above.
             return unsafe { blur_fma(level, out) };
         }
     }
     blur::<Emulated>(level, out)
 }
 
+/// The fused filter in 8 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "fma,avx2")]
 fn blur_fma(level: &Level, out: &mut Vec<u8>) {
+    blur::<Fused>(level, out)
+}
+
+/// The fused filter in 16 lanes (the same operations per pixel, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma,avx2,avx512f,avx512bw")]
+fn blur_avx512(level: &Level, out: &mut Vec<u8>) {
     blur::<Fused>(level, out)
 }
 
@@ -76,7 +89,9 @@ fn blur<M: MulAdd>(level: &Level, out: &mut Vec<u8>) {
     let k = kernel();
     let (w, h, s) = (level.width, level.height, level.stride);
     let (src, origin) = level.padded();
-    out.resize(src.len(), 0);
+    if out.len() < src.len() {
+        out.resize(src.len(), 0);
+    }
     // Horizontal pass over rows -3..h+3 with sequential taps as OpenCV's row filter, into a
     // ring of the 7 rows the vertical pass needs (small enough to stay in the L1 cache).
     let mut ring = vec![0f32; 7 * w];
@@ -151,5 +166,19 @@ mod tests {
         blur::<Emulated>(&levels[0], &mut a);
         blur::<Fused>(&levels[0], &mut b);
         assert_eq!(a, b);
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("fma") && has!("avx2") {
+                // SAFETY: the CPU has the features.
+                unsafe { blur_fma(&levels[0], &mut b) };
+                assert_eq!(a, b);
+            }
+            if has!("fma") && has!("avx512f") && has!("avx512bw") {
+                // SAFETY: as above.
+                unsafe { blur_avx512(&levels[0], &mut b) };
+                assert_eq!(a, b);
+            }
+        }
     }
 }

@@ -7,56 +7,88 @@ use crate::round::cv_round;
 /// A 256-bit binary descriptor; bit `i` (pattern pair `i`) is bit `i % 8` of byte `i / 8`.
 pub type Descriptor = [u8; 32];
 
-/// The 512 pattern points as floats: point `2i` and `2i + 1` are the two ends of pair `i`.
-const POINTS: ([f32; 512], [f32; 512]) = {
-    let mut xs = [0f32; 512];
-    let mut ys = [0f32; 512];
+/// The pattern points as floats, first ends of the 256 pairs apart from second ends:
+/// `(x, y)` of point `k` of pair `i` are `POINTS[k].0[i]`, `POINTS[k].1[i]`.
+const POINTS: [([f32; 256], [f32; 256]); 2] = {
+    let mut points = [([0f32; 256], [0f32; 256]); 2];
     let mut i = 0;
     while i < 256 {
         let p = BIT_PATTERN_31[i];
-        xs[2 * i] = p[0] as f32;
-        ys[2 * i] = p[1] as f32;
-        xs[2 * i + 1] = p[2] as f32;
-        ys[2 * i + 1] = p[3] as f32;
+        points[0].0[i] = p[0] as f32;
+        points[0].1[i] = p[1] as f32;
+        points[1].0[i] = p[2] as f32;
+        points[1].1[i] = p[3] as f32;
         i += 1;
     }
-    (xs, ys)
+    points
 };
+
+/// Largest rotated offset of a pattern point in either coordinate (radius 18.4, rounded).
+const RADIUS: usize = 18;
 
 /// Describes the keypoint at pixel `centre` of the blurred image `buf` (row stride `stride`),
 /// oriented `angle_deg` degrees; all pattern points (radius <= 18.4) must be inside `buf`.
 pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
+    let offsets = offsets(stride, angle_deg);
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2. (Wider vectors only: Rust never contracts the
-        // multiply-adds below into FMAs, so the offsets round as OpenCV's.)
-        return unsafe { describe_avx2(buf, centre, stride, angle_deg) };
-    }
-    describe_with(buf, centre, stride, angle_deg)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn describe_avx2(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
-    describe_with(buf, centre, stride, angle_deg)
-}
-
-#[inline(always)]
-fn describe_with(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
-    let angle = angle_deg * (std::f64::consts::PI / 180.0) as f32;
-    let (a, b) = (f64::from(angle).cos() as f32, f64::from(angle).sin() as f32);
-    // Rotated sample offsets, in single precision without fused multiply-adds as OpenCV.
-    let stride = stride as i32;
-    let (xs, ys) = (&POINTS.0, &POINTS.1);
-    let mut offsets = [0i32; 512];
-    for ((o, &x), &y) in offsets.iter_mut().zip(xs).zip(ys) {
-        *o = cv_round(x * b + y * a) * stride + cv_round(x * a - y * b);
+    {
+        // the 4-byte gathers read 3 bytes past a point
+        let reach = RADIUS * stride + RADIUS;
+        let fits = centre >= reach && centre + reach + 4 <= buf.len();
+        if fits && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 and every gathered word is inside `buf`.
+            return unsafe { compare_avx2(buf, centre, &offsets) };
+        }
     }
     let value = |o: i32| buf[(centre as isize + o as isize) as usize];
+    std::array::from_fn(|byte| {
+        (0..8).fold(0u8, |acc, bit| {
+            let i = 8 * byte + bit;
+            acc | u8::from(value(offsets[0][i]) < value(offsets[1][i])) << bit
+        })
+    })
+}
+
+/// Buffer offsets of both ends of every pair, rotated by `angle_deg`: in single precision
+/// without fused multiply-adds, as OpenCV (Rust never contracts `x * b + y * a`).
+fn offsets(stride: usize, angle_deg: f32) -> [[i32; 256]; 2] {
+    let angle = angle_deg * (std::f64::consts::PI / 180.0) as f32;
+    let (a, b) = (f64::from(angle).cos() as f32, f64::from(angle).sin() as f32);
+    let stride = stride as i32;
+    POINTS.map(|(xs, ys)| {
+        let mut o = [0i32; 256];
+        for ((o, &x), &y) in o.iter_mut().zip(&xs).zip(&ys) {
+            *o = cv_round(x * b + y * a) * stride + cv_round(x * a - y * b);
+        }
+        o
+    })
+}
+
+/// The 256 comparisons, 8 pairs per step: both ends gathered as 32-bit words (the low byte is
+/// the pixel), compared, and the lane signs packed into a descriptor byte.
+///
+/// # Safety
+/// The CPU must have AVX2, and the 4 bytes at `centre + offset` must be inside `buf` for every
+/// offset.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compare_avx2(buf: &[u8], centre: usize, offsets: &[[i32; 256]; 2]) -> Descriptor {
+    use std::arch::x86_64::*;
+    let base = buf.as_ptr().wrapping_add(centre) as *const i32;
     let mut desc = [0u8; 32];
-    for (byte, pairs) in desc.iter_mut().zip(offsets.chunks_exact(16)) {
-        for (bit, p) in pairs.chunks_exact(2).enumerate() {
-            *byte |= u8::from(value(p[0]) < value(p[1])) << bit;
+    // SAFETY: the caller guarantees every gathered word is inside `buf`.
+    unsafe {
+        let low = _mm256_set1_epi32(0xFF);
+        let gather = |o: &[i32]| {
+            let idx = _mm256_loadu_si256(o.as_ptr() as *const __m256i);
+            _mm256_and_si256(_mm256_i32gather_epi32::<1>(base, idx), low)
+        };
+        for (byte, (first, second)) in desc
+            .iter_mut()
+            .zip(offsets[0].chunks_exact(8).zip(offsets[1].chunks_exact(8)))
+        {
+            let less = _mm256_cmpgt_epi32(gather(second), gather(first));
+            *byte = _mm256_movemask_ps(_mm256_castsi256_ps(less)) as u8;
         }
     }
     desc
@@ -77,7 +109,28 @@ mod tests {
         // each rotated coordinate is at most the radius (18.4) and rounds to at most 18, so
         // the reads of a keypoint 19 pixels from the edge stay inside the image
         assert!(f64::from(r2).sqrt() < 18.5);
-        const { assert!(18 < crate::pyramid::EDGE_THRESHOLD) };
+        assert_eq!((f64::from(r2).sqrt() + 0.5) as usize, RADIUS);
+        const { assert!(RADIUS < crate::pyramid::EDGE_THRESHOLD) };
+    }
+
+    /// The gathering path equals the scalar one (taken when the buffer is one byte too short
+    /// for the 4-byte words), at all angles.
+    #[test]
+    fn gathered_and_scalar_bits_agree() {
+        let w = 64usize;
+        let img: Vec<u8> = (0..w * w)
+            .map(|i| ((i as u64 * 2_654_435_761) >> 11) as u8)
+            .collect();
+        let c = 30 * w + 30;
+        let short = &img[..c + RADIUS * w + RADIUS + 3];
+        for i in 0..720 {
+            let angle = i as f32 * 0.5;
+            assert_eq!(
+                describe(&img, c, w, angle),
+                describe(short, c, w, angle),
+                "{angle}"
+            );
+        }
     }
 
     #[test]

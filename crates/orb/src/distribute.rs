@@ -15,49 +15,32 @@ struct Node {
     /// Upper-left and lower-right corners (integer, as ORB-SLAM2's `cv::Point2i`).
     ul: (i32, i32),
     br: (i32, i32),
-    keys: Vec<Corner>,
+    /// The node's corners: `Tree::keys[start..end]`, in the order ORB-SLAM2's vector has them.
+    start: usize,
+    end: usize,
     /// Position in ORB-SLAM2's `std::list`: nodes pushed to the front get ever smaller keys.
     order: i64,
     alive: bool,
 }
 
 impl Node {
-    fn leaf(&self) -> bool {
-        self.keys.len() == 1
+    fn len(&self) -> usize {
+        self.end - self.start
     }
 
-    /// ORB-SLAM2's `ExtractorNode::DivideNode`: four children split at the rounded-up middle.
-    fn divide(&self) -> [Node; 4] {
-        let half_x = ((self.br.0 - self.ul.0) as f32 / 2.0).ceil() as i32;
-        let half_y = ((self.br.1 - self.ul.1) as f32 / 2.0).ceil() as i32;
-        let (mx, my) = (self.ul.0 + half_x, self.ul.1 + half_y);
-        let make = |ul, br| Node {
-            ul,
-            br,
-            keys: Vec::new(),
-            order: 0,
-            alive: true,
-        };
-        let mut children = [
-            make(self.ul, (mx, my)),
-            make((mx, self.ul.1), (self.br.0, my)),
-            make((self.ul.0, my), (mx, self.br.1)),
-            make((mx, my), self.br),
-        ];
-        for k in &self.keys {
-            let right = k.x >= mx as f32;
-            let below = k.y >= my as f32;
-            children[usize::from(right) + 2 * usize::from(below)]
-                .keys
-                .push(*k);
-        }
-        children
+    fn leaf(&self) -> bool {
+        self.len() == 1
     }
 }
 
-/// The node list with `std::list` ordering (`push_front`, erase) kept as sort keys.
+/// The node list with `std::list` ordering (`push_front`, erase) kept as sort keys; all corners
+/// live in one array, each node owning a range of it (a split reorders its parent's range).
 struct Tree {
     nodes: Vec<Node>,
+    keys: Vec<Corner>,
+    /// Scratch of a split: the quadrant of each corner of the node, then the reordered corners.
+    quadrants: Vec<u8>,
+    scratch: Vec<Corner>,
     front: i64,
     alive: usize,
 }
@@ -76,17 +59,58 @@ impl Tree {
         self.alive -= 1;
     }
 
-    /// Replaces node `id` by its non-empty children (pushed to the front in order n1..n4);
-    /// returns the ids of the children with more than one corner.
+    /// Replaces node `id` by its non-empty children (ORB-SLAM2's `ExtractorNode::DivideNode`:
+    /// four children split at the rounded-up middle, pushed to the front in order n1..n4, each
+    /// keeping its corners in their order); returns the ids of the children with more than one
+    /// corner.
     fn split(&mut self, id: usize, expandable: &mut Vec<usize>) {
-        let children = self.nodes[id].divide();
-        for child in children {
-            if child.keys.is_empty() {
+        let parent = self.nodes[id].clone();
+        let half_x = ((parent.br.0 - parent.ul.0) as f32 / 2.0).ceil() as i32;
+        let half_y = ((parent.br.1 - parent.ul.1) as f32 / 2.0).ceil() as i32;
+        let (mx, my) = (parent.ul.0 + half_x, parent.ul.1 + half_y);
+        // a stable partition of the parent's corners by quadrant
+        let keys = &mut self.keys[parent.start..parent.end];
+        self.quadrants.clear();
+        let mut count = [0usize; 4];
+        for k in keys.iter() {
+            let q = usize::from(k.x >= mx as f32) + 2 * usize::from(k.y >= my as f32);
+            self.quadrants.push(q as u8);
+            count[q] += 1;
+        }
+        let mut next = [
+            0,
+            count[0],
+            count[0] + count[1],
+            count[0] + count[1] + count[2],
+        ];
+        let first = next;
+        self.scratch.clear();
+        self.scratch.resize(keys.len(), keys[0]);
+        for (k, &q) in keys.iter().zip(&self.quadrants) {
+            self.scratch[next[usize::from(q)]] = *k;
+            next[usize::from(q)] += 1;
+        }
+        keys.copy_from_slice(&self.scratch);
+        let bounds = [
+            (parent.ul, (mx, my)),
+            ((mx, parent.ul.1), (parent.br.0, my)),
+            ((parent.ul.0, my), (mx, parent.br.1)),
+            ((mx, my), parent.br),
+        ];
+        for (q, (ul, br)) in bounds.into_iter().enumerate() {
+            if count[q] == 0 {
                 continue;
             }
-            let many = child.keys.len() > 1;
-            let cid = self.push_front(child);
-            if many {
+            let start = parent.start + first[q];
+            let cid = self.push_front(Node {
+                ul,
+                br,
+                start,
+                end: start + count[q],
+                order: 0,
+                alive: true,
+            });
+            if count[q] > 1 {
                 expandable.push(cid);
             }
         }
@@ -114,25 +138,42 @@ pub(crate) fn distribute(corners: Vec<Corner>, width: i32, height: i32, n: usize
     }
     let n_ini = ((width as f32 / height as f32).round() as usize).max(1);
     let hx = width as f32 / n_ini as f32;
+    // the initial nodes' corners, node by node, each in input order
+    let column = |c: &Corner| ((c.x / hx) as usize).min(n_ini - 1);
+    let mut count = vec![0usize; n_ini + 1];
+    for c in &corners {
+        count[column(c) + 1] += 1;
+    }
+    for i in 0..n_ini {
+        count[i + 1] += count[i];
+    }
+    let mut next = count.clone();
+    let mut keys = vec![corners[0]; corners.len()];
+    for c in &corners {
+        let i = column(c);
+        keys[next[i]] = *c;
+        next[i] += 1;
+    }
     let mut tree = Tree {
         nodes: (0..n_ini)
             .map(|i| Node {
                 ul: ((hx * i as f32) as i32, 0),
                 br: ((hx * (i + 1) as f32) as i32, height),
-                keys: Vec::new(),
+                start: count[i],
+                end: count[i + 1],
                 order: i as i64,
                 alive: true,
             })
             .collect(),
+        keys,
+        quadrants: Vec::new(),
+        scratch: Vec::new(),
         front: 0,
         alive: n_ini,
     };
-    for c in corners {
-        let i = ((c.x / hx) as usize).min(n_ini - 1);
-        tree.nodes[i].keys.push(c);
-    }
+    tree.nodes.reserve(4 * n);
     for i in 0..n_ini {
-        if tree.nodes[i].keys.is_empty() {
+        if tree.nodes[i].len() == 0 {
             tree.erase(i);
         }
     }
@@ -153,7 +194,7 @@ pub(crate) fn distribute(corners: Vec<Corner>, width: i32, height: i32, n: usize
             loop {
                 let prev = tree.alive;
                 let mut to_split = std::mem::take(&mut expandable);
-                to_split.sort_by_key(|&id| tree.nodes[id].keys.len());
+                to_split.sort_by_key(|&id| tree.nodes[id].len());
                 for &id in to_split.iter().rev() {
                     tree.split(id, &mut expandable);
                     if tree.alive >= n {
@@ -171,7 +212,8 @@ pub(crate) fn distribute(corners: Vec<Corner>, width: i32, height: i32, n: usize
     tree.alive_in_order()
         .into_iter()
         .map(|id| {
-            let keys = &tree.nodes[id].keys;
+            let node = &tree.nodes[id];
+            let keys = &tree.keys[node.start..node.end];
             let mut best = keys[0];
             for k in &keys[1..] {
                 if k.response > best.response {

@@ -7,7 +7,7 @@ use crate::descriptor::{Descriptor, describe};
 use crate::distribute::{Corner, distribute};
 use crate::error::{Error, Result};
 use crate::fast::{detect_in, strength_map};
-use crate::orientation::{HALF_PATCH_SIZE, ic_angle, umax};
+use crate::orientation::{HALF_PATCH_SIZE, Patch, ic_angle};
 use crate::pyramid::{self, EDGE_THRESHOLD, Level};
 use crate::view::GrayView;
 
@@ -152,7 +152,7 @@ pub struct OrbExtractor {
     scale_factors: Vec<f32>,
     inv_scale_factors: Vec<f32>,
     features_per_level: Vec<usize>,
-    umax: [usize; HALF_PATCH_SIZE + 1],
+    patch: Patch,
 }
 
 impl OrbExtractor {
@@ -183,7 +183,7 @@ impl OrbExtractor {
             config,
             scale_factors,
             inv_scale_factors,
-            umax: umax(),
+            patch: Patch::new(),
         })
     }
 
@@ -249,7 +249,7 @@ impl OrbExtractor {
             .map(|k| {
                 let (li, centre) = self.locate(&levels, k, HALF_PATCH_SIZE)?;
                 let (buf, _) = levels[li].padded();
-                Some(ic_angle(buf, centre, levels[li].stride, &self.umax))
+                Some(ic_angle(buf, centre, levels[li].stride, &self.patch))
             })
             .collect()
     }
@@ -295,7 +295,7 @@ impl OrbExtractor {
             gaussian_7x7_into(level, blurred);
             for &(x, y, response) in &corners {
                 let centre = origin + y * level.stride + x;
-                let angle = ic_angle(buf, centre, level.stride, &self.umax);
+                let angle = ic_angle(buf, centre, level.stride, &self.patch);
                 descriptors.push(describe(blurred, centre, level.stride, angle));
                 let (fx, fy) = (x as f32, y as f32);
                 let (x0, y0) = if index == 0 {

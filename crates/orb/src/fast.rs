@@ -87,18 +87,25 @@ pub(crate) fn strength_map(
 }
 
 /// Strengths (above `floor`, else 0) of the pixels `centre..centre + out.len()` of `buf`.
-/// On x86-64, 32 (AVX2) or 16 (SSE2) pixels at a time; a row's last partial chunk is done
-/// again as the last full chunk (overlapping writes of equal values), rows narrower than 16
-/// pixels and other architectures pixel by pixel.
+/// On x86-64, 64 (AVX-512BW), 32 (AVX2) or 16 (SSE2) pixels at a time; a row's last partial
+/// chunk is done again as the last full chunk (overlapping writes of equal values), rows narrower
+/// than 16 pixels and other architectures pixel by pixel.
 fn strength_row(buf: &[u8], centre: usize, offsets: &[isize; 16], floor: u8, out: &mut [u8]) {
     let width = out.len();
     #[cfg(target_arch = "x86_64")]
     if width >= 16 {
         // SAFETY: `strength_map` checked that the circles of all pixels of
         // `centre..centre + width` are inside `buf`; every kernel call covers a sub-range of
-        // them. AVX2 is used only where the CPU has it (SSE2 is in the x86-64 baseline).
+        // them. AVX-512 and AVX2 are used only where the CPU has them (SSE2 is in the x86-64
+        // baseline).
         unsafe {
-            if width >= 32 && std::arch::is_x86_feature_detected!("avx2") {
+            if width >= 64 && std::arch::is_x86_feature_detected!("avx512bw") {
+                let n = avx512_strengths(buf, centre, offsets, floor, out);
+                if n < width {
+                    let last = width - 64;
+                    avx512_strengths(buf, centre + last, offsets, floor, &mut out[last..]);
+                }
+            } else if width >= 32 && std::arch::is_x86_feature_detected!("avx2") {
                 let n = avx2_strengths(buf, centre, offsets, floor, out);
                 if n < width {
                     let last = width - 32;
@@ -231,6 +238,47 @@ simd_strengths!(
     _mm256_movemask_epi8
 );
 
+/// AVX-512BW's byte comparison as a lane mask in a vector, like SSE2's and AVX2's `cmpeq`.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512bw")]
+fn cmpeq_avx512(
+    a: std::arch::x86_64::__m512i,
+    b: std::arch::x86_64::__m512i,
+) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    _mm512_movm_epi8(_mm512_cmpeq_epi8_mask(a, b))
+}
+
+/// The sign bits of a vector's bytes, like SSE2's and AVX2's `movemask`.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+#[target_feature(enable = "avx512bw")]
+fn movemask_avx512(a: std::arch::x86_64::__m512i) -> u64 {
+    std::arch::x86_64::_mm512_movepi8_mask(a)
+}
+
+#[cfg(target_arch = "x86_64")]
+simd_strengths!(
+    avx512_strengths,
+    "avx512f,avx512bw",
+    64,
+    __m512i,
+    _mm512_loadu_si512,
+    _mm512_storeu_si512,
+    _mm512_set1_epi8,
+    _mm512_setzero_si512,
+    _mm512_and_si512,
+    _mm512_or_si512,
+    _mm512_adds_epu8,
+    _mm512_subs_epu8,
+    _mm512_min_epu8,
+    _mm512_max_epu8,
+    cmpeq_avx512,
+    _mm512_andnot_si512,
+    movemask_avx512
+);
+
 /// The strength `m` (OpenCV's score + 1; 0 when no arc of 9 is brighter or darker at all) of
 /// the pixel at `p`: the largest `t + 1` for which it is a corner at threshold `t`.
 #[inline]
@@ -292,7 +340,7 @@ impl StrengthMap {
             let bits_row = &mut bits[y * words..(y + 1) * words];
             // columns 1..done through SIMD, the rest below
             #[cfg(target_arch = "x86_64")]
-            let done = maxima_sse2(rows, t, bits_row);
+            let done = maxima_simd(rows, t, bits_row);
             #[cfg(not(target_arch = "x86_64"))]
             let done = 1;
             let [up, mid, down] = rows;
@@ -325,39 +373,88 @@ impl StrengthMap {
 }
 
 /// The maxima bits of map row `rows[1]` (with its neighbours `rows[0]`, `rows[2]`) for columns
-/// `1..done`, 16 at a time; returns `done` (1 when the row is too short).
+/// `1..done`, 32 (AVX2, where the CPU has it) then 16 at a time; returns `done` (1 when the
+/// row is too short).
 #[cfg(target_arch = "x86_64")]
-fn maxima_sse2(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
-    use std::arch::x86_64::*;
-    let w = rows[1].len();
+fn maxima_simd(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
     let mut j = 1;
-    while j + 17 <= w {
-        // SAFETY: the loads read columns j - 1 .. j + 17 <= w of rows of length w
-        let not_greater = unsafe {
-            let load = |r: &[u8], c: usize| _mm_loadu_si128(r.as_ptr().add(c) as *const __m128i);
-            let m = load(rows[1], j);
-            let zero = _mm_setzero_si128();
-            // m <= n exactly where the saturated difference m - n is 0
-            let le = |n: __m128i| _mm_cmpeq_epi8(_mm_subs_epu8(m, n), zero);
-            let mut acc = le(_mm_set1_epi8(t as i8));
-            for r in rows {
-                acc = _mm_or_si128(acc, le(load(r, j - 1)));
-                acc = _mm_or_si128(acc, le(load(r, j + 1)));
-            }
-            acc = _mm_or_si128(acc, le(load(rows[0], j)));
-            acc = _mm_or_si128(acc, le(load(rows[2], j)));
-            _mm_movemask_epi8(acc) as u32
-        };
-        let beats = u64::from(!not_greater & 0xFFFF);
-        let (word, off) = (j / 64, j % 64);
-        bits_row[word] |= beats << off;
-        if off > 48 {
-            bits_row[word + 1] |= beats >> (64 - off);
-        }
-        j += 16;
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2.
+        j = unsafe { maxima_avx2(rows, t, bits_row, j) };
     }
-    j
+    // SAFETY: SSE2 is in the x86-64 baseline.
+    unsafe { maxima_sse2(rows, t, bits_row, j) }
 }
+
+/// Defines a kernel of [`maxima_simd`] for one vector width: from column `j` on, whole chunks
+/// of lanes whose neighbours are inside the rows; returns the first column not done.
+#[cfg(target_arch = "x86_64")]
+macro_rules! simd_maxima {
+    ($name:ident, $feature:literal, $lanes:literal, $v:ty, $loadu:ident, $set1:ident,
+     $zero:ident, $or:ident, $subs:ident, $cmpeq:ident, $movemask:ident) => {
+        #[target_feature(enable = $feature)]
+        unsafe fn $name(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64], mut j: usize) -> usize {
+            use std::arch::x86_64::*;
+            let w = rows[1].len();
+            while j + $lanes < w {
+                // SAFETY: the loads read columns j - 1 .. j + lanes + 1 <= w of rows of length w
+                let not_greater = unsafe {
+                    let load = |r: &[u8], c: usize| $loadu(r.as_ptr().add(c) as *const $v);
+                    let m = load(rows[1], j);
+                    let zero = $zero();
+                    // m <= n exactly where the saturated difference m - n is 0
+                    let le = |n: $v| $cmpeq($subs(m, n), zero);
+                    let mut acc = le($set1(t as i8));
+                    for r in rows {
+                        acc = $or(acc, le(load(r, j - 1)));
+                        acc = $or(acc, le(load(r, j + 1)));
+                    }
+                    acc = $or(acc, le(load(rows[0], j)));
+                    acc = $or(acc, le(load(rows[2], j)));
+                    $movemask(acc) as u32
+                };
+                let beats = u64::from(!not_greater) & (u64::MAX >> (64 - $lanes));
+                let (word, off) = (j / 64, j % 64);
+                bits_row[word] |= beats << off;
+                if off > 64 - $lanes {
+                    bits_row[word + 1] |= beats >> (64 - off);
+                }
+                j += $lanes;
+            }
+            j
+        }
+    };
+}
+
+#[cfg(target_arch = "x86_64")]
+simd_maxima!(
+    maxima_sse2,
+    "sse2",
+    16,
+    __m128i,
+    _mm_loadu_si128,
+    _mm_set1_epi8,
+    _mm_setzero_si128,
+    _mm_or_si128,
+    _mm_subs_epu8,
+    _mm_cmpeq_epi8,
+    _mm_movemask_epi8
+);
+
+#[cfg(target_arch = "x86_64")]
+simd_maxima!(
+    maxima_avx2,
+    "avx2",
+    32,
+    __m256i,
+    _mm256_loadu_si256,
+    _mm256_set1_epi8,
+    _mm256_setzero_si256,
+    _mm256_or_si256,
+    _mm256_subs_epu8,
+    _mm256_cmpeq_epi8,
+    _mm256_movemask_epi8
+);
 
 /// FAST with non-maximum suppression inside the rectangle `x0..x1, y0..y1` alone (OpenCV's
 /// `cv::FAST` on that sub-image: pixels outside count as non-corners), keeping corners with
@@ -530,37 +627,39 @@ mod tests {
     /// and the word-wise scan equals the definition on rectangles of all shapes.
     #[test]
     fn suppression_depends_only_on_corners_above_the_threshold() {
-        let (w, h) = (80usize, 60usize);
-        let img: Vec<u8> = (0..w * h)
-            .map(|i| ((i * 2_654_435_761) >> 26) as u8 ^ ((i % w) * 3) as u8)
-            .collect();
-        let (xr, yr) = ((3, w - 3), (3, h - 3));
-        let low = strength_map(&img, 0, w, xr, yr, 7);
-        let high = strength_map(&img, 0, w, xr, yr, 20);
-        for (cx, cy) in [
-            ((3, w - 3), (3, h - 3)),
-            ((10, 41), (5, 36)),
-            ((40, 77), (20, 57)),
-            ((3, 4), (3, 57)),
-            ((30, 39), (20, 21)),
-        ] {
-            for t in [7u8, 20, 35] {
-                let (mut a, mut b) = (Vec::new(), Vec::new());
-                detect_in(&low, &low.maxima(7), cx, cy, t, &mut a);
-                assert_eq!(
-                    a,
-                    detect_by_definition(&low, cx, cy, t),
-                    "{cx:?} {cy:?} {t}"
-                );
-                if t >= 20 {
-                    detect_in(&high, &high.maxima(20), cx, cy, t, &mut b);
-                    assert_eq!(a, b);
+        // widths where the maxima take the AVX2, SSE2 and scalar paths
+        for (w, h) in [(80usize, 60usize), (121, 60)] {
+            let img: Vec<u8> = (0..w * h)
+                .map(|i| ((i * 2_654_435_761) >> 26) as u8 ^ ((i % w) * 3) as u8)
+                .collect();
+            let (xr, yr) = ((3, w - 3), (3, h - 3));
+            let low = strength_map(&img, 0, w, xr, yr, 7);
+            let high = strength_map(&img, 0, w, xr, yr, 20);
+            for (cx, cy) in [
+                ((3, w - 3), (3, h - 3)),
+                ((10, 41), (5, 36)),
+                ((40, 77), (20, 57)),
+                ((3, 4), (3, 57)),
+                ((30, 39), (20, 21)),
+            ] {
+                for t in [7u8, 20, 35] {
+                    let (mut a, mut b) = (Vec::new(), Vec::new());
+                    detect_in(&low, &low.maxima(7), cx, cy, t, &mut a);
+                    assert_eq!(
+                        a,
+                        detect_by_definition(&low, cx, cy, t),
+                        "{cx:?} {cy:?} {t}"
+                    );
+                    if t >= 20 {
+                        detect_in(&high, &high.maxima(20), cx, cy, t, &mut b);
+                        assert_eq!(a, b);
+                    }
                 }
             }
+            let mut all = Vec::new();
+            detect_in(&low, &low.maxima(7), xr, yr, 20, &mut all);
+            assert!(all.len() > 50);
         }
-        let mut all = Vec::new();
-        detect_in(&low, &low.maxima(7), xr, yr, 20, &mut all);
-        assert!(all.len() > 50);
     }
 
     /// Brute-force definition: the largest t for which 9 contiguous pixels are all > v + t or
