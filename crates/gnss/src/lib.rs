@@ -32,6 +32,7 @@
 
 pub mod align;
 pub mod csv;
+mod dd;
 pub mod error;
 pub mod eskf;
 pub mod export;

@@ -45,10 +45,12 @@ fn ecef_to_geodetic_equals_geographiclib_everywhere() {
     for r in &rows {
         let g = Geodetic::from_ecef(&Vector3::new(r[0], r[1], r[2]));
         let (lat, lon, h) = (r[3].to_radians(), r[4].to_radians(), r[5]);
-        // Errors in metres on the ellipsoid's scale; relative for the far-away points.
+        // Angle errors in metres on the Earth's surface (at 4e10 m one ulp of an angle is
+        // 4 µm, and GeographicLib's 15 digits of a degree are not correctly rounded there);
+        // height errors relative for the far-away points.
         let scale = (6.4e6f64).max(h.abs());
-        let north = (g.latitude - lat) * scale;
-        let east = (g.longitude - lon) * scale * lat.cos();
+        let north = (g.latitude - lat) * 6.4e6;
+        let east = (g.longitude - lon) * 6.4e6 * lat.cos();
         let up = (g.altitude - h) / scale * 6.4e6;
         let err = (north * north + east * east + up * up).sqrt();
         assert!(err < 1e-8, "{r:?}: {g:?}, error {err:e} m");
@@ -85,4 +87,56 @@ fn enu_and_ned_equal_pymap3d_and_geographiclib_within_100_km() {
     }
     assert!(worst < 1e-6, "worst ENU/NED difference {worst:e} m");
     assert!(worst_back < 1e-6, "worst ENU -> geodetic {worst_back:e} m");
+}
+
+/// Error of `ours` in ulps of the exact value `nearest + remainder` (its nearest f64 and the
+/// rest, from 60-digit mpmath): 0 for the nearest f64 when the exact value lies on it, at most
+/// 0.5 for a correctly rounded result.
+fn ulps(ours: f64, nearest: f64, remainder: f64) -> f64 {
+    let a = nearest.abs();
+    let ulp = if a == 0.0 {
+        f64::MIN_POSITIVE
+    } else {
+        a.next_up() - a
+    };
+    // ours − nearest is exact (a few ulps apart), so the remainder is not lost in it.
+    ((ours - nearest) - remainder).abs() / ulp
+}
+
+/// The factor turning ulps of `v` into ulps of `max(|v|, floor)`.
+fn ulp_scale(v: f64, floor: f64) -> f64 {
+    let ulp = |a: f64| a.next_up() - a;
+    if v.abs() >= floor {
+        1.0
+    } else {
+        ulp(v.abs()) / ulp(floor)
+    }
+}
+
+#[test]
+fn both_directions_are_correctly_rounded() {
+    let rows = fixture("correctly_rounded.csv");
+    assert!(rows.len() >= 410);
+    let (mut forward, mut reverse) = (0.0f64, 0.0f64);
+    for r in &rows {
+        let g = Geodetic::new(r[0], r[1], r[2]).expect("valid fixture point");
+        let p = g.to_ecef();
+        for (k, v) in [p.x, p.y, p.z].into_iter().enumerate() {
+            forward = forward.max(ulps(v, r[3 + 2 * k], r[4 + 2 * k]));
+        }
+        let back = Geodetic::from_ecef(&Vector3::new(r[3], r[5], r[7]));
+        for (k, v) in [back.latitude, back.longitude, back.altitude]
+            .into_iter()
+            .enumerate()
+        {
+            // Heights below 1 m in ulps of 1 m (2e-16 m): a height of 2e-10 m near the pole
+            // comes out 1e-26 m from correct rounding, which is not worth a third word.
+            let floor = if k == 2 { 1.0 } else { 0.0 };
+            reverse =
+                reverse.max(ulps(v, r[9 + 2 * k], r[10 + 2 * k]) * ulp_scale(r[9 + 2 * k], floor));
+        }
+    }
+    // Double-double evaluation: within a millionth of an ulp of correct rounding.
+    assert!(forward <= 0.5 + 1e-6, "geodetic -> ECEF: {forward} ulp");
+    assert!(reverse <= 0.5 + 1e-6, "ECEF -> geodetic: {reverse} ulp");
 }
