@@ -79,9 +79,8 @@ fn setup(seed: u64) -> Setup {
     }
     let alignment = aligner.estimate().unwrap();
     assert!(alignment.observable, "{alignment:?}");
-    // The true T_wo maps the simulator's true antenna ENU onto its world positions. (slam-sim
-    // applies only the rotation of its T_ow to the fixes, `Isometry3 * Vector3`, so the truth is
-    // taken from its data rather than from its config.)
+    // The true T_wo maps the simulator's true antenna ENU onto its world positions: fitted to
+    // its data, and equal to the inverse of its configured T_ow (rotation and translation).
     let truth_pairs: Vec<AlignmentPair> = sim
         .gps
         .iter()
@@ -97,6 +96,18 @@ fn setup(seed: u64) -> Setup {
         .collect();
     let truth = slam_gnss::align::umeyama(&truth_pairs, false, 10, 0.01).unwrap();
     assert!(truth.rms < 1e-6, "{truth:?}");
+    let configured = g.t_ow.inverse();
+    assert!(
+        (truth.t_wo.to_isometry().translation.vector - configured.translation.vector).norm() < 1e-6
+    );
+    assert!(
+        truth
+            .t_wo
+            .to_isometry()
+            .rotation
+            .angle_to(&configured.rotation)
+            < 1e-9
+    );
     let err = truth.t_wo.minus(&alignment.t_wo);
     assert!(
         err[2].abs() < 3.0 * alignment.rotation_sigma
