@@ -52,6 +52,12 @@ pub struct TrackerConfig {
     pub min_motion_matches: usize,
     /// Inliers a frame needs after the local-map optimisation to count as tracked.
     pub min_inliers: usize,
+    /// Whether a keyframe makes map points of all its keypoints with depth, not only the close
+    /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`. ORB-SLAM2's local
+    /// mapping later triangulates the far keypoints between keyframes; without local mapping the
+    /// far points are missing, and in a room seen across (walls beyond the close depth) the
+    /// tracked points then thin out to a strip of the image and the pose drifts. On by default.
+    pub far_points: bool,
     /// Keyframes at most this many frames apart (ORB-SLAM2: the frame rate).
     pub max_frames_between_keyframes: u64,
     /// Covisible neighbours taken per local keyframe.
@@ -73,6 +79,7 @@ impl Default for TrackerConfig {
             recovery_window: 5.0,
             min_motion_matches: 20,
             min_inliers: 30,
+            far_points: true,
             max_frames_between_keyframes: 20,
             covisible_per_keyframe: 10,
             max_local_keyframes: 80,
@@ -143,6 +150,11 @@ impl Tracker {
     /// The current state.
     pub fn state(&self) -> TrackingState {
         self.state
+    }
+
+    /// The last tracked frame (with its matches), if any.
+    pub fn last_frame(&self) -> Option<&Frame> {
+        self.last.as_ref()
     }
 
     /// The configuration.
@@ -403,7 +415,13 @@ impl Tracker {
             .collect()
     }
 
-    /// ORB-SLAM2's `NeedNewKeyFrame` for stereo / RGB-D with local mapping idle.
+    /// ORB-SLAM2's `NeedNewKeyFrame` for stereo / RGB-D with local mapping idle. The reference
+    /// keyframe's established points are those with ORB-SLAM2's minimum of observations or
+    /// matched by a later frame: without local mapping (which fuses a new keyframe's points into
+    /// its neighbours at once) a point made by the latest keyframe would have one observation
+    /// until the next keyframe, the reference count would hold only the points it re-observed,
+    /// and the frame could track its new points until they covered a thin strip of the image
+    /// before a keyframe came.
     fn need_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
         let map = map::read(&self.map);
         let keyframes = map.keyframe_count();
@@ -415,7 +433,10 @@ impl Tracker {
                 kf.map_points
                     .iter()
                     .flatten()
-                    .filter(|id| map.point(**id).is_some_and(|p| p.n_obs >= min_obs))
+                    .filter(|id| {
+                        map.point(**id)
+                            .is_some_and(|p| p.n_obs >= min_obs || p.found >= 2)
+                    })
                     .count()
             });
         let close = self.config.close_depth_baselines * frame.baseline();
@@ -442,8 +463,9 @@ impl Tracker {
         (timeout || idle || weak) && c2
     }
 
-    /// Inserts the frame as a keyframe and creates map points from its depths (all close ones,
-    /// at least the 100 nearest), as ORB-SLAM2's `CreateNewKeyFrame`.
+    /// Inserts the frame as a keyframe and creates map points from its depths: all of them with
+    /// `far_points`, else the close ones and at least the 100 nearest (ORB-SLAM2's
+    /// `CreateNewKeyFrame`).
     fn create_keyframe(&mut self, frame: &mut Frame) -> Option<KeyFrameId> {
         let mut map = map::write(&self.map);
         let kf = map.add_keyframe(frame)?;
@@ -467,7 +489,7 @@ impl Tracker {
                 map.update_normal_and_depth(id);
             }
             points += 1;
-            if f64::from(z) > close && points > 100 {
+            if !self.config.far_points && f64::from(z) > close && points > 100 {
                 break;
             }
         }

@@ -1,31 +1,61 @@
-//! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, small ATE.
-//! The CI tests run a few seconds rendered without supersampling (rendering dominates their
-//! time). The 30 s runs are not met yet and are measured by the `euroc` and `tum_rgbd`
-//! examples instead of asserted here: stereo drifts to an ATE of 16 cm with seed 7 (3.6 cm with
-//! seed 0), and RGB-D loses tracking after about 12 s (see the README).
+//! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, ATE RMSE
+//! under 5 cm (SE(3) alignment, slam::eval) without local BA. Rendered without supersampling
+//! (rendering dominates the time). The short runs are CI's; the 30 s runs on three
+//! seeds, stereo and RGB-D, take about a minute of CPU each and are ignored tests (CI runs them
+//! with `--include-ignored`).
 
 mod common;
 
 use slam_vio::TrackingState;
 
-fn check(preset: &str, secs: f64, supersampling: usize) {
-    let run = common::run_sim(preset, secs, 7, supersampling);
+fn check(preset: &str, secs: f64, seed: u64) {
+    let run = common::run_sim(preset, secs, seed, 1);
     eprintln!(
-        "{preset} {secs} s: {} frames, {} keyframes, ATE RMSE {:.4} m",
-        run.frames, run.keyframes, run.ate_rmse
+        "{preset} {secs} s seed {seed}: {} frames, {} tracked, {} keyframes, ATE RMSE {:.4} m",
+        run.frames,
+        run.states
+            .iter()
+            .filter(|s| **s == TrackingState::Ok)
+            .count(),
+        run.keyframes,
+        run.ate_rmse
     );
     assert_eq!(run.states[0], TrackingState::Ok);
-    assert!(run.states.iter().all(|s| *s == TrackingState::Ok));
-    assert!(run.ate_rmse < 0.05, "ATE {}", run.ate_rmse);
+    assert!(
+        run.states.iter().all(|s| *s == TrackingState::Ok),
+        "{preset} seed {seed}: lost at frame {:?}",
+        run.states.iter().position(|s| *s != TrackingState::Ok)
+    );
+    assert!(
+        run.ate_rmse < 0.05,
+        "{preset} seed {seed}: ATE {}",
+        run.ate_rmse
+    );
     assert!(run.keyframes > 1);
 }
 
 #[test]
 fn stereo_indoor_easy_short() {
-    check("indoor-easy", 4.0, 1);
+    check("indoor-easy", 4.0, 7);
 }
 
 #[test]
 fn rgbd_easy_short() {
-    check("rgbd-easy", 3.0, 1);
+    check("rgbd-easy", 3.0, 7);
+}
+
+#[test]
+#[ignore = "long: three 30 s stereo sequences, about a minute of CPU each"]
+fn stereo_indoor_easy_30s_three_seeds() {
+    for seed in [0, 3, 7] {
+        check("indoor-easy", 30.0, seed);
+    }
+}
+
+#[test]
+#[ignore = "long: three 30 s RGB-D sequences, about a minute of CPU each"]
+fn rgbd_easy_30s_three_seeds() {
+    for seed in [0, 3, 7] {
+        check("rgbd-easy", 30.0, seed);
+    }
 }
