@@ -138,8 +138,9 @@ impl Mul<f64> for Dd {
     }
 }
 
-/// π/2 in four parts of 33 bits (fdlibm's `pio2_1`, `pio2_2`, `pio2_3`, `pio2_3t`): `k · part`
-/// is exact for |k| < 2²⁰, so the reduced angle carries about 150 bits of π.
+/// π/2 in four parts (fdlibm's `pio2_1`, `pio2_2`, `pio2_3`, `pio2_3t`; their sum is π/2 to
+/// 7e-49): the first three have at most 33 significant bits, so `k · part` is exact for
+/// |k| < 2²⁰; the last product is split exactly by `two_prod`.
 #[allow(
     clippy::excessive_precision,
     reason = "fdlibm's published constants, kept digit for digit"

@@ -1,9 +1,9 @@
 //! GNSS for SLAM: WGS84 geodesy, fix readers and validation, SLAM ↔ ENU alignment, and the GPS/IMU
 //! fallback that keeps the pose when visual tracking is lost.
 //!
-//! - [`wgs84`], [`local`]: geodetic ↔ ECEF (closed form, exact to round-off anywhere, poles
-//!   included), ECEF/geodetic ↔ ENU/NED at a reference, batches over slices (rayon with the
-//!   `parallel` feature, same results).
+//! - [`wgs84`], [`local`]: geodetic ↔ ECEF (correctly rounded both ways, anywhere, poles
+//!   included), ECEF/geodetic ↔ ENU/NED at a reference, batches over slices and vectorised
+//!   columns (rayon with the `parallel` feature, same results).
 //! - [`fix`], [`nmea`], [`csv`]: [`GnssFix`] and its readers (NMEA GGA/RMC through the `nmea`
 //!   crate; NavSatFix-like csv, including slam-sim's `mav0/gnss0/data.csv`).
 //! - [`validate`]: reference after N agreeing fixes, status/accuracy/innovation gates, dropout

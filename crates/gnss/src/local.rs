@@ -4,7 +4,11 @@
 //! Geodetic → ENU is the hot path (every fix, every exported point, the 1e6-point bench). It
 //! works in the frame rotated by the reference longitude, so that each point needs the sine
 //! and cosine of its latitude and of its longitude difference, computed together by
-//! [`crate::trig`], one square root and one division; the reference's terms are precomputed.
+//! `trig` (fdlibm's kernels, branch-free), one square root and one division; the reference's
+//! terms are precomputed. Over columns (structure of arrays) the loop vectorises: 8 points per
+//! AVX-512 instruction, AVX2 or SSE2 chosen at run time, on rayon's pool in chunks of 8192.
+//! Round-off of nanometres, well inside the 1e-6 m the fixtures ask; the correctly rounded
+//! ECEF conversions of `wgs84` cost 20 times more and are not needed here.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -159,7 +163,9 @@ impl LocalFrame {
         north: &mut [f64],
         up: &mut [f64],
     ) {
-        enu_kernel(self, lat, lon, alt, east, north, up);
+        if !enu_kernel(self, lat, lon, alt, east, north, up) {
+            return;
+        }
         for i in 0..lat.len() {
             let dl = lon[i] - self.origin.longitude;
             if lat[i].abs() >= SMALL || dl.abs() >= SMALL {
@@ -282,7 +288,7 @@ pub fn ecef_to_geodetic_batch(input: &[Vector3<f64>], out: &mut [Geodetic]) -> R
 const CHUNK: usize = 8192;
 
 /// The vectorised loop of [`LocalFrame::enu_columns`], compiled also for AVX-512 and AVX2
-/// (selected once at run time). Rust never contracts `a·b + c` into an FMA by itself, so every
+/// (selected once at run time); true if an angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by itself, so every
 /// version rounds the same way as the scalar path.
 #[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
 fn enu_kernel(
@@ -293,17 +299,20 @@ fn enu_kernel(
     east: &mut [f64],
     north: &mut [f64],
     up: &mut [f64],
-) {
+) -> bool {
     let m = lat.len();
     // Re-slicing to one length lets the compiler drop the bounds checks.
     let (lon, alt) = (&lon[..m], &alt[..m]);
     let (east, north, up) = (&mut east[..m], &mut north[..m], &mut up[..m]);
     let lon0 = frame.origin.longitude;
+    let mut far = false;
     for i in 0..m {
-        let trig_lat = sin_cos_small(lat[i]);
-        let trig_dl = sin_cos_small(lon[i] - lon0);
-        [east[i], north[i], up[i]] = frame.enu_from_trig(trig_lat, trig_dl, alt[i]);
+        let dl = lon[i] - lon0;
+        far |= (lat[i].abs() >= SMALL) | (dl.abs() >= SMALL);
+        [east[i], north[i], up[i]] =
+            frame.enu_from_trig(sin_cos_small(lat[i]), sin_cos_small(dl), alt[i]);
     }
+    far
 }
 
 /// `f(input chunk, output chunk)` over chunks of [`CHUNK`] points, on rayon's pool with the
