@@ -217,8 +217,23 @@ impl StereoFrontEnd {
 
     /// The frame of a raw (or rectified, see [`StereoFrontEnd::rectified`]) image pair.
     pub fn frame(&self, id: u64, stamp: f64, left: &GrayImage, right: &GrayImage) -> Result<Frame> {
-        let (left, right) = self.rectify(left, right)?;
-        let (fl, fr) = self.join(|| self.left.extract(&left), || self.right.extract(&right));
+        check_size("left image", left, self.size)?;
+        check_size("right image", right, self.size)?;
+        // Each side rectifies and extracts on its own core.
+        let side = |image: &GrayImage, table: Option<&RemapTable>, orb: &OrbExtractor| {
+            let rectified = match table {
+                Some(t) => t.apply(image),
+                None => Ok(image.clone()),
+            }?;
+            let features = orb.extract(&rectified);
+            Ok::<_, Error>((rectified, features))
+        };
+        let tables = self.remap.as_ref();
+        let (l, r) = self.join(
+            || side(left, tables.map(|t| &t.0), &self.left),
+            || side(right, tables.map(|t| &t.1), &self.right),
+        );
+        let ((left, fl), (right, fr)) = (l?, r?);
         let scale_factors = self.left.scale_factors().to_vec();
         let matches = compute_stereo_matches(
             &StereoSide {

@@ -16,6 +16,8 @@ use slam_orb::{Descriptor, KeyPoint, TH_HIGH, TH_LOW, hamming};
 const WINDOW: i32 = 5;
 /// Search of the SAD refinement, ± pixels on the keypoint's level (ORB-SLAM2's `L`).
 const SEARCH: i32 = 5;
+/// Widest strip sampled: the right strip of the SAD search.
+const MAX_SAMPLE_WIDTH: usize = (2 * (WINDOW + SEARCH) + 1) as usize;
 
 /// A stereo match of one left keypoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,25 +235,32 @@ fn match_one(
 
 /// Samples `w x h` pixels of the level of `scale` from column `x0`, row `y0` (level pixels):
 /// level pixel `(x, y)` is level-0 point `((x + ½)·scale − ½, (y + ½)·scale − ½)`, bilinear.
+/// The column taps are the same on every row: computed once (at most [`MAX_SAMPLE_WIDTH`]).
 fn sample(img: &GrayImage, scale: f32, x0: i32, y0: i32, w: usize, h: usize, out: &mut [f32]) {
     let (iw, ih) = (img.width() as usize, img.height() as usize);
     let data = img.as_raw();
-    for y in 0..h {
-        let sy = ((y0 + y as i32) as f32 + 0.5) * scale - 0.5;
-        let fy = sy.floor();
-        let wy = sy - fy;
-        let y_a = (fy.max(0.0) as usize).min(ih - 1);
-        let y_b = (y_a + 1).min(ih - 1);
-        for x in 0..w {
-            let sx = ((x0 + x as i32) as f32 + 0.5) * scale - 0.5;
-            let fx = sx.floor();
-            let wx = sx - fx;
-            let x_a = (fx.max(0.0) as usize).min(iw - 1);
-            let x_b = (x_a + 1).min(iw - 1);
-            let p = |yy: usize, xx: usize| f32::from(data[yy * iw + xx]);
-            let top = p(y_a, x_a) * (1.0 - wx) + p(y_a, x_b) * wx;
-            let bottom = p(y_b, x_a) * (1.0 - wx) + p(y_b, x_b) * wx;
-            out[y * w + x] = top * (1.0 - wy) + bottom * wy;
+    let tap = |start: i32, i: usize, len: usize| {
+        let s = ((start + i as i32) as f32 + 0.5) * scale - 0.5;
+        let f = s.floor();
+        let a = (f.max(0.0) as usize).min(len - 1);
+        (a, (a + 1).min(len - 1), s - f)
+    };
+    let w = w.min(MAX_SAMPLE_WIDTH);
+    let mut columns = [(0usize, 0usize, 0f32); MAX_SAMPLE_WIDTH];
+    for (x, c) in columns.iter_mut().enumerate().take(w) {
+        *c = tap(x0, x, iw);
+    }
+    for (y, row) in out.chunks_exact_mut(w).take(h).enumerate() {
+        let (y_a, y_b, wy) = tap(y0, y, ih);
+        let (top_row, bottom_row) = (
+            &data[y_a * iw..(y_a + 1) * iw],
+            &data[y_b * iw..(y_b + 1) * iw],
+        );
+        for (o, &(x_a, x_b, wx)) in row.iter_mut().zip(&columns[..w]) {
+            let p = |r: &[u8], xx: usize| f32::from(r[xx]);
+            let top = p(top_row, x_a) * (1.0 - wx) + p(top_row, x_b) * wx;
+            let bottom = p(bottom_row, x_a) * (1.0 - wx) + p(bottom_row, x_b) * wx;
+            *o = top * (1.0 - wy) + bottom * wy;
         }
     }
 }

@@ -153,9 +153,9 @@ fn stereo_matches_tracking_and_gyroscope() {
         (bias - Vector3::new(-0.0022, 0.0207, 0.0764)).norm() < 0.01,
         "{bias}"
     );
-    // The issue asks for 400 row-consistent matches in every frame; 313 is what this matcher
-    // reaches (every frame has >= 400 stereo matches, asserted above): a known gap.
-    assert!(min_good >= 300, "{min_good}");
+    // The issue's bound: 400 row-consistent matches in every frame (510 in the worst frame
+    // with slam-orb's default corner policy).
+    assert!(min_good >= 400, "{min_good}");
 }
 
 /// Stereo matches whose vertical misalignment is below 1 px: for each match, the 11x11 SAD
