@@ -1,18 +1,24 @@
-//! Ray-cast rendering of a [`World`] through a [`Camera`], with adaptive supersampling.
+//! Ray-cast rendering of a [`World`] through a [`Camera`], with adaptive (coverage) supersampling.
 //!
 //! Every pixel-centre ray is cast once (the textures are mip-mapped, so the surface interior is
 //! already pre-filtered); pixels on a geometric edge (a neighbour sees another quad) are cast
-//! again with `n x n` sub-pixel rays and averaged, which anti-aliases silhouettes at a few
-//! percent of the cost of supersampling everything. Rays are precomputed per camera (the
-//! distortion is inverted once), and quads are culled per 16x16 tile by the bounding box of
-//! their projection, so a pixel tests only the few quads that can cover it; a tile's quads are
-//! sorted by the distance of their plane, which bounds the distance of any hit, so a ray stops
-//! testing as soon as the remaining quads are all farther than its nearest hit.
+//! again with `n x n` sub-pixel rays that only find which quad each sub-ray hits, and every quad
+//! seen is shaded once, along the mean of its sub-rays, weighted by its share of them (the
+//! coverage sampling of MSAA): silhouettes are anti-aliased at a few percent of the cost of
+//! supersampling everything, and at a fraction of the cost of shading every sub-ray. Rays are
+//! precomputed per camera (the distortion is inverted once), and quads are culled per 16x16 tile
+//! by the bounding box of their projection, so a pixel tests only the few quads that can cover
+//! it; a tile's quads are sorted by the distance of their plane, which bounds the distance of
+//! any hit, so a ray stops testing as soon as the remaining quads are all farther than its
+//! nearest hit. A ray is `d = (x, y, 1)` in normalised coordinates: its depth, quad coordinates
+//! and inside test are ratios of dot products with `d` (a plane-induced homography per quad), so
+//! a candidate costs three dot products and no division.
 
+use multiversion::multiversion;
 use nalgebra::{Isometry3, Vector2, Vector3};
 
 use crate::camera::Camera;
-use crate::world::{Hit, World};
+use crate::world::World;
 
 const TILE: usize = 16;
 /// Rays closer than this to the camera centre are ignored (metres).
@@ -27,8 +33,8 @@ pub struct Renderer {
     height: usize,
     /// Normalised undistorted coordinates `(x/z, y/z)` of each pixel centre, row major.
     rays: Vec<Vector2<f64>>,
-    /// The same rays as unit vectors.
-    directions: Vec<Vector3<f64>>,
+    /// `|(x, y, 1)|` of each pixel-centre ray: distance along the ray per unit of depth.
+    ray_norms: Vec<f64>,
     /// Angular size of each pixel, radians.
     pixel_angle: Vec<f64>,
     /// Bounding boxes `[xmin, xmax, ymin, ymax]` (normalised coordinates) of the rays of each
@@ -53,14 +59,18 @@ pub struct Rendered {
 }
 
 /// A quad in the camera frame with what its intersection needs precomputed.
+///
+/// For the ray `λ·d`, `d = (x, y, 1)`, the plane `n·p = n·o` (`n = u × v`) is met at depth
+/// `λ = (n·o) / (n·d)`, and the quad coordinates of that point are `s = (S·d) / (n·d)`,
+/// `r = (R·d) / (n·d)` with `S`, `R` fixed per quad and pose.
 #[derive(Debug, Clone, Copy)]
 struct CamQuad {
-    origin: Vector3<f64>,
-    u: Vector3<f64>,
-    v: Vector3<f64>,
     /// `u × v` (not normalised).
     n: Vector3<f64>,
     n_dot_o: f64,
+    /// Numerators of the quad coordinates: `s = s_coef·d / n·d`.
+    s_coef: Vector3<f64>,
+    r_coef: Vector3<f64>,
     inv_norm_n: f64,
     /// Distance of the quad's plane from the camera centre: no ray hits the quad nearer.
     distance: f64,
@@ -70,39 +80,67 @@ struct CamQuad {
     texels_per_metre: f64,
     shade: f64,
     texture: usize,
-    uu: f64,
-    uv: f64,
-    vv: f64,
-    inv_det: f64,
+}
+
+/// Where a ray `λ·(x, y, 1)` meets a quad.
+#[derive(Debug, Clone, Copy)]
+struct RayHit {
+    quad: u32,
+    /// Depth along the optical axis, metres.
+    depth: f64,
+    /// Quad coordinates, each in `[0, 1]`.
+    s: f64,
+    r: f64,
+    /// `n·d`, negative: the obliquity of the view.
+    n_dot_d: f64,
 }
 
 impl CamQuad {
-    #[inline]
-    /// The hit of the unit ray `d` from the camera centre, if nearer than `t_max`.
-    fn hit(&self, d: &Vector3<f64>, index: usize, t_max: f64) -> Option<Hit> {
-        let denom = self.n.dot(d);
-        if denom >= 0.0 {
+    /// The hit of the ray `λ·d` (`d.z = 1`) if nearer than the depth `depth_max`.
+    #[inline(always)]
+    fn hit(&self, d: &Vector3<f64>, index: u32, depth_max: f64) -> Option<RayHit> {
+        let den = self.n.dot(d);
+        // One-sided; a NaN ray hits nothing.
+        if den >= 0.0 || den.is_nan() {
             return None;
         }
-        // `t = n_dot_o / denom` with both negative: `t < t_max` iff `n_dot_o > t_max · denom`,
-        // which rejects occluded quads without the division.
-        if self.n_dot_o <= t_max * denom {
+        // With both `n·o` and `den` negative, `λ < depth_max` iff `n·o > depth_max · den` and
+        // `λ > NEAR` iff `n·o < NEAR · den`: no division for the quads that lose.
+        if self.n_dot_o <= depth_max * den || self.n_dot_o >= NEAR * den {
             return None;
         }
-        let t = self.n_dot_o / denom;
-        if t <= NEAR || t >= t_max {
+        // `0 ≤ s ≤ 1` iff `den ≤ S·d ≤ 0`, the same for `r`.
+        let sn = self.s_coef.dot(d);
+        if sn > 0.0 || sn < den {
             return None;
         }
-        let p = d * t - self.origin;
-        let (pu, pv) = (p.dot(&self.u), p.dot(&self.v));
-        let s = (pu * self.vv - pv * self.uv) * self.inv_det;
-        let r = (pv * self.uu - pu * self.uv) * self.inv_det;
-        ((0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&r)).then_some(Hit {
+        let rn = self.r_coef.dot(d);
+        if rn > 0.0 || rn < den {
+            return None;
+        }
+        let inv = 1.0 / den;
+        Some(RayHit {
             quad: index,
-            t,
-            s,
-            r,
+            depth: self.n_dot_o * inv,
+            s: sn * inv,
+            r: rn * inv,
+            n_dot_d: den,
         })
+    }
+
+    /// Where the ray `λ·d` meets the quad's plane, without the inside test: the shading point
+    /// of a sub-ray bundle whose rays all hit the quad (their mean hits it too, by convexity).
+    #[inline]
+    fn plane_hit(&self, d: &Vector3<f64>, index: u32) -> RayHit {
+        let den = self.n.dot(d);
+        let inv = 1.0 / den;
+        RayHit {
+            quad: index,
+            depth: self.n_dot_o * inv,
+            s: (self.s_coef.dot(d) * inv).clamp(0.0, 1.0),
+            r: (self.r_coef.dot(d) * inv).clamp(0.0, 1.0),
+            n_dot_d: den,
+        }
     }
 }
 
@@ -129,12 +167,12 @@ impl Renderer {
                 rays.push(n);
             }
         }
-        let directions = rays.iter().map(direction).collect();
+        let ray_norms = rays.iter().map(|n| homogeneous(n).norm()).collect();
         let mut renderer = Renderer {
             width: w,
             height: h,
             rays,
-            directions,
+            ray_norms,
             pixel_angle: Vec::new(),
             tiles: Vec::new(),
             tiles_x: w.div_ceil(TILE),
@@ -195,7 +233,7 @@ impl Renderer {
 
     /// Normalised ray coordinates at a sub-pixel position, bilinear between pixel centres
     /// (extrapolated half a pixel past the border).
-    #[inline]
+    #[inline(always)]
     fn ray_at(&self, u: f64, v: f64) -> Vector2<f64> {
         let (w, h) = (self.width, self.height);
         let ui = (u.floor().max(0.0) as usize).min(w.saturating_sub(2));
@@ -218,24 +256,25 @@ impl Renderer {
             let v = t_cw.rotation * q.v;
             let n = u.cross(&v);
             let (uu, uv, vv) = (u.dot(&u), u.dot(&v), v.dot(&v));
+            let inv_det = 1.0 / (uu * vv - uv * uv);
+            // `s = A·(p − o)` and `r = B·(p − o)` in the plane, with `p = λ·d` and
+            // `λ = (n·o) / (n·d)`: `s = ((n·o) A − (A·o) n)·d / (n·d)`, the same for `r`.
+            let a = (u * vv - v * uv) * inv_det;
+            let b = (v * uu - u * uv) * inv_det;
+            let n_dot_o = n.dot(&origin);
             let inv_norm_n = 1.0 / n.norm();
             let cq = CamQuad {
-                origin,
-                u,
-                v,
                 n,
-                n_dot_o: n.dot(&origin),
+                n_dot_o,
+                s_coef: a * n_dot_o - n * a.dot(&origin),
+                r_coef: b * n_dot_o - n * b.dot(&origin),
                 inv_norm_n,
-                distance: n.dot(&origin).abs() * inv_norm_n,
+                distance: n_dot_o.abs() * inv_norm_n,
                 texels_s: q.u.norm() * q.texels_per_metre,
                 texels_r: q.v.norm() * q.texels_per_metre,
                 texels_per_metre: q.texels_per_metre,
                 shade: q.shade,
                 texture: q.texture,
-                uu,
-                uv,
-                vv,
-                inv_det: 1.0 / (uu * vv - uv * uv),
             };
             // One-sided: the camera must be on the normal's side (n·(0 - o) > 0).
             let visible = cq.n_dot_o < 0.0;
@@ -285,7 +324,7 @@ impl Renderer {
         let depth = first.iter().map(|p| p.2).collect();
         let ids: Vec<u32> = first.iter().map(|p| p.0).collect();
         drop(first);
-        // Pass 2: supersample the pixels on geometric edges.
+        // Pass 2: coverage-sample the pixels on geometric edges.
         if self.supersampling > 1 {
             let n = self.supersampling;
             let offsets: Vec<(f64, f64)> = (0..n * n)
@@ -295,23 +334,7 @@ impl Renderer {
                 })
                 .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
-                let edges = self.edges_of_row(&ids, y);
-                for (x, out) in row.iter_mut().enumerate() {
-                    if !edges[x] {
-                        continue;
-                    }
-                    let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
-                    let angle = self.pixel_angle[y * w + x] / n as f64;
-                    let mut sum = 0.0;
-                    for &(du, dv) in &offsets {
-                        let d = direction(&self.ray_at(x as f64 + du, y as f64 + dv));
-                        sum += match view.cast(&d, cands) {
-                            Some(hit) => view.shade(&hit, &d, angle),
-                            None => world.sky,
-                        };
-                    }
-                    *out = (sum / (n * n) as f64) as f32;
-                }
+                edge_row(self, &view, &ids, &offsets, y, row);
             };
             for_rows(&mut radiance, w, row2);
         }
@@ -338,25 +361,8 @@ impl Renderer {
     fn centre_rays(&self, view: &View, shade: bool) -> Vec<(u32, f32, f32)> {
         let w = self.width;
         let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
-        let sky = view.world.sky as f32;
         let row = |(y, row): (usize, &mut [(u32, f32, f32)])| {
-            for (x, px) in row.iter_mut().enumerate() {
-                let cands = &view.candidates[(y / TILE) * self.tiles_x + x / TILE];
-                let i = y * w + x;
-                let d = self.directions[i];
-                *px = match view.cast(&d, cands) {
-                    Some(hit) => (
-                        hit.quad as u32,
-                        if shade {
-                            view.shade(&hit, &d, self.pixel_angle[i]) as f32
-                        } else {
-                            0.0
-                        },
-                        (hit.t * d.z) as f32,
-                    ),
-                    None => (SKY, if shade { sky } else { 0.0 }, 0.0),
-                };
-            }
+            centre_row(self, view, y, row, shade);
         };
         for_rows(&mut first, w, row);
         first
@@ -386,30 +392,36 @@ impl Renderer {
 }
 
 impl View<'_> {
-    #[inline]
-    fn cast(&self, d: &Vector3<f64>, candidates: &[u32]) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut best_t = f64::INFINITY;
+    /// The nearest hit of the ray `λ·d` (`d.z = 1`, `|d| = norm`) among `candidates`.
+    #[inline(always)]
+    fn cast(&self, d: &Vector3<f64>, norm: f64, candidates: &[u32]) -> Option<RayHit> {
+        let mut best: Option<RayHit> = None;
+        let mut best_depth = f64::INFINITY;
+        // The distance along the ray of the best hit: the candidates' planes are sorted by
+        // their distance, which no hit on them undercuts.
+        let mut best_distance = f64::INFINITY;
         for &qi in candidates {
             let quad = &self.quads[qi as usize];
-            if quad.distance >= best_t {
+            if quad.distance >= best_distance {
                 break; // this quad and all after it are farther than the hit
             }
-            if let Some(hit) = quad.hit(d, qi as usize, best_t) {
-                best_t = hit.t;
+            if let Some(hit) = quad.hit(d, qi, best_depth) {
+                best_depth = hit.depth;
+                best_distance = hit.depth * norm;
                 best = Some(hit);
             }
         }
         best
     }
 
-    /// Radiance at a hit for a pixel of angular size `angle`: the footprint on the surface grows
-    /// with distance and obliquity (capped at 5x for grazing views).
-    #[inline]
-    fn shade(&self, hit: &Hit, d: &Vector3<f64>, angle: f64) -> f64 {
-        let q = &self.quads[hit.quad];
-        let cos = (-q.n.dot(d) * q.inv_norm_n).max(0.2);
-        let footprint = hit.t * angle / cos * q.texels_per_metre;
+    /// Radiance at a hit for a pixel of angular size `angle` on a ray of norm `norm`: the
+    /// footprint on the surface grows with distance and obliquity (capped at 5x for grazing
+    /// views).
+    #[inline(always)]
+    fn shade(&self, hit: &RayHit, norm: f64, angle: f64) -> f64 {
+        let q = &self.quads[hit.quad as usize];
+        let cos = (-hit.n_dot_d * q.inv_norm_n / norm).max(0.2);
+        let footprint = hit.depth * norm * angle / cos * q.texels_per_metre;
         q.shade
             * self.world.textures[q.texture].sample(
                 hit.s * q.texels_s,
@@ -419,10 +431,112 @@ impl View<'_> {
     }
 }
 
+/// The ray `(x, y, 1)` of normalised coordinates.
+#[inline]
+fn homogeneous(n: &Vector2<f64>) -> Vector3<f64> {
+    Vector3::new(n.x, n.y, 1.0)
+}
+
+/// `|(x, y, 1)|`.
+#[inline]
+fn ray_norm(n: &Vector2<f64>) -> f64 {
+    (n.x * n.x + n.y * n.y + 1.0).sqrt()
+}
+
 /// Unit ray of normalised coordinates.
 #[inline]
 fn direction(n: &Vector2<f64>) -> Vector3<f64> {
-    Vector3::new(n.x, n.y, 1.0).normalize()
+    homogeneous(n).normalize()
+}
+
+/// Pass 1 of row `y`: `(quad or SKY, radiance, depth)` of each pixel-centre ray, the radiance
+/// left 0 unless `shade`. Compiled also for AVX-512 and AVX2 (selected once at run time): the
+/// inlined intersection and texture arithmetic run on the wider register file with one-instruction
+/// conversions; Rust never contracts `a·b + c` into an FMA by itself, so every version rounds the
+/// same way and the images are bit-identical.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], shade: bool) {
+    let w = r.width;
+    let sky = view.world.sky as f32;
+    let (rays, norms) = (
+        &r.rays[y * w..(y + 1) * w],
+        &r.ray_norms[y * w..(y + 1) * w],
+    );
+    let angles = &r.pixel_angle[y * w..(y + 1) * w];
+    let tiles = &view.candidates[(y / TILE) * r.tiles_x..];
+    for (x, px) in row.iter_mut().enumerate() {
+        let cands = &tiles[x / TILE];
+        *px = match view.cast(&homogeneous(&rays[x]), norms[x], cands) {
+            Some(hit) => (
+                hit.quad,
+                if shade {
+                    view.shade(&hit, norms[x], angles[x]) as f32
+                } else {
+                    0.0
+                },
+                hit.depth as f32,
+            ),
+            None => (SKY, if shade { sky } else { 0.0 }, 0.0),
+        };
+    }
+}
+
+/// Pass 2 of row `y`: the edge pixels' coverage samples (`offsets` from the pixel centre), each
+/// quad seen shaded once along the mean of its sub-rays and weighted by their count. Compiled for
+/// the same targets as [`centre_row`], with the same bit-identical results.
+#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+fn edge_row(
+    r: &Renderer,
+    view: &View,
+    ids: &[u32],
+    offsets: &[(f64, f64)],
+    y: usize,
+    row: &mut [f32],
+) {
+    let w = r.width;
+    let edges = r.edges_of_row(ids, y);
+    let samples = offsets.len() as f64;
+    // Per quad seen by the pixel's sub-rays: (quad, count, sum of their rays).
+    let mut seen: Vec<(u32, u32, Vector2<f64>)> = Vec::with_capacity(offsets.len());
+    for (x, out) in row.iter_mut().enumerate() {
+        if !edges[x] {
+            continue;
+        }
+        let cands = &view.candidates[(y / TILE) * r.tiles_x + x / TILE];
+        seen.clear();
+        for &(du, dv) in offsets {
+            let ray = r.ray_at(x as f64 + du, y as f64 + dv);
+            let quad = view
+                .cast(&homogeneous(&ray), ray_norm(&ray), cands)
+                .map_or(SKY, |h| h.quad);
+            match seen.iter_mut().find(|g| g.0 == quad) {
+                Some(g) => {
+                    g.1 += 1;
+                    g.2 += ray;
+                }
+                None => seen.push((quad, 1, ray)),
+            }
+        }
+        // All sub-rays on the centre's quad: the centre's shading stands.
+        if seen.len() == 1 && seen[0].0 == ids[y * w + x] {
+            continue;
+        }
+        let angle = r.pixel_angle[y * w + x];
+        let sum: f64 = seen
+            .iter()
+            .map(|&(quad, count, rays)| {
+                let value = if quad == SKY {
+                    view.world.sky
+                } else {
+                    let ray = rays / count as f64;
+                    let hit = view.quads[quad as usize].plane_hit(&homogeneous(&ray), quad);
+                    view.shade(&hit, ray_norm(&ray), angle)
+                };
+                count as f64 * value
+            })
+            .sum();
+        *out = (sum / samples) as f32;
+    }
 }
 
 /// Bounding box in normalised coordinates of a convex polygon (camera frame) clipped to

@@ -55,15 +55,14 @@ pub struct Texture {
     levels: Vec<Level>,
 }
 
-/// One mip level, stored in 8x8 blocks of 64 bytes (one cache line each) so that the texels a
-/// pixel reads, and those of its neighbours in any direction (a floor seen at a grazing angle
-/// walks across texture rows), tend to share cache lines.
+/// One mip level, row major with one extra column and row that repeat the first ones, so that
+/// the four texels of a bilinear lookup are always two adjacent pairs of two adjacent rows,
+/// wrap-around included: no branch on where the lookup falls.
 #[derive(Debug, Clone)]
 struct Level {
     width: usize,
     height: usize,
-    blocks_x: usize,
-    /// Albedo times 255, blocked (padding texels are unused).
+    /// Albedo times 255, `(width + 1) x (height + 1)` row major.
     texels: Vec<u8>,
 }
 
@@ -98,59 +97,43 @@ fn approx_log2(x: f64) -> f64 {
 impl Level {
     /// A level of `width x height` texels with values `value(x, y)`.
     fn new(width: usize, height: usize, value: impl Fn(usize, usize) -> u8) -> Level {
-        let blocks_x = width.div_ceil(8);
-        let mut level = Level {
-            width,
-            height,
-            blocks_x,
-            texels: vec![0; blocks_x * height.div_ceil(8) * 64],
-        };
-        for y in 0..height {
-            for x in 0..width {
-                let i = level.index(x, y);
-                level.texels[i] = value(x, y);
+        let stride = width + 1;
+        let mut texels = vec![0; stride * (height + 1)];
+        for y in 0..=height {
+            for x in 0..=width {
+                texels[y * stride + x] = value(x % width, y % height);
             }
         }
-        level
-    }
-
-    #[inline]
-    fn index(&self, x: usize, y: usize) -> usize {
-        (((y >> 3) * self.blocks_x + (x >> 3)) << 6) + ((y & 7) << 3) + (x & 7)
+        Level {
+            width,
+            height,
+            texels,
+        }
     }
 
     #[inline]
     fn get(&self, x: usize, y: usize) -> u8 {
-        self.texels[self.index(x, y)]
+        self.texels[y * (self.width + 1) + x]
     }
 
     /// Bilinear lookup with wrap-around at `(x, y)` in fixed point (units of `1/FIXED_ONE` texel of
     /// this level, already shifted by half a texel so that texel centres are integers): the
-    /// integer part is a shift, and the four texels are read from one block when they share it
-    /// (49 times in 64). The blend is in `f32`: the texels are 8-bit, so single precision loses
-    /// nothing.
-    #[inline]
+    /// integer part is a shift, the fraction a mask. The blend is in `f32`: the texels are 8-bit,
+    /// so single precision loses nothing.
+    #[inline(always)]
     fn bilinear(&self, x: i64, y: i64) -> f32 {
-        let (w, h) = (self.width, self.height);
-        let xi = wrap(x >> FIXED_BITS, w);
-        let yi = wrap(y >> FIXED_BITS, h);
+        let stride = self.width + 1;
+        let xi = wrap(x >> FIXED_BITS, self.width);
+        let yi = wrap(y >> FIXED_BITS, self.height);
         let fx = (x & (FIXED_ONE - 1)) as f32 * (1.0 / FIXED_ONE as f32);
         let fy = (y & (FIXED_ONE - 1)) as f32 * (1.0 / FIXED_ONE as f32);
-        let (a, b, c, d) = if xi & 7 != 7 && yi & 7 != 7 && xi + 1 < w && yi + 1 < h {
-            let i = self.index(xi, yi);
-            let t = &self.texels[i..i + 10];
-            (t[0], t[1], t[8], t[9])
-        } else {
-            let xj = if xi + 1 == w { 0 } else { xi + 1 };
-            let yj = if yi + 1 == h { 0 } else { yi + 1 };
-            (
-                self.get(xi, yi),
-                self.get(xj, yi),
-                self.get(xi, yj),
-                self.get(xj, yj),
-            )
-        };
-        let (a, b, c, d) = (a as f32, b as f32, c as f32, d as f32);
+        let i = yi * stride + xi;
+        let (top, bottom) = (
+            &self.texels[i..i + 2],
+            &self.texels[i + stride..i + stride + 2],
+        );
+        let (a, b) = (top[0] as f32, top[1] as f32);
+        let (c, d) = (bottom[0] as f32, bottom[1] as f32);
         let top = a + (b - a) * fx;
         let bottom = c + (d - c) * fx;
         top + (bottom - top) * fy
@@ -249,7 +232,7 @@ impl Texture {
     /// Trilinear (mip-mapped) lookup at texel coordinates `(x, y)` of level 0, for a pixel whose
     /// footprint covers `footprint` level-0 texels: the pre-filtering that keeps distant
     /// surfaces from aliasing.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, x: f64, y: f64, footprint: f64) -> f64 {
         let lod = if footprint > 1.0 {
             approx_log2(footprint)
