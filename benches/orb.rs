@@ -1,7 +1,7 @@
 //! ORB extraction (1200 features, 8 levels, scale 1.2) on a real 752x480 EuRoC frame
 //! (`$SLAM_DATA_DIR/images/realImage.png`) or, without the data, a generated textured image;
-//! single-threaded and with the levels in parallel. Also brute-force matching of two such
-//! descriptor sets.
+//! single-threaded and with the levels in parallel, and ORB-SLAM2's exact preset single-threaded.
+//! Also brute-force matching of two such descriptor sets.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slam_orb::{BruteForceMatcher, OrbConfig, OrbExtractor};
@@ -26,12 +26,12 @@ fn frame() -> (image::GrayImage, &'static str) {
 
 fn bench(c: &mut Criterion) {
     let (img, source) = frame();
-    for (name, parallel) in [("serial", false), ("parallel", true)] {
-        let extractor = OrbExtractor::new(OrbConfig {
-            parallel,
-            ..OrbConfig::default()
-        })
-        .expect("valid config");
+    for (name, parallel, preset) in [
+        ("serial", false, OrbConfig::default()),
+        ("parallel", true, OrbConfig::default()),
+        ("orb_slam2_serial", false, OrbConfig::orb_slam2()),
+    ] {
+        let extractor = OrbExtractor::new(OrbConfig { parallel, ..preset }).expect("valid config");
         c.bench_function(&format!("orb_extract_1200_{source}_{name}"), |b| {
             b.iter(|| extractor.extract(std::hint::black_box(&img)))
         });

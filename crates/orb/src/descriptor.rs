@@ -9,7 +9,7 @@ pub type Descriptor = [u8; 32];
 
 /// The pattern points as floats, first ends of the 256 pairs apart from second ends:
 /// `(x, y)` of point `k` of pair `i` are `POINTS[k].0[i]`, `POINTS[k].1[i]`.
-const POINTS: [([f32; 256], [f32; 256]); 2] = {
+static POINTS: [([f32; 256], [f32; 256]); 2] = {
     let mut points = [([0f32; 256], [0f32; 256]); 2];
     let mut i = 0;
     while i < 256 {
@@ -29,7 +29,6 @@ const RADIUS: usize = 18;
 /// Describes the keypoint at pixel `centre` of the blurred image `buf` (row stride `stride`),
 /// oriented `angle_deg` degrees; all pattern points (radius <= 18.4) must be inside `buf`.
 pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
-    let offsets = offsets(stride, angle_deg);
     #[cfg(target_arch = "x86_64")]
     {
         // the 4-byte gathers read 3 bytes past a point
@@ -37,9 +36,10 @@ pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32)
         let fits = centre >= reach && centre + reach + 4 <= buf.len();
         if fits && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 and every gathered word is inside `buf`.
-            return unsafe { compare_avx2(buf, centre, &offsets) };
+            return unsafe { describe_avx2(buf, centre, stride, angle_deg) };
         }
     }
+    let offsets = offsets(stride, angle_deg);
     let value = |o: i32| buf[(centre as isize + o as isize) as usize];
     std::array::from_fn(|byte| {
         (0..8).fold(0u8, |acc, bit| {
@@ -49,19 +49,32 @@ pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32)
     })
 }
 
+/// [`describe`] with the offsets in 8 lanes and the comparisons of [`compare_avx2`].
+///
+/// # Safety
+/// As [`compare_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn describe_avx2(buf: &[u8], centre: usize, stride: usize, angle_deg: f32) -> Descriptor {
+    let offsets = offsets(stride, angle_deg);
+    // SAFETY: the caller's guarantee.
+    unsafe { compare_avx2(buf, centre, &offsets) }
+}
+
 /// Buffer offsets of both ends of every pair, rotated by `angle_deg`: in single precision
 /// without fused multiply-adds, as OpenCV (Rust never contracts `x * b + y * a`).
+#[inline(always)]
 fn offsets(stride: usize, angle_deg: f32) -> [[i32; 256]; 2] {
     let angle = angle_deg * (std::f64::consts::PI / 180.0) as f32;
     let (a, b) = (f64::from(angle).cos() as f32, f64::from(angle).sin() as f32);
     let stride = stride as i32;
-    POINTS.map(|(xs, ys)| {
-        let mut o = [0i32; 256];
-        for ((o, &x), &y) in o.iter_mut().zip(&xs).zip(&ys) {
+    let mut out = [[0i32; 256]; 2];
+    for (o, (xs, ys)) in out.iter_mut().zip(&POINTS) {
+        for ((o, &x), &y) in o.iter_mut().zip(xs).zip(ys) {
             *o = cv_round(x * b + y * a) * stride + cv_round(x * a - y * b);
         }
-        o
-    })
+    }
+    out
 }
 
 /// The 256 comparisons, 8 pairs per step: both ends gathered as 32-bit words (the low byte is
@@ -71,6 +84,7 @@ fn offsets(stride: usize, angle_deg: f32) -> [[i32; 256]; 2] {
 /// The CPU must have AVX2, and the 4 bytes at `centre + offset` must be inside `buf` for every
 /// offset.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx2")]
 unsafe fn compare_avx2(buf: &[u8], centre: usize, offsets: &[[i32; 256]; 2]) -> Descriptor {
     use std::arch::x86_64::*;

@@ -40,6 +40,9 @@ pub enum Fallback {
     /// A level keeps only corners of the initial threshold when they fill its quota after the
     /// quadtree; a level where they do not is detected as ORB-SLAM2 does it ([`EmptyCells`]).
     /// The minimum threshold remains the safety net of weakly textured images and small levels.
+    /// On the EuRoC frames every level's strong corners fill its quota: 967 consecutive-frame
+    /// RANSAC inliers per pair instead of 821 (OpenCV's ORB: 968), with 13 % instead of 19 % of
+    /// a 64x48 grid occupied (OpenCV: 5 %), and a fifth less time.
     ///
     /// [`EmptyCells`]: Fallback::EmptyCells
     #[default]

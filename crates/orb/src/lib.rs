@@ -15,6 +15,12 @@
 //! # Ok::<(), slam_orb::Error>(())
 //! ```
 //!
+//! `OrbConfig::default()` uses FAST's minimum threshold only on pyramid levels whose corners
+//! at the initial threshold do not fill their quota ([`Fallback::ShortLevels`]): on real
+//! EuRoC frames that gives as many geometrically consistent matches as OpenCV's ORB, while
+//! [`OrbConfig::orb_slam2`] selects exactly the keypoints of ORB-SLAM2's `ORBextractor`
+//! (weak corners in every empty cell, [`Fallback::EmptyCells`]).
+//!
 //! [`bow`] turns an image's descriptors into a bag of words (DBoW2-compatible vocabulary,
 //! ORB-SLAM2's `ORBvoc.txt` or our binary format) and finds similar images in a database.
 
