@@ -1,6 +1,7 @@
-//! ORB features of an image or of every PNG of a directory (sorted by name), as ORB-SLAM2
-//! extracts them: per-image extraction time (decode excluded), keypoints per level, and
-//! optionally a picture of the keypoints with their scale and orientation.
+//! ORB features of an image or of every PNG of a directory (sorted by name) with slam-orb's
+//! default configuration (or ORB-SLAM2's exact keypoint selection, `--orb-slam2`): per-image
+//! extraction time (decode excluded), keypoints per level, and optionally a picture of the
+//! keypoints with their scale and orientation.
 //!
 //! `orb_extract IMAGE_OR_DIR [--features N] [--orb-slam2] [--threads N] [--draw OUT.png] [--export OUT.json] [--json]`
 
