@@ -24,6 +24,7 @@ static POINTS: [([f32; 256], [f32; 256]); 2] = {
 };
 
 /// Largest rotated offset of a pattern point in either coordinate (radius 18.4, rounded).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const RADIUS: usize = 18;
 
 /// Describes the keypoint at pixel `centre` of the blurred image `buf` (row stride `stride`),

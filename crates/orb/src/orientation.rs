@@ -31,7 +31,9 @@ pub(crate) fn umax() -> [usize; HALF_PATCH_SIZE + 1] {
 #[derive(Debug, Clone)]
 pub(crate) struct Patch {
     umax: [usize; HALF_PATCH_SIZE + 1],
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     weights: [[i8; 32]; HALF_PATCH_SIZE + 1],
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     masks: [[i8; 32]; HALF_PATCH_SIZE + 1],
 }
 

@@ -59,6 +59,15 @@ fn serial_and_parallel_are_identical_and_deterministic() {
     let c = extractor(true).extract(&img);
     assert_eq!(a, b);
     assert_eq!(b, c);
+    let orb_slam2 = |parallel| {
+        OrbExtractor::new(OrbConfig {
+            parallel,
+            ..OrbConfig::orb_slam2()
+        })
+        .unwrap()
+        .extract(&img)
+    };
+    assert_eq!(orb_slam2(false), orb_slam2(true));
 }
 
 #[test]
