@@ -1,5 +1,5 @@
-//! One stereo frame of the indoor room rendered (752x480 x 2, EuRoC's distorted rig, adaptive
-//! 4x4 supersampling on edges), with and without the 8-bit exposure, and PNG encoding.
+//! One stereo frame of the indoor room rendered and exposed to 8 bits (752x480 x 2, EuRoC's
+//! distorted rig, 3x3 coverage samples on edge pixels; no PNG encoding).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slam_sim::{Scenario, Simulation};
