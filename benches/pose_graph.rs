@@ -33,7 +33,7 @@ fn graphs() -> Vec<(String, G2o)> {
 fn pose_graph(c: &mut Criterion) {
     let options = SolverOptions {
         parallel: false,
-        ..SolverOptions::default()
+        ..SolverOptions::pose_graph()
     };
     let solver = Solver::new(options);
     let mut group = c.benchmark_group("pose_graph");

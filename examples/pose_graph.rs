@@ -30,10 +30,10 @@ struct Args {
     #[arg(long, default_value_t = 100)]
     max_iterations: usize,
     /// Initial Levenberg-Marquardt damping, relative to the Hessian diagonal.
-    #[arg(long, default_value_t = SolverOptions::default().initial_lambda)]
+    #[arg(long, default_value_t = SolverOptions::pose_graph().initial_lambda)]
     initial_lambda: f64,
     /// Stop when a step decreases the cost by less than this fraction.
-    #[arg(long, default_value_t = SolverOptions::default().function_tolerance)]
+    #[arg(long, default_value_t = SolverOptions::pose_graph().function_tolerance)]
     function_tolerance: f64,
 }
 
@@ -58,7 +58,7 @@ fn run(args: &Args) -> Result<(), String> {
         max_iterations: args.max_iterations,
         initial_lambda: args.initial_lambda,
         function_tolerance: args.function_tolerance,
-        ..SolverOptions::default()
+        ..SolverOptions::pose_graph()
     };
     let (input, truth, name) = match &args.file {
         Some(path) => (

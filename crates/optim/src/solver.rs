@@ -76,6 +76,23 @@ impl Default for SolverOptions {
     }
 }
 
+impl SolverOptions {
+    /// Settings for pose graphs (and other problems that start in the basin of their minimum):
+    /// Ceres's function tolerance and a damping of `1e-9` of the Hessian's diagonal. The slow,
+    /// global bending modes of a long pose graph have eigenvalues far below that diagonal (about
+    /// `diag / n²` for a chain of `n` poses); the default damping sits above them and costs one
+    /// iteration per factor of three it must shrink (13 instead of 4 on parking-garage). A poor
+    /// start costs only a few rejected steps, since Nielsen's rule raises `λ` geometrically.
+    /// Bundle adjustment keeps the default: its larger first steps stay in the basin Ceres finds.
+    pub fn pose_graph() -> Self {
+        Self {
+            function_tolerance: 1e-6,
+            initial_lambda: 1e-9,
+            ..Self::default()
+        }
+    }
+}
+
 /// Why the solver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {

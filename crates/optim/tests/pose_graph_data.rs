@@ -2,7 +2,7 @@
 //! files (fixture made by `tools/fixtures/optim/gtsam_pose_graph.py`).
 
 use slam_optim::g2o::{G2o, read_g2o};
-use slam_optim::{Solver, SolverSummary};
+use slam_optim::{Solver, SolverOptions, SolverSummary};
 use std::path::PathBuf;
 
 const GTSAM: &str = include_str!("../../../tools/fixtures/optim/gtsam_pose_graph.json");
@@ -12,7 +12,7 @@ fn data_dir() -> PathBuf {
 }
 
 fn solve(name: &str) -> SolverSummary {
-    let solver = Solver::default();
+    let solver = Solver::new(SolverOptions::pose_graph());
     match read_g2o(data_dir().join(format!("{name}.g2o"))).unwrap() {
         G2o::Se2(g) => solver.solve(&mut g.build().unwrap().0).unwrap(),
         G2o::Se3(g) => solver.solve(&mut g.build().unwrap().0).unwrap(),
