@@ -532,6 +532,8 @@ fn propagate(
     d.dt += dt;
 
     // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
+    // X = L P; the new θ-row blocks are X's θ column (L's θ row is [I 0 0]) transposed, as
+    // P_θθ [u]× = −([u]× P_θθ)ᵀ for the symmetric P_θθ.
     let c = &*cov;
     let (pvt, ppt) = (c.tv.transpose(), c.tp.transpose());
     let u_tt = skew_mul(&u, &c.tt);
@@ -543,20 +545,21 @@ fn propagate(
     let x_pp = c.pp + c.pv.transpose() * dt - u_tp * half_dt;
     let x_pv = c.pv + c.vv * dt - u_tv * half_dt;
     // X·Lᵀ: the θ columns of X times −Uᵀ = U.
-    let tt_u = mul_skew(&c.tt, &u);
     let pt_u = mul_skew(&x_pt, &u);
     let mut next = Blocks9 {
         tt: c.tt,
-        tp: c.tp + c.tv * dt + tt_u * half_dt,
-        tv: c.tv + tt_u,
+        tp: x_pt.transpose(),
+        tv: x_vt.transpose(),
         pp: x_pp + x_pv * dt + pt_u * half_dt,
         pv: x_pv + pt_u,
         vv: x_vv + mul_skew(&x_vt, &u),
     };
 
     let n = noise;
-    let mut gyro_var = n.gyro_noise_density.powi(2) / dt;
-    let mut accel_var = n.accel_noise_density.powi(2) / dt;
+    // Variances of the noise on one step's rotation and velocity increments, `σ²/dt · dt²`
+    // (white noise of density σ held over dt), written without a division.
+    let mut gyro_step_var = n.gyro_noise_density.powi(2) * dt;
+    let mut accel_step_var = n.accel_noise_density.powi(2) * dt;
     if let Some(b) = bias_cov {
         // The bias error enters like the white noise, through G = −[K dt; ½ΔR dt²; ΔR dt]:
         // P_xx += L C Gᵀ + G Cᵀ Lᵀ + G P_bb Gᵀ, C ← L C + G P_bb.
@@ -584,8 +587,8 @@ fn propagate(
         next.pv += lcg[1][2] + lcg[2][1].transpose();
         next.vv += lcg[2][2] + lcg[2][2].transpose();
         // G P_bb Gᵀ has the form of the white noise: fold it into the variances.
-        gyro_var += b.gyro_var;
-        accel_var += b.accel_var;
+        gyro_step_var += b.gyro_var * dt * dt;
+        accel_step_var += b.accel_var * dt * dt;
         let (sg, sa) = (b.gyro_var, b.accel_var);
         b.cross = [
             [lg[0] - k * (dt * sg), la[0]],
@@ -596,11 +599,11 @@ fn propagate(
         b.accel_var += n.accel_random_walk.powi(2) * dt;
     }
     // White noise through [K dt; 0; 0] (gyro) and [0; ½ΔR dt²; ΔR dt] (accel, ΔR ΔRᵀ = I).
-    next.tt += inc.rotated_jr_jrt(&(r * w)) * (gyro_var * dt * dt);
+    next.tt += inc.rotated_jr_jrt(&(r * w)) * gyro_step_var;
     let i = Matrix3::identity();
-    next.pp += i * (accel_var * dt2_2 * dt2_2);
-    next.pv += i * (accel_var * dt2_2 * dt);
-    next.vv += i * (accel_var * dt * dt);
+    next.pp += i * (accel_step_var * (0.25 * dt * dt));
+    next.pv += i * (accel_step_var * half_dt);
+    next.vv += i * accel_step_var;
     *cov = next;
 }
 

@@ -8,6 +8,24 @@ use nalgebra::{Matrix3, Vector3};
 /// which needs no trigonometry; an IMU sample rotates by ω·dt, a few milliradians at 200 Hz.
 const SERIES_ANGLE: f64 = 0.1;
 
+/// Taylor coefficients in θ² of sin θ/θ, (1 − cos θ)/θ² and (θ − sin θ)/θ³: ±1/(2k+1)!,
+/// ±1/(2k+2)! and ±1/(2k+3)!.
+const SINC_SERIES: [f64; 5] = [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0];
+const A_SERIES: [f64; 5] = [
+    0.5,
+    -1.0 / 24.0,
+    1.0 / 720.0,
+    -1.0 / 40320.0,
+    1.0 / 3628800.0,
+];
+const B_SERIES: [f64; 5] = [
+    1.0 / 6.0,
+    -1.0 / 120.0,
+    1.0 / 5040.0,
+    -1.0 / 362880.0,
+    1.0 / 39916800.0,
+];
+
 /// The coefficients of `Exp(w)`, `Jl(w)` and `Jr(w) Jr(w)ᵀ` for one rotation increment `w`,
 /// all polynomials in `[w]×` (Rodrigues).
 pub(crate) struct Increment {
@@ -24,13 +42,9 @@ impl Increment {
     pub fn new(w: &Vector3<f64>) -> Self {
         let t2 = w.norm_squared();
         let (sinc, a, b) = if t2 < SERIES_ANGLE * SERIES_ANGLE {
-            let t4 = t2 * t2;
-            let t6 = t4 * t2;
-            (
-                1.0 - t2 / 6.0 + t4 / 120.0 - t6 / 5040.0 + t4 * t4 / 362880.0,
-                0.5 - t2 / 24.0 + t4 / 720.0 - t6 / 40320.0 + t4 * t4 / 3628800.0,
-                1.0 / 6.0 - t2 / 120.0 + t4 / 5040.0 - t6 / 362880.0 + t4 * t4 / 39916800.0,
-            )
+            // Horner form with the reciprocal factorials as constants: no division.
+            let series = |c: [f64; 5]| c[0] + t2 * (c[1] + t2 * (c[2] + t2 * (c[3] + t2 * c[4])));
+            (series(SINC_SERIES), series(A_SERIES), series(B_SERIES))
         } else {
             let t = t2.sqrt();
             let (s, c) = t.sin_cos();
