@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunOptions, RunStats, progress};
+use vo_run::{RunOptions, RunStats, progress, sim_camera};
 
 use clap::Parser;
 use image::GrayImage;
@@ -107,15 +107,8 @@ fn calibration(source: &Source) -> Result<[CameraMount; 2], Failure> {
                 return Err("not a stereo scenario".into());
             };
             let cal = |c: &slam_sim::Camera| -> Result<_, Failure> {
-                let k = &c.intrinsics;
-                let model = Camera::from_kalibr(
-                    "pinhole",
-                    &[k.fx, k.fy, k.cx, k.cy],
-                    "radial-tangential",
-                    &k.distortion,
-                )?;
                 Ok((
-                    model,
+                    sim_camera(c)?,
                     Se3::from_isometry(&c.t_bc),
                     (c.width as u32, c.height as u32),
                 ))

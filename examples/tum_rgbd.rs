@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunOptions, RunStats, progress};
+use vo_run::{RunOptions, RunStats, progress, sim_camera};
 
 use clap::Parser;
 use image::GrayImage;
@@ -145,13 +145,7 @@ fn run(args: &Args) -> Result<(), Failure> {
             let Imaging::Rgbd(cam) = &scenario.imaging else {
                 return Err("rgbd-easy is not RGB-D".into());
             };
-            let k = &cam.intrinsics;
-            let camera = Camera::from_kalibr(
-                "pinhole",
-                &[k.fx, k.fy, k.cx, k.cy],
-                "radial-tangential",
-                &k.distortion,
-            )?;
+            let camera = sim_camera(cam)?;
             let size = (cam.width as u32, cam.height as u32);
             let name = format!(
                 "simulated rgbd-easy, {} s, seed {}",

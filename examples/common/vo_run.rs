@@ -3,7 +3,7 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use slam::eval::Evaluation;
-use slam_vio::{Tracker, TrackingState};
+use slam_vio::{Camera, Tracker, TrackingState};
 use std::path::{Path, PathBuf};
 
 /// The options both examples share: the simulated default sequence and the outputs.
@@ -21,6 +21,18 @@ pub struct RunOptions {
     /// Print one JSON object instead of the human summary (and no progress bar).
     #[arg(long)]
     pub json: bool,
+}
+
+/// The camera model of a simulated camera (slam-sim renders EuRoC-style pinhole +
+/// radial-tangential cameras).
+pub fn sim_camera(c: &slam_sim::Camera) -> Result<Camera, slam_vio::Error> {
+    let k = &c.intrinsics;
+    Camera::from_kalibr(
+        "pinhole",
+        &[k.fx, k.fy, k.cx, k.cy],
+        "radial-tangential",
+        &k.distortion,
+    )
 }
 
 /// A progress bar over `n` frames, hidden when the output is JSON.
