@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::graph::FactorGraph;
-use crate::linear::{Layout, NormalEquations, Storage, damping};
+use crate::linear::{Layout, NormalEquations, Storage, damping, dot};
 use crate::linearization::Linearization;
 use std::time::{Duration, Instant};
 
@@ -44,7 +44,10 @@ pub struct SolverOptions {
     pub linear_solver: LinearSolver,
     /// Stop after this many iterations (accepted or not).
     pub max_iterations: usize,
-    /// Stop when an accepted step decreases the cost by less than this fraction of it.
+    /// Stop when an accepted step decreases the cost by less than this fraction of it. Once a
+    /// step decreased it by less than the square root of this, the next step is first solved
+    /// with the last factorisation, and if it predicts a decrease within the tolerance, it is
+    /// the last step (without the factorisation).
     pub function_tolerance: f64,
     /// Stop when the max-norm of the gradient `Jᵀr` falls to this.
     pub gradient_tolerance: f64,
@@ -127,6 +130,9 @@ pub struct IterationSummary {
     pub lambda: f64,
     /// Whether the step was accepted.
     pub accepted: bool,
+    /// Whether the step came from a new factorisation (false for a last step solved with the
+    /// previous iteration's factorisation, see [`SolverOptions::function_tolerance`]).
+    pub factorized: bool,
     /// Time in factorisation and solve.
     pub linear_solver_time: Duration,
     /// Wall time of the whole iteration.
@@ -208,6 +214,21 @@ pub struct Solver {
 /// Damping of the retry after an undamped (Gauss-Newton, or `initial_lambda = 0`) step failed.
 const RETRY_LAMBDA: f64 = 1e-6;
 
+/// The last step of a converging solve, taken without factorising the matrix again. Once a step
+/// decreases the cost by at most √(function tolerance) relative, quadratic convergence makes
+/// the next decrease about the tolerance, and the matrix barely changes: the last factorisation
+/// `F` predicts the next step and its decrease `½ gᵀF⁻¹g`. If that is within the tolerance, the
+/// step is the last one, at the price of a triangular solve instead of a factorisation. (Earlier
+/// in the solve, the gradient of the new point reaches the soft modes where `F` and the new
+/// matrix differ most: such a step's prediction is off by orders of magnitude.)
+struct LastStep;
+
+impl LastStep {
+    /// Largest damping of the last factorisation for the prediction: `F` is then the matrix to
+    /// about this relative precision.
+    const MAX_LAMBDA: f64 = 1e-3;
+}
+
 impl Solver {
     /// A solver with the given settings.
     pub fn new(options: SolverOptions) -> Self {
@@ -264,6 +285,8 @@ impl Solver {
         };
         let mut nu = 2.0;
         let mut step = vec![0.0; layout.dim];
+        // Relative cost decrease of the last step if it was accepted.
+        let mut last_decrease = f64::INFINITY;
         summary.termination = Termination::MaxIterations;
 
         for iteration in 0..opts.max_iterations {
@@ -284,12 +307,41 @@ impl Solver {
                 step_max_norm: 0.0,
                 lambda,
                 accepted: false,
+                factorized: true,
                 linear_solver_time: Duration::ZERO,
                 time: Duration::ZERO,
             };
 
-            // Solve (H + λ D) δ = −g.
             let solve_start = Instant::now();
+            if last_decrease <= opts.function_tolerance.sqrt()
+                && lambda <= LastStep::MAX_LAMBDA
+                && equations.solve_with_last_factor(&mut step)
+            {
+                // F δ = −g: the factorised model predicts the decrease −gᵀδ − ½ δᵀFδ = −½ gᵀδ.
+                let predicted = -0.5 * dot(&step, &equations.gradient);
+                if step.iter().all(|s| s.is_finite()) && predicted <= opts.function_tolerance * cost
+                {
+                    record.factorized = false;
+                    record.linear_solver_time = solve_start.elapsed();
+                    record.step_max_norm = step.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+                    candidate.assign_retracted(&current, &layout.offsets, &step);
+                    if let Ok(new_cost) = lin.cost(graph, &candidate, opts.parallel)
+                        && new_cost < cost
+                    {
+                        record.cost_change = cost - new_cost;
+                        record.accepted = true;
+                        record.cost = new_cost;
+                        cost = new_cost;
+                        std::mem::swap(&mut current, &mut candidate);
+                    }
+                    record.time = iter_start.elapsed();
+                    summary.iterations.push(record);
+                    summary.termination = Termination::FunctionTolerance;
+                    break;
+                }
+            }
+
+            // Solve (H + λ D) δ = −g.
             let factored = equations
                 .solve(&layout, lambda, &mut step, opts.parallel)
                 .is_ok();
@@ -318,6 +370,15 @@ impl Solver {
                         record.accepted = true;
                         std::mem::swap(&mut current, &mut candidate);
                     }
+                    if record.accepted && record.cost_change <= opts.function_tolerance * cost {
+                        // Converged: the new point needs no linearisation.
+                        record.cost = new_cost;
+                        cost = new_cost;
+                        record.time = iter_start.elapsed();
+                        summary.iterations.push(record);
+                        summary.termination = Termination::FunctionTolerance;
+                        break;
+                    }
                 }
             }
 
@@ -341,16 +402,13 @@ impl Solver {
                     lambda *= (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 }
                 nu = 2.0;
-                let relative_decrease = record.cost_change / record.cost;
+                last_decrease = record.cost_change / record.cost;
                 record.cost = cost;
                 record.time = iter_start.elapsed();
                 summary.iterations.push(record);
-                if relative_decrease <= opts.function_tolerance {
-                    summary.termination = Termination::FunctionTolerance;
-                    break;
-                }
             } else {
-                // Rejected or singular: damp harder.
+                // Rejected or singular: damp harder (and factorise again).
+                last_decrease = f64::INFINITY;
                 if gauss_newton && step_ok {
                     record.time = iter_start.elapsed();
                     summary.iterations.push(record);

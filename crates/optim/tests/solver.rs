@@ -73,6 +73,47 @@ fn pose_graph_converges_to_ground_truth() {
 }
 
 #[test]
+fn the_last_step_reuses_the_factorisation_without_losing_the_minimum() {
+    // Noisy enough odometry to take a few iterations, like sphere2500.
+    let (graph, _) = GridPoseGraph {
+        size: [8, 8, 4],
+        loop_probability: 0.3,
+        rotation_sigma: 0.05,
+        translation_sigma: 0.1,
+        seed: 2,
+    }
+    .generate();
+    let options = SolverOptions::pose_graph();
+    let tolerance = options.function_tolerance;
+    let (_, summary) = solve(&graph, options);
+    // The minimum to many more digits.
+    let tight = SolverOptions {
+        function_tolerance: 1e-15,
+        gradient_tolerance: 0.0,
+        parameter_tolerance: 0.0,
+        ..SolverOptions::pose_graph()
+    };
+    let (_, best) = solve(&graph, tight);
+    assert_eq!(summary.termination, Termination::FunctionTolerance);
+    let last = summary.iterations.last().unwrap();
+    assert!(last.accepted && !last.factorized, "{summary}");
+    assert!(
+        summary
+            .iterations
+            .iter()
+            .rev()
+            .skip(1)
+            .all(|i| i.factorized)
+    );
+    // ...and it stops within the function tolerance of the minimum.
+    assert!(summary.final_cost >= best.final_cost * (1.0 - 1e-12));
+    assert!(
+        summary.final_cost <= best.final_cost * (1.0 + tolerance),
+        "{summary} vs {best}"
+    );
+}
+
+#[test]
 fn dense_and_sparse_agree_and_threads_do_not_change_the_result() {
     let (graph, _) = small_grid(5);
     let dense = SolverOptions {

@@ -8,7 +8,7 @@ use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side, Spec};
 use nalgebra::DMatrix;
 
@@ -16,10 +16,10 @@ use nalgebra::DMatrix;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct NotPositiveDefinite;
 
-/// The compressed-column pattern of a sparse layout's upper triangle.
-fn pattern(layout: &Layout) -> SymbolicSparseColMatRef<'_, usize> {
+/// The compressed-column pattern of a sparse layout's upper triangle (checked once, here).
+fn pattern(layout: &Layout) -> SymbolicSparseColMat<usize> {
     let n = layout.reduced_dim;
-    SymbolicSparseColMatRef::new_checked(n, n, &layout.col_ptr, None, &layout.row_idx)
+    SymbolicSparseColMat::new_checked(n, n, layout.col_ptr.clone(), None, layout.row_idx.clone())
 }
 
 /// Mean width of the kept variables' blocks from which the supernodal factorisation is always
@@ -46,6 +46,7 @@ pub(crate) enum Cholesky {
         factor: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>,
     },
     Sparse {
+        pattern: SymbolicSparseColMat<usize>,
         symbolic: Box<SymbolicCholesky<usize>>,
         l_values: Vec<f64>,
         scratch: MemBuffer,
@@ -60,8 +61,9 @@ impl Cholesky {
         Ok(match layout.storage {
             Storage::Dense => Self::Dense { factor: None },
             Storage::Sparse => {
+                let pattern = pattern(layout);
                 let symbolic = factorize_symbolic_cholesky(
-                    pattern(layout),
+                    pattern.as_ref(),
                     Side::Upper,
                     SymmetricOrdering::Amd,
                     CholeskySymbolicParams {
@@ -75,6 +77,7 @@ impl Cholesky {
                     symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
                 );
                 Self::Sparse {
+                    pattern,
                     l_values: vec![0.0; symbolic.len_val()],
                     symbolic: Box::new(symbolic),
                     scratch: MemBuffer::new(req),
@@ -99,12 +102,13 @@ impl Cholesky {
                 Ok(())
             }
             Self::Sparse {
+                pattern,
                 symbolic,
                 l_values,
                 scratch,
                 factored,
             } => {
-                let a = SparseColMatRef::new(pattern(layout), values);
+                let a = SparseColMatRef::new(pattern.as_ref(), values);
                 *factored = symbolic
                     .factorize_numeric_llt::<f64>(
                         l_values,
@@ -125,6 +129,14 @@ impl Cholesky {
         }
     }
 
+    /// Whether the last factorisation succeeded.
+    pub fn is_factored(&self) -> bool {
+        match self {
+            Self::Dense { factor } => factor.is_some(),
+            Self::Sparse { factored, .. } => *factored,
+        }
+    }
+
     /// Solves `A x = rhs` in place with the last successful factorisation.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         match self {
@@ -139,6 +151,7 @@ impl Cholesky {
                 l_values,
                 scratch,
                 factored,
+                ..
             } => {
                 if *factored {
                     let n = rhs.len();

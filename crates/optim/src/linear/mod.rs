@@ -16,7 +16,7 @@ pub(crate) use system::NormalEquations;
 /// The inner product of two equally long slices. Jacobian columns of reprojections have two or
 /// three rows: those lengths skip the loop.
 #[inline]
-fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     match (x, y) {
         ([x0, x1], [y0, y1]) => x0 * y0 + x1 * y1,
         ([x0, x1, x2], [y0, y1, y2]) => x0 * y0 + x1 * y1 + x2 * y2,

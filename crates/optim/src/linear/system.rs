@@ -81,6 +81,24 @@ impl NormalEquations {
         }
     }
 
+    /// Solves `F δ = −Jᵀr` with the factor `F` of the last [`solve`](Self::solve), without
+    /// factorising the current matrix. `false`, with `step` untouched, without such a factor or
+    /// when the Schur complement or conjugate gradients solve the system (their reduction and
+    /// iterations need the current matrix).
+    pub fn solve_with_last_factor(&mut self, step: &mut [f64]) -> bool {
+        let MatrixSolver::Cholesky(cholesky) = &mut self.solver else {
+            return false;
+        };
+        if self.schur.is_some() || !cholesky.is_factored() {
+            return false;
+        }
+        for (s, g) in step.iter_mut().zip(&self.gradient) {
+            *s = -g;
+        }
+        cholesky.solve_in_place(step);
+        true
+    }
+
     /// Solves `(JᵀJ + λ·diag) δ = −Jᵀr` into `step` (all of δ).
     pub fn solve(
         &mut self,
