@@ -1,7 +1,8 @@
 //! Optimise a g2o pose graph (SE2 or SE3) with Levenberg-Marquardt.
 //!
-//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial]`; without a file it generates
-//! a 2500-pose 3D grid graph (about sphere2500's size) and reports the error to ground truth.
+//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial] [--repeat N]`; without a file
+//! it generates a 2500-pose 3D grid graph (about sphere2500's size) and reports the error to
+//! ground truth.
 
 use clap::Parser;
 use slam_optim::g2o::{G2o, G2oPose, PoseGraph, read_g2o};
@@ -35,21 +36,34 @@ struct Args {
     /// Stop when a step decreases the cost by less than this fraction.
     #[arg(long, default_value_t = SolverOptions::pose_graph().function_tolerance)]
     function_tolerance: f64,
+    /// Solve this many times from the initial values and report the fastest solve (a shared
+    /// machine's noise only ever adds time).
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
 }
 
-/// Optimises one pose graph and returns the summary, the solution and the solve time.
+/// Optimises one pose graph `repeat` times (at least once) and returns the summary, the
+/// solution and the fastest solve time.
 fn optimise<G, const N: usize>(
     graph: &PoseGraph<G, N>,
     options: &SolverOptions,
+    mut repeat: usize,
 ) -> slam_optim::Result<(SolverSummary, PoseGraph<G, N>, f64)>
 where
     G: LieGroup<N> + Variable + G2oPose,
 {
-    let start = Instant::now();
-    let (mut factor_graph, keys) = graph.build()?;
-    let summary = Solver::new(options.clone()).solve(&mut factor_graph)?;
-    let seconds = start.elapsed().as_secs_f64();
-    Ok((summary, graph.with_solution(&factor_graph, &keys), seconds))
+    let mut fastest = f64::INFINITY;
+    loop {
+        let (mut factor_graph, keys) = graph.build()?;
+        // The solve alone, as GTSAM's `optimize()` is timed (its graph is built before).
+        let start = Instant::now();
+        let summary = Solver::new(options.clone()).solve(&mut factor_graph)?;
+        fastest = fastest.min(start.elapsed().as_secs_f64());
+        if repeat <= 1 {
+            return Ok((summary, graph.with_solution(&factor_graph, &keys), fastest));
+        }
+        repeat -= 1;
+    }
 }
 
 fn run(args: &Args) -> Result<(), String> {
@@ -77,11 +91,11 @@ fn run(args: &Args) -> Result<(), String> {
     };
     let (summary, output, seconds) = match &input {
         G2o::Se2(g) => {
-            let (s, out, t) = optimise(g, &options).map_err(|e| e.to_string())?;
+            let (s, out, t) = optimise(g, &options, args.repeat).map_err(|e| e.to_string())?;
             (s, G2o::Se2(out), t)
         }
         G2o::Se3(g) => {
-            let (s, out, t) = optimise(g, &options).map_err(|e| e.to_string())?;
+            let (s, out, t) = optimise(g, &options, args.repeat).map_err(|e| e.to_string())?;
             (s, G2o::Se3(out), t)
         }
     };
