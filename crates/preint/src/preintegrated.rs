@@ -182,6 +182,28 @@ struct BiasBlocks {
     accel_var: f64,
 }
 
+/// One integrated reading, kept for re-integration.
+#[derive(Debug, Clone, Copy)]
+struct RawStep {
+    gyro: [f64; 3],
+    accel: [f64; 3],
+    dt: f64,
+}
+
+impl RawStep {
+    /// Built element by element: copying the two `Vector3`s whole made the compiler assemble
+    /// the record on the stack with stores that its 16-byte reloads straddle, a store-forwarding
+    /// stall that cost about 8 % of a step.
+    #[inline(always)]
+    fn new(gyro: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) -> Self {
+        Self {
+            gyro: [gyro.x, gyro.y, gyro.z],
+            accel: [accel.x, accel.y, accel.z],
+            dt,
+        }
+    }
+}
+
 /// Preintegrated IMU measurements with covariance and bias Jacobians; see the module docs for
 /// the integration rule and the coordinates.
 #[derive(Debug, Clone)]
@@ -192,7 +214,7 @@ pub struct Preintegrated {
     cov: Blocks9,
     bias_cov: Option<BiasBlocks>,
     /// The raw (uncorrected) samples and their steps, kept for re-integration.
-    samples: Vec<(Vector3<f64>, Vector3<f64>, f64)>,
+    samples: Vec<RawStep>,
 }
 
 impl Preintegrated {
@@ -263,7 +285,7 @@ impl Preintegrated {
         if !(finite(gyro) && finite(accel)) {
             return Err(non_finite("IMU reading", (gyro, accel)));
         }
-        self.samples.push((*gyro, *accel, dt));
+        self.samples.push(RawStep::new(gyro, accel, dt));
         self.step(gyro, accel, dt);
         Ok(())
     }
@@ -472,8 +494,8 @@ impl Preintegrated {
         } else {
             Self::new(self.params, bias)
         };
-        for (g, a, dt) in &samples {
-            self.step(g, a, *dt);
+        for s in &samples {
+            self.step(&s.gyro.into(), &s.accel.into(), s.dt);
         }
         self.samples = samples;
     }
@@ -491,11 +513,12 @@ impl Preintegrated {
     }
 }
 
-/// The body of [`Preintegrated::step`], compiled for the baseline CPU and for AVX2 / AVX-512
-/// (selected once at run time): the wider register files remove most of the spills of the
-/// 3×3 block arithmetic. Rust never contracts `a·b + c` into an FMA by itself, so every version
-/// rounds the same way and gives bit-identical results.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+/// The body of [`Preintegrated::step`], compiled for the baseline CPU and for AVX2 (selected
+/// once at run time): the wider register file removes most of the spills of the 3×3 block
+/// arithmetic. An AVX-512 version was 15–20 % slower (the 3×3 blocks do not fill 8 lanes, and
+/// the compiler spends the difference on lane permutes). Rust never contracts `a·b + c` into an
+/// FMA by itself, so every version rounds the same way and gives bit-identical results.
+#[multiversion(targets("x86_64+avx2+fma"))]
 fn propagate(
     d: &mut PreintegratedDeltas,
     cov: &mut Blocks9,
