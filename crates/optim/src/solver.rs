@@ -214,19 +214,20 @@ pub struct Solver {
 /// Damping of the retry after an undamped (Gauss-Newton, or `initial_lambda = 0`) step failed.
 const RETRY_LAMBDA: f64 = 1e-6;
 
-/// The last step of a converging solve, taken without factorising the matrix again. Once a step
-/// decreases the cost by at most √(function tolerance) relative, quadratic convergence makes
-/// the next decrease about the tolerance, and the matrix barely changes: the last factorisation
-/// `F` predicts the next step and its decrease `½ gᵀF⁻¹g`. If that is within the tolerance, the
-/// step is the last one, at the price of a triangular solve instead of a factorisation. (Earlier
-/// in the solve, the gradient of the new point reaches the soft modes where `F` and the new
-/// matrix differ most: such a step's prediction is off by orders of magnitude.)
-struct LastStep;
+/// Largest damping for which the last step of a converging solve is taken without factorising
+/// the matrix again: the last factorisation `F` is then the matrix to about this relative
+/// precision. Once a step decreases the cost by at most √(function tolerance) relative,
+/// quadratic convergence makes the next decrease about the tolerance, and the matrix barely
+/// changes: `F` predicts the next step and its decrease `½ gᵀF⁻¹g`. If that is within the
+/// tolerance, the step is the last one, at the price of a triangular solve instead of a
+/// factorisation. (Earlier in the solve, the gradient of the new point reaches the soft modes
+/// where `F` and the new matrix differ most: such a step's prediction is off by orders of
+/// magnitude.)
+const LAST_STEP_MAX_LAMBDA: f64 = 1e-3;
 
-impl LastStep {
-    /// Largest damping of the last factorisation for the prediction: `F` is then the matrix to
-    /// about this relative precision.
-    const MAX_LAMBDA: f64 = 1e-3;
+/// The max-norm of a gradient or a step.
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 impl Solver {
@@ -291,10 +292,7 @@ impl Solver {
 
         for iteration in 0..opts.max_iterations {
             let iter_start = Instant::now();
-            let gradient_max_norm = equations
-                .gradient
-                .iter()
-                .fold(0.0f64, |m, g| m.max(g.abs()));
+            let gradient_max_norm = max_abs(&equations.gradient);
             if gradient_max_norm <= opts.gradient_tolerance {
                 summary.termination = Termination::GradientTolerance;
                 break;
@@ -314,7 +312,7 @@ impl Solver {
 
             let solve_start = Instant::now();
             if last_decrease <= opts.function_tolerance.sqrt()
-                && lambda <= LastStep::MAX_LAMBDA
+                && lambda <= LAST_STEP_MAX_LAMBDA
                 && equations.solve_with_last_factor(&mut step)
             {
                 // F δ = −g: the factorised model predicts the decrease −gᵀδ − ½ δᵀFδ = −½ gᵀδ.
@@ -323,7 +321,7 @@ impl Solver {
                 {
                     record.factorized = false;
                     record.linear_solver_time = solve_start.elapsed();
-                    record.step_max_norm = step.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+                    record.step_max_norm = max_abs(&step);
                     candidate.assign_retracted(&current, &layout.offsets, &step);
                     if let Ok(new_cost) = lin.cost(graph, &candidate, opts.parallel)
                         && new_cost < cost
@@ -350,7 +348,7 @@ impl Solver {
             let step_ok = factored && step.iter().all(|s| s.is_finite());
             let mut predicted = 0.0;
             if step_ok {
-                record.step_max_norm = step.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+                record.step_max_norm = max_abs(&step);
                 if record.step_max_norm <= opts.parameter_tolerance {
                     summary.termination = Termination::ParameterTolerance;
                     break;
