@@ -31,9 +31,11 @@
 
 pub mod error;
 pub mod factors;
+mod lanes;
 pub mod noise;
 pub mod preintegrated;
 mod so3;
+mod step;
 pub mod types;
 
 pub use error::{Error, Result};

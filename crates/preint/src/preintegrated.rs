@@ -28,9 +28,8 @@
 
 use crate::error::{Error, Result, non_finite};
 use crate::noise::ImuNoise;
-use crate::so3::{Increment, mul_skew, skew_mul};
+use crate::step::{Backend, BiasState, Reading, State};
 use crate::types::{ImuBias, ImuSample, NavState};
-use multiversion::multiversion;
 use nalgebra::{Matrix3, SMatrix, Vector3};
 use slam_optim::lie::{LieGroup, So3};
 
@@ -82,19 +81,6 @@ pub struct BiasJacobians {
     pub velocity_gyro: Matrix3<f64>,
     /// `∂Δv/∂ba`.
     pub velocity_accel: Matrix3<f64>,
-}
-
-impl BiasJacobians {
-    fn zero() -> Self {
-        let z = Matrix3::zeros();
-        Self {
-            rotation_gyro: z,
-            position_gyro: z,
-            position_accel: z,
-            velocity_gyro: z,
-            velocity_accel: z,
-        }
-    }
 }
 
 /// The preintegrated motion between two times, corrected to some bias.
@@ -159,29 +145,6 @@ impl PreintegratedDeltas {
     }
 }
 
-/// The upper 3×3 blocks of the symmetric covariance of `[δφ, δp, δv]`, with the rotation error
-/// as the left perturbation `δφ = ΔR̂·δθ` (see `Preintegrated::step`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Blocks9 {
-    tt: Matrix3<f64>,
-    tp: Matrix3<f64>,
-    tv: Matrix3<f64>,
-    pp: Matrix3<f64>,
-    pv: Matrix3<f64>,
-    vv: Matrix3<f64>,
-}
-
-/// The bias part of the 15×15 covariance: the cross blocks `cov([δθ, δp, δv], [δbg, δba])` and
-/// the (isotropic) bias drift variances.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct BiasBlocks {
-    /// `[row φ/p/v][column bg/ba]`.
-    cross: [[Matrix3<f64>; 2]; 3],
-    /// Variance of each gyro and accel bias axis.
-    gyro_var: f64,
-    accel_var: f64,
-}
-
 /// One integrated reading, kept for re-integration.
 #[derive(Debug, Clone, Copy)]
 struct RawStep {
@@ -209,53 +172,39 @@ impl RawStep {
 #[derive(Debug, Clone)]
 pub struct Preintegrated {
     params: PreintegrationParams,
-    /// The deltas; `jacobians.rotation_gyro` is held as the left form `ΔR̂·∂δθ/∂bg`.
-    deltas: PreintegratedDeltas,
-    cov: Blocks9,
-    bias_cov: Option<BiasBlocks>,
+    /// The linearisation bias `b̂`.
+    bias: ImuBias,
+    dt: f64,
+    /// Deltas, Jacobians and covariance in the step's layout and coordinates (see `step`).
+    state: State,
+    bias_cov: Option<BiasState>,
     /// The raw (uncorrected) samples and their steps, kept for re-integration.
     samples: Vec<RawStep>,
+    backend: Backend,
 }
 
 impl Preintegrated {
     /// An empty preintegration with the 9×9 covariance (for [`ImuFactor`](crate::ImuFactor)),
     /// correcting samples with `bias`.
     pub fn new(params: PreintegrationParams, bias: ImuBias) -> Self {
-        let z = Matrix3::zeros();
         Self {
             params,
-            deltas: PreintegratedDeltas {
-                bias,
-                dt: 0.0,
-                rotation: Matrix3::identity(),
-                position: Vector3::zeros(),
-                velocity: Vector3::zeros(),
-                jacobians: BiasJacobians::zero(),
-                gravity: params.gravity,
-            },
-            cov: Blocks9 {
-                tt: z,
-                tp: z,
-                tv: z,
-                pp: z,
-                pv: z,
-                vv: z,
-            },
+            bias,
+            dt: 0.0,
+            state: State::START,
             bias_cov: None,
             samples: Vec::new(),
+            backend: Backend::best(),
         }
     }
 
     /// An empty preintegration that also propagates the bias random walk: the 15×15 covariance
     /// (for [`CombinedImuFactor`](crate::CombinedImuFactor)).
     pub fn new_combined(params: PreintegrationParams, bias: ImuBias) -> Self {
-        let mut p = Self::new(params, bias);
-        p.bias_cov = Some(BiasBlocks {
-            cross: [[Matrix3::zeros(); 2]; 3],
-            gyro_var: 0.0,
-            accel_var: 0.0,
-        });
-        p
+        Self {
+            bias_cov: Some(BiasState::START),
+            ..Self::new(params, bias)
+        }
     }
 
     /// Integrates one raw sample held over `dt` seconds (the sample's own `t` is not used).
@@ -277,8 +226,8 @@ impl Preintegrated {
         }
         if dt <= 0.0 {
             return Err(Error::EmptyInterval {
-                start: self.deltas.dt,
-                end: self.deltas.dt + dt,
+                start: self.dt,
+                end: self.dt + dt,
             });
         }
         let finite = |v: &Vector3<f64>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
@@ -286,26 +235,25 @@ impl Preintegrated {
             return Err(non_finite("IMU reading", (gyro, accel)));
         }
         self.samples.push(RawStep::new(gyro, accel, dt));
-        self.step(gyro, accel, dt);
+        self.step(gyro.as_ref(), accel.as_ref(), dt);
         Ok(())
     }
 
-    /// One step of mean, Jacobian and covariance propagation on checked inputs.
-    ///
-    /// Internally the rotation error is the *left* perturbation `ΔR = Exp(δφ)·ΔR̂` (in the frame
-    /// at i, `δφ = ΔR̂·δθ`), and so is the rotation's gyro-bias Jacobian: the transition matrix is
-    /// then the identity on `δφ` and every product with it is a cross product, which halves the
-    /// cost of a step. The accessors convert to the right perturbation of the module docs.
-    fn step(&mut self, gyro: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) {
-        propagate(
-            &mut self.deltas,
-            &mut self.cov,
-            self.bias_cov.as_mut(),
-            &self.params.noise,
+    /// One step of mean, Jacobian and covariance propagation on a checked reading.
+    fn step(&mut self, gyro: &[f64; 3], accel: &[f64; 3], dt: f64) {
+        let reading = Reading {
             gyro,
             accel,
             dt,
+            bias: &self.bias,
+        };
+        self.backend.propagate(
+            &mut self.state,
+            self.bias_cov.as_mut(),
+            &self.params.noise,
+            &reading,
         );
+        self.dt += dt;
     }
 
     /// Integrates a time-ordered sample stream over `[t_start, t_end]` the way ORB-SLAM3 does:
@@ -372,12 +320,12 @@ impl Preintegrated {
 
     /// The bias the samples are corrected with (the linearisation point `b̂`).
     pub fn bias(&self) -> &ImuBias {
-        &self.deltas.bias
+        &self.bias
     }
 
     /// Integrated time Δt in seconds.
     pub fn dt(&self) -> f64 {
-        self.deltas.dt
+        self.dt
     }
 
     /// Number of integrated steps.
@@ -392,50 +340,64 @@ impl Preintegrated {
 
     /// `ΔR` at the linearisation bias.
     pub fn delta_rotation(&self) -> So3 {
-        So3::from_matrix(&self.deltas.rotation)
+        So3::from_matrix(&self.delta_rotation_matrix())
     }
 
     /// `ΔR` as a matrix.
-    pub fn delta_rotation_matrix(&self) -> &Matrix3<f64> {
-        &self.deltas.rotation
+    pub fn delta_rotation_matrix(&self) -> Matrix3<f64> {
+        self.state.rotation.matrix()
     }
 
     /// `Δp` at the linearisation bias.
-    pub fn delta_position(&self) -> &Vector3<f64> {
-        &self.deltas.position
+    pub fn delta_position(&self) -> Vector3<f64> {
+        self.state.position.vector()
     }
 
     /// `Δv` at the linearisation bias.
-    pub fn delta_velocity(&self) -> &Vector3<f64> {
-        &self.deltas.velocity
+    pub fn delta_velocity(&self) -> Vector3<f64> {
+        self.state.velocity.vector()
     }
 
     /// The bias Jacobians.
     pub fn bias_jacobians(&self) -> BiasJacobians {
-        self.deltas().jacobians
+        let st = &self.state;
+        BiasJacobians {
+            // Stored as a left perturbation (see `step`).
+            rotation_gyro: self.delta_rotation_matrix().transpose() * st.rotation_gyro.matrix(),
+            position_gyro: st.position_gyro.matrix(),
+            position_accel: st.position_accel.matrix(),
+            velocity_gyro: st.velocity_gyro.matrix(),
+            velocity_accel: st.velocity_accel.matrix(),
+        }
     }
 
     /// The deltas, their Jacobians, Δt and gravity, without covariance and samples.
     pub fn deltas(&self) -> PreintegratedDeltas {
-        let mut d = self.deltas;
-        // Stored as a left perturbation (see `step`).
-        d.jacobians.rotation_gyro = d.rotation.transpose() * d.jacobians.rotation_gyro;
-        d
+        PreintegratedDeltas {
+            bias: self.bias,
+            dt: self.dt,
+            rotation: self.delta_rotation_matrix(),
+            position: self.delta_position(),
+            velocity: self.delta_velocity(),
+            jacobians: self.bias_jacobians(),
+            gravity: self.params.gravity,
+        }
     }
 
     /// The covariance of `[δθ, δp, δv]` (with the bias drift folded in when combined).
     pub fn covariance(&self) -> Covariance9 {
-        let c = &self.cov;
+        let c = self.state.cov.map(|row| row.map(|b| b.matrix()));
         // From the stored left perturbation δφ to δθ = ΔRᵀ δφ.
-        let rt = self.deltas.rotation.transpose();
+        let r = self.delta_rotation_matrix();
+        let rt = r.transpose();
         let mut out = Covariance9::zeros();
         let blocks = [
-            (0, 0, rt * c.tt * self.deltas.rotation),
-            (0, 3, rt * c.tp),
-            (0, 6, rt * c.tv),
-            (3, 3, c.pp),
-            (3, 6, c.pv),
-            (6, 6, c.vv),
+            (0, 0, rt * c[0][0] * r),
+            (0, 3, rt * c[0][1]),
+            (0, 6, rt * c[0][2]),
+            (3, 3, c[1][1]),
+            (3, 6, c[1][2]),
+            (6, 6, c[2][2]),
         ];
         for (r, col, b) in blocks {
             out.fixed_view_mut::<3, 3>(r, col).copy_from(&b);
@@ -457,11 +419,15 @@ impl Preintegrated {
         let mut out = Covariance15::zeros();
         out.fixed_view_mut::<9, 9>(0, 0)
             .copy_from(&self.covariance());
-        let rt = self.deltas.rotation.transpose();
+        let rt = self.delta_rotation_matrix().transpose();
         for (row, blocks) in b.cross.iter().enumerate() {
             for (col, block) in blocks.iter().enumerate() {
                 let (r, c) = (3 * row, 9 + 3 * col);
-                let block = &if row == 0 { rt * block } else { *block };
+                let block = &if row == 0 {
+                    rt * block.matrix()
+                } else {
+                    block.matrix()
+                };
                 out.fixed_view_mut::<3, 3>(r, c).copy_from(block);
                 out.fixed_view_mut::<3, 3>(c, r)
                     .copy_from(&block.transpose());
@@ -495,7 +461,7 @@ impl Preintegrated {
             Self::new(self.params, bias)
         };
         for s in &samples {
-            self.step(&s.gyro.into(), &s.accel.into(), s.dt);
+            self.step(&s.gyro, &s.accel, s.dt);
         }
         self.samples = samples;
     }
@@ -504,130 +470,13 @@ impl Preintegrated {
     /// `max_gyro` (rad/s) or `max_accel` (m/s²) in norm, where the first-order correction would
     /// lose accuracy; returns whether it did.
     pub fn update_bias(&mut self, bias: ImuBias, max_gyro: f64, max_accel: f64) -> bool {
-        let moved = (bias.gyro - self.deltas.bias.gyro).norm() > max_gyro
-            || (bias.accel - self.deltas.bias.accel).norm() > max_accel;
+        let moved = (bias.gyro - self.bias.gyro).norm() > max_gyro
+            || (bias.accel - self.bias.accel).norm() > max_accel;
         if moved {
             self.reintegrate(bias);
         }
         moved
     }
-}
-
-/// The body of [`Preintegrated::step`], compiled for the baseline CPU and for AVX2 (selected
-/// once at run time): the wider register file removes most of the spills of the 3×3 block
-/// arithmetic. An AVX-512 version was 15–20 % slower (the 3×3 blocks do not fill 8 lanes, and
-/// the compiler spends the difference on lane permutes). Rust never contracts `a·b + c` into an
-/// FMA by itself, so every version rounds the same way and gives bit-identical results.
-#[multiversion(targets("x86_64+avx2+fma"))]
-fn propagate(
-    d: &mut PreintegratedDeltas,
-    cov: &mut Blocks9,
-    bias_cov: Option<&mut BiasBlocks>,
-    noise: &ImuNoise,
-    gyro: &Vector3<f64>,
-    accel: &Vector3<f64>,
-    dt: f64,
-) {
-    let w = (gyro - d.bias.gyro) * dt;
-    let a = accel - d.bias.accel;
-    let inc = Increment::new(&w);
-    let r = d.rotation;
-    let ra = r * a;
-    let u = ra * dt;
-    let half_dt = 0.5 * dt;
-    let dt2_2 = half_dt * dt;
-    // K = ΔR·Exp(w)·Jr(w) = ΔR·Jl(w): how gyro noise moves δφ.
-    let (r_next, k) = inc.apply(&r);
-
-    // Bias Jacobians, from the values before the step; [u]×·J for the rotated acceleration.
-    let j = &mut d.jacobians;
-    let u_jrg = skew_mul(&u, &j.rotation_gyro);
-    j.position_accel += j.velocity_accel * dt - r * dt2_2;
-    j.position_gyro += j.velocity_gyro * dt - u_jrg * half_dt;
-    j.velocity_accel -= r * dt;
-    j.velocity_gyro -= u_jrg;
-    j.rotation_gyro -= k * dt;
-
-    // Mean, with the rotation before the step.
-    d.position += d.velocity * dt + ra * dt2_2;
-    d.velocity += ra * dt;
-    d.rotation = r_next;
-    d.dt += dt;
-
-    // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
-    // X = L P; the new θ-row blocks are X's θ column (L's θ row is [I 0 0]) transposed, as
-    // P_θθ [u]× = −([u]× P_θθ)ᵀ for the symmetric P_θθ.
-    let c = &*cov;
-    let (pvt, ppt) = (c.tv.transpose(), c.tp.transpose());
-    let u_tt = skew_mul(&u, &c.tt);
-    let u_tp = skew_mul(&u, &c.tp);
-    let u_tv = skew_mul(&u, &c.tv);
-    let x_vt = pvt - u_tt;
-    let x_vv = c.vv - u_tv;
-    let x_pt = ppt + pvt * dt - u_tt * half_dt;
-    let x_pp = c.pp + c.pv.transpose() * dt - u_tp * half_dt;
-    let x_pv = c.pv + c.vv * dt - u_tv * half_dt;
-    // X·Lᵀ: the θ columns of X times −Uᵀ = U.
-    let pt_u = mul_skew(&x_pt, &u);
-    let mut next = Blocks9 {
-        tt: c.tt,
-        tp: x_pt.transpose(),
-        tv: x_vt.transpose(),
-        pp: x_pp + x_pv * dt + pt_u * half_dt,
-        pv: x_pv + pt_u,
-        vv: x_vv + mul_skew(&x_vt, &u),
-    };
-
-    let n = noise;
-    // Variances of the noise on one step's rotation and velocity increments, `σ²/dt · dt²`
-    // (white noise of density σ held over dt), written without a division.
-    let mut gyro_step_var = n.gyro_noise_density.powi(2) * dt;
-    let mut accel_step_var = n.accel_noise_density.powi(2) * dt;
-    if let Some(b) = bias_cov {
-        // The bias error enters like the white noise, through G = −[K dt; ½ΔR dt²; ΔR dt]:
-        // P_xx += L C Gᵀ + G Cᵀ Lᵀ + G P_bb Gᵀ, C ← L C + G P_bb.
-        let [[c_tg, c_ta], [c_pg, c_pa], [c_vg, c_va]] = b.cross;
-        let lc = |ct: Matrix3<f64>, cp: Matrix3<f64>, cv: Matrix3<f64>| {
-            let uc = skew_mul(&u, &ct);
-            [ct, cp + cv * dt - uc * half_dt, cv - uc]
-        };
-        let lg = lc(c_tg, c_pg, c_vg);
-        let la = lc(c_ta, c_pa, c_va);
-        let (kt, rt) = (k.transpose(), r.transpose());
-        // L C Gᵀ, column blocks θ (from bg) and p, v (from ba).
-        let kt_dt = kt * -dt;
-        let cg_k = [lg[0] * kt_dt, lg[1] * kt_dt, lg[2] * kt_dt];
-        let ca_r = [la[0] * rt, la[1] * rt, la[2] * rt];
-        let lcg = [
-            [cg_k[0], ca_r[0] * -dt2_2, ca_r[0] * -dt],
-            [cg_k[1], ca_r[1] * -dt2_2, ca_r[1] * -dt],
-            [cg_k[2], ca_r[2] * -dt2_2, ca_r[2] * -dt],
-        ];
-        next.tt += lcg[0][0] + lcg[0][0].transpose();
-        next.tp += lcg[0][1] + lcg[1][0].transpose();
-        next.tv += lcg[0][2] + lcg[2][0].transpose();
-        next.pp += lcg[1][1] + lcg[1][1].transpose();
-        next.pv += lcg[1][2] + lcg[2][1].transpose();
-        next.vv += lcg[2][2] + lcg[2][2].transpose();
-        // G P_bb Gᵀ has the form of the white noise: fold it into the variances.
-        gyro_step_var += b.gyro_var * dt * dt;
-        accel_step_var += b.accel_var * dt * dt;
-        let (sg, sa) = (b.gyro_var, b.accel_var);
-        b.cross = [
-            [lg[0] - k * (dt * sg), la[0]],
-            [lg[1], la[1] - r * (dt2_2 * sa)],
-            [lg[2], la[2] - r * (dt * sa)],
-        ];
-        b.gyro_var += n.gyro_random_walk.powi(2) * dt;
-        b.accel_var += n.accel_random_walk.powi(2) * dt;
-    }
-    // White noise through [K dt; 0; 0] (gyro) and [0; ½ΔR dt²; ΔR dt] (accel, ΔR ΔRᵀ = I).
-    next.tt += inc.rotated_jr_jrt(&(r * w)) * gyro_step_var;
-    let i = Matrix3::identity();
-    next.pp += i * (accel_step_var * (0.25 * dt * dt));
-    next.pv += i * (accel_step_var * half_dt);
-    next.vv += i * accel_step_var;
-    *cov = next;
 }
 
 /// Errors for non-finite samples and non-increasing timestamps.

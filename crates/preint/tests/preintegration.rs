@@ -113,7 +113,7 @@ fn correction_and_reintegration() {
     );
     // The correction to the linearisation bias is the identity.
     let same = p.corrected(&b0);
-    assert_eq!(same.position, *p.delta_position());
+    assert_eq!(same.position, p.delta_position());
 
     assert!(!p.update_bias(small, 0.01, 0.1));
     let large = ImuBias::new(Vector3::new(0.05, 0.0, 0.0), Vector3::zeros());

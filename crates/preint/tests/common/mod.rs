@@ -63,14 +63,14 @@ pub fn to_gtsam(delta_rotation: &Matrix3<f64>, dim: usize) -> DMatrix<f64> {
 
 /// Our covariance in GTSAM's coordinates.
 pub fn covariance_in_gtsam(p: &Preintegrated) -> DMatrix<f64> {
-    let t = to_gtsam(p.delta_rotation_matrix(), 9);
+    let t = to_gtsam(&p.delta_rotation_matrix(), 9);
     let c: SMatrix<f64, 9, 9> = p.covariance();
     &t * DMatrix::from_column_slice(9, 9, c.as_slice()) * t.transpose()
 }
 
 /// Our 15×15 covariance in GTSAM's coordinates.
 pub fn combined_covariance_in_gtsam(p: &Preintegrated) -> DMatrix<f64> {
-    let t = to_gtsam(p.delta_rotation_matrix(), 15);
+    let t = to_gtsam(&p.delta_rotation_matrix(), 15);
     let c = p.combined_covariance().expect("combined");
     &t * DMatrix::from_column_slice(15, 15, c.as_slice()) * t.transpose()
 }
