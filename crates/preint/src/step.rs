@@ -294,9 +294,24 @@ fn l_times<S: Lanes>(s: S, u_hat: &Cols<S>, dt: f64, [ct, cp, cv]: [&Block; 3]) 
     ]
 }
 
-/// The step; see [`Preintegrated`](crate::Preintegrated) for the rule and the coordinates.
+/// The step, in two copies: without bias blocks nothing is kept live for them.
 #[inline(always)]
 fn propagate_with<S: Lanes>(
+    s: S,
+    st: &mut State,
+    bias: Option<&mut BiasState>,
+    noise: &ImuNoise,
+    reading: &Reading<'_>,
+) {
+    match bias {
+        None => step(s, st, None, noise, reading),
+        Some(b) => step(s, st, Some(b), noise, reading),
+    }
+}
+
+/// The step; see [`Preintegrated`](crate::Preintegrated) for the rule and the coordinates.
+#[inline(always)]
+fn step<S: Lanes>(
     s: S,
     st: &mut State,
     bias: Option<&mut BiasState>,
@@ -355,6 +370,7 @@ fn propagate_with<S: Lanes>(
     let p = s.mul_add(ra, s.splat(dt2_2), s.mul_add(v, s.splat(dt), p));
     st.position = Column(s.store(p));
     st.velocity = Column(s.store(s.mul_add(ra, s.splat(dt), v)));
+    st.rotation = store(s, &r_next);
 
     // Covariance: P ← L P Lᵀ + noise, L = [[I,0,0], [−½dt U, I, dt I], [−U, 0, I]], U = [u]×.
     // X = L P row by row, then X Lᵀ column by column (−Uᵀ = U). Each block is stored once
@@ -411,18 +427,8 @@ fn propagate_with<S: Lanes>(
     c[2][2] = store(s, &add_diagonal(s, &vv, accel_step_var));
 
     if let Some(b) = bias {
-        propagate_bias(
-            s,
-            &mut st.cov,
-            b,
-            noise,
-            &u_hat,
-            (&r, &st.rotation),
-            &k_mat,
-            dt,
-        );
+        propagate_bias(s, &mut st.cov, b, noise, &u_hat, &r, &k_mat, dt);
     }
-    st.rotation = store(s, &r_next);
 }
 
 /// The bias part of a combined step, after the 9×9 one: the bias error enters like the white
@@ -436,10 +442,11 @@ fn propagate_bias<S: Lanes>(
     b: &mut BiasState,
     noise: &ImuNoise,
     u_hat: &Cols<S>,
-    (r, r_block): (&Cols<S>, &Block),
+    r: &Cols<S>,
     k_mat: &Cols<S>,
     dt: f64,
 ) {
+    let r_block = store(s, r);
     let dt2_2 = 0.5 * dt * dt;
     let lg = l_times(s, u_hat, dt, map3!(i => &b.cross[i][0]));
     let la = l_times(s, u_hat, dt, map3!(i => &b.cross[i][1]));
@@ -449,7 +456,7 @@ fn propagate_bias<S: Lanes>(
     // T's block (row, col) is (LC)_row G_colᵀ; Tᵀ's is G_row (LC)_colᵀ.
     let lc_gt = [
         map3!(i => mul_transposed(s, &lg[i], &k_block)),
-        map3!(i => mul_transposed(s, &la[i], r_block)),
+        map3!(i => mul_transposed(s, &la[i], &r_block)),
     ];
     let g_lct = [
         map3!(i => mul_transposed(s, k_mat, &lg_b[i])),
