@@ -21,44 +21,64 @@ pub(crate) trait Lanes: Copy {
     fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
 }
 
-/// Plain arrays of the three used lanes: the compiler maps them to whatever vector unit the
-/// target has (computing the padding lane too was 40 % slower on SSE2).
+/// Plain arrays: the compiler maps them to whatever vector unit the target has. Multiply-adds
+/// are fused where the target always has FMA (aarch64), as a software FMA would be slow.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Portable;
 
+/// `a·b + c`, fused on targets that always have FMA.
+#[inline(always)]
+fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+    if cfg!(any(target_arch = "aarch64", target_feature = "fma")) {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 impl Lanes for Portable {
-    type V = [f64; 3];
+    type V = Col;
     #[inline(always)]
-    fn splat(self, x: f64) -> Self::V {
-        [x; 3]
+    fn splat(self, x: f64) -> Col {
+        [x; 4]
     }
     #[inline(always)]
-    fn load(self, c: Col) -> Self::V {
-        [c[0], c[1], c[2]]
+    fn load(self, c: Col) -> Col {
+        c
     }
     #[inline(always)]
-    fn store(self, v: Self::V) -> Col {
-        [v[0], v[1], v[2], 0.0]
+    fn store(self, v: Col) -> Col {
+        v
     }
     #[inline(always)]
-    fn add(self, a: Self::V, b: Self::V) -> Self::V {
-        [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+    fn add(self, a: Col, b: Col) -> Col {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
     }
     #[inline(always)]
-    fn sub(self, a: Self::V, b: Self::V) -> Self::V {
-        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+    fn sub(self, a: Col, b: Col) -> Col {
+        [a[0] - b[0], a[1] - b[1], a[2] - b[2], a[3] - b[3]]
     }
     #[inline(always)]
-    fn mul(self, a: Self::V, b: Self::V) -> Self::V {
-        [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
+    fn mul(self, a: Col, b: Col) -> Col {
+        [a[0] * b[0], a[1] * b[1], a[2] * b[2], a[3] * b[3]]
     }
     #[inline(always)]
-    fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
-        self.add(self.mul(a, b), c)
+    fn mul_add(self, a: Col, b: Col, c: Col) -> Col {
+        [
+            mul_add(a[0], b[0], c[0]),
+            mul_add(a[1], b[1], c[1]),
+            mul_add(a[2], b[2], c[2]),
+            mul_add(a[3], b[3], c[3]),
+        ]
     }
     #[inline(always)]
-    fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V {
-        self.sub(c, self.mul(a, b))
+    fn neg_mul_add(self, a: Col, b: Col, c: Col) -> Col {
+        [
+            mul_add(-a[0], b[0], c[0]),
+            mul_add(-a[1], b[1], c[1]),
+            mul_add(-a[2], b[2], c[2]),
+            mul_add(-a[3], b[3], c[3]),
+        ]
     }
 }
 

@@ -463,11 +463,12 @@ fn propagate_bias<S: Lanes>(
         map3!(i => mul_transposed(s, r, &la_b[i])),
     ];
     let g_scale = [-dt, -dt2_2, -dt];
-    let source = [0, 1, 1]; // G's θ rows come from bg, its p and v rows from ba
+    // G's θ rows come from bg, its p and v rows from ba.
+    let source = |i: usize| usize::from(i > 0);
     for (row, blocks) in cov.iter_mut().enumerate() {
         for (col, block) in blocks.iter_mut().enumerate() {
-            let t = scale_add(s, &lc_gt[source[col]][row], g_scale[col], &load(s, block));
-            *block = store(s, &scale_add(s, &g_lct[source[row]][col], g_scale[row], &t));
+            let t = scale_add(s, &lc_gt[source(col)][row], g_scale[col], &load(s, block));
+            *block = store(s, &scale_add(s, &g_lct[source(row)][col], g_scale[row], &t));
         }
     }
     let (sg, sa) = (b.gyro_var, b.accel_var);
@@ -597,15 +598,13 @@ mod tests {
 
     /// This CPU's best backend and the ones below it.
     fn backends() -> Vec<Backend> {
-        let mut all = vec![Backend::Portable];
         match Backend::best() {
-            Backend::Portable => {}
+            Backend::Portable => vec![Backend::Portable],
             #[cfg(target_arch = "x86_64")]
-            Backend::Avx2(simd) => all.push(Backend::Avx2(simd)),
+            Backend::Avx2(simd) => vec![Backend::Portable, Backend::Avx2(simd)],
             #[cfg(target_arch = "x86_64")]
-            best @ Backend::Avx512(simd) => all.extend([Backend::Avx2(simd), best]),
+            best @ Backend::Avx512(simd) => vec![Backend::Portable, Backend::Avx2(simd), best],
         }
-        all
     }
 
     fn max_diff(a: &Block, b: &Block) -> f64 {
