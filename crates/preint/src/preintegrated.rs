@@ -175,7 +175,7 @@ pub struct Preintegrated {
     /// The linearisation bias `b̂`.
     bias: ImuBias,
     dt: f64,
-    /// Deltas, Jacobians and covariance in the step's layout and coordinates (see `step`).
+    /// Deltas, Jacobians and covariance in the step's layout and coordinates (see the `step` module).
     state: State,
     bias_cov: Option<BiasState>,
     /// The raw (uncorrected) samples and their steps, kept for re-integration.
@@ -362,7 +362,7 @@ impl Preintegrated {
     pub fn bias_jacobians(&self) -> BiasJacobians {
         let st = &self.state;
         BiasJacobians {
-            // Stored as a left perturbation (see `step`).
+            // Stored as a left perturbation (see the `step` module).
             rotation_gyro: self.delta_rotation_matrix().transpose() * st.rotation_gyro.matrix(),
             position_gyro: st.position_gyro.matrix(),
             position_accel: st.position_accel.matrix(),
