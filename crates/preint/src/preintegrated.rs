@@ -154,9 +154,8 @@ struct RawStep {
 }
 
 impl RawStep {
-    /// Built element by element: copying the two `Vector3`s whole made the compiler assemble
-    /// the record on the stack with stores that its 16-byte reloads straddle, a store-forwarding
-    /// stall that cost about 8 % of a step.
+    /// Kept for `reintegrate` only: the step reads the caller's readings, not this copy (see
+    /// `step::Reading`).
     #[inline(always)]
     fn new(gyro: &Vector3<f64>, accel: &Vector3<f64>, dt: f64) -> Self {
         Self {

@@ -281,8 +281,8 @@ fn quadratic<S: Lanes>(
     scale_add(s, r_hat2, c2, &scale_add(s, r_hat, c1, r))
 }
 
-/// The rows `[δφ, δp, δv]` of `L C` for a stored 9×3 block column `C` (see the covariance in
-/// [`propagate_with`]).
+/// The rows `[δφ, δp, δv]` of `L C` for a stored 9×3 block column `C` (`L` as in the
+/// covariance of [`step`]): of the covariance's block columns and of the bias cross blocks.
 #[inline(always)]
 fn l_times<S: Lanes>(s: S, u_hat: &Cols<S>, dt: f64, [ct, cp, cv]: [&Block; 3]) -> [Cols<S>; 3] {
     let uc = skew_mul(s, u_hat, ct);
@@ -387,13 +387,9 @@ fn step<S: Lanes>(
         accel_step_var += b.accel_var * dt * dt;
     }
     let c = &mut st.cov;
-    let [tt, tp, tv] = map3!(j => load(s, &c[0][j]));
-    let u_tt = skew_mul(s, &u_hat, &c[0][0]);
-    let (pt, vt) = (load(s, &c[1][0]), load(s, &c[2][0]));
-    let x_pt = scale_add(s, &u_tt, -half_dt, &scale_add(s, &vt, dt, &pt));
-    let x_vt = sub(s, &vt, &u_tt);
-    let u_tp = skew_mul(s, &u_hat, &c[0][1]);
-    let u_tv = skew_mul(s, &u_hat, &c[0][2]);
+    let [tt, x_pt, x_vt] = l_times(s, &u_hat, dt, map3!(i => &c[i][0]));
+    let [tp, x_pp, x_vp] = l_times(s, &u_hat, dt, map3!(i => &c[i][1]));
+    let [tv, x_pv, x_vv] = l_times(s, &u_hat, dt, map3!(i => &c[i][2]));
 
     // White gyro noise through [K dt; 0; 0]: K Kᵀ = R Jr Jrᵀ Rᵀ = I + c·[Rw]×² with
     // c = 2b − a² − b²θ² (as [w]×³ = −θ²[w]×), and [Rw]×² = (Rw)(Rw)ᵀ − θ²I.
@@ -411,12 +407,6 @@ fn step<S: Lanes>(
     c[2][0] = store(s, &x_vt);
 
     // White accel noise through [0; ½ΔR dt²; ΔR dt] (ΔR ΔRᵀ = I).
-    let (pp, pv) = (load(s, &c[1][1]), load(s, &c[1][2]));
-    let (vp, vv) = (load(s, &c[2][1]), load(s, &c[2][2]));
-    let x_pp = scale_add(s, &u_tp, -half_dt, &scale_add(s, &vp, dt, &pp));
-    let x_vp = sub(s, &vp, &u_tp);
-    let x_pv = scale_add(s, &u_tv, -half_dt, &scale_add(s, &vv, dt, &pv));
-    let x_vv = sub(s, &vv, &u_tv);
     let pp = mul_skew_add(s, &x_pt, half_u, &scale_add(s, &x_pv, dt, &x_pp));
     c[1][1] = store(s, &add_diagonal(s, &pp, accel_step_var * (0.25 * dt * dt)));
     let pv = mul_skew_add(s, &x_pt, u, &x_pv);
