@@ -5,8 +5,9 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use image::GrayImage;
+use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::Se3;
-use slam_vio::{Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig};
+use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
 
 /// The front end and two consecutive raw pairs.
 struct Input {

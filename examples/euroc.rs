@@ -20,9 +20,10 @@ use clap::Parser;
 use image::GrayImage;
 use slam::dataset::{CameraCalibration, Euroc};
 use slam::{Trajectory, TrajectoryFormat, eval};
+use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig};
+use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
 
 #[derive(Parser, Debug)]
 #[command(about = "Stereo visual odometry on a EuRoC sequence (or a simulated one)")]

@@ -20,9 +20,10 @@ use clap::Parser;
 use image::GrayImage;
 use slam::dataset::TumRgbd;
 use slam::{Trajectory, TrajectoryFormat, eval};
+use slam_camera::Camera;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{Camera, RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
+use slam_vio::{RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
 
 #[derive(Parser, Debug)]
 #[command(about = "RGB-D visual odometry on a TUM RGB-D sequence (or a simulated one)")]

@@ -3,7 +3,8 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use slam::eval::Evaluation;
-use slam_vio::{Camera, Tracker, TrackingState};
+use slam_camera::Camera;
+use slam_vio::{Tracker, TrackingState};
 use std::path::{Path, PathBuf};
 
 /// The options both examples share: the simulated default sequence and the outputs.
@@ -25,7 +26,7 @@ pub struct RunOptions {
 
 /// The camera model of a simulated camera (slam-sim renders EuRoC-style pinhole +
 /// radial-tangential cameras).
-pub fn sim_camera(c: &slam_sim::Camera) -> Result<Camera, slam_vio::Error> {
+pub fn sim_camera(c: &slam_sim::Camera) -> Result<Camera, slam_camera::Error> {
     let k = &c.intrinsics;
     Camera::from_kalibr(
         "pinhole",

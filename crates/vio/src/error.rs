@@ -1,6 +1,6 @@
 //! The crate's error type.
 
-/// Errors of camera models, rectification, frames and tracking.
+/// Errors of frames and tracking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
     /// A parameter is out of its valid range.
@@ -31,6 +31,9 @@ pub enum Error {
         /// Why it failed.
         reason: String,
     },
+    /// A camera model, remap table or rectification could not be built.
+    #[error("camera: {0}")]
+    Camera(#[from] slam_camera::Error),
     /// An ORB extractor could not be built.
     #[error("ORB extractor: {0}")]
     Orb(#[from] slam_orb::Error),

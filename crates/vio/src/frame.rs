@@ -10,12 +10,10 @@ use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::Se3;
 use slam_orb::{Descriptor, FeatureGrid, Features, KeyPoint, OrbConfig, OrbExtractor};
 
-use crate::camera::{Camera, CameraModel, Pinhole};
 use crate::error::{Error, Result, check_positive};
 use crate::map::MapPointId;
-use crate::rectify::StereoRectification;
-use crate::remap::RemapTable;
 use crate::stereo::{StereoGeometry, StereoSide, compute_stereo_matches};
+use slam_camera::{Camera, CameraModel, Pinhole, RemapTable, StereoRectification};
 
 /// One tracked image (pair).
 #[derive(Debug, Clone)]

@@ -1,8 +1,9 @@
-//! The tracking front end of a stereo / RGB-D ORB-SLAM: camera models, stereo rectification,
-//! frames with per-keypoint depth, the map, and visual odometry.
+//! The tracking front end of a stereo / RGB-D ORB-SLAM: frames with per-keypoint depth from
+//! stereo matching or a depth image, the map, and visual odometry.
 //!
 //! ```no_run
-//! use slam_vio::{Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig};
+//! use slam_camera::{Camera, StereoRectification};
+//! use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
 //! # fn pose() -> slam_optim::lie::Se3 { unimplemented!() }
 //! # let (t_b_cam0, t_b_cam1) = (pose(), pose());
 //! # let (left, right) = (image::GrayImage::new(752, 480), image::GrayImage::new(752, 480));
@@ -22,20 +23,14 @@
 //! Features: `parallel` (default: left and right extraction at the same time, stereo matching
 //! on rayon's pool; same results), `serde` (camera models, rectification, settings).
 
-pub mod camera;
 mod error;
 pub mod frame;
 pub mod map;
-pub mod rectify;
-pub mod remap;
 pub mod search;
 pub mod stereo;
 pub mod tracking;
 
-pub use camera::{Camera, CameraModel, KannalaBrandt, Pinhole, RadTan};
 pub use error::{Error, Result};
 pub use frame::{Frame, RgbdFrontEnd, StereoFrontEnd};
 pub use map::{KeyFrame, KeyFrameId, Map, MapPoint, MapPointId, SharedMap};
-pub use rectify::StereoRectification;
-pub use remap::RemapTable;
 pub use tracking::{Tracker, TrackerConfig, TrackingResult, TrackingState};

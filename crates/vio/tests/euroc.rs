@@ -6,11 +6,10 @@ use std::path::PathBuf;
 
 use nalgebra::{Matrix3, Vector3};
 use slam::dataset::Euroc;
+use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
-use slam_vio::{
-    Camera, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig, TrackingState,
-};
+use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
 
 fn sequence() -> Euroc {
     let dir = std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR");

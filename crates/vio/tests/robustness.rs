@@ -44,7 +44,7 @@ fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
 
 #[test]
 fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
-    let cam = slam_vio::Camera::from_kalibr(
+    let cam = slam_camera::Camera::from_kalibr(
         "pinhole",
         &[525.0, 525.0, 319.5, 239.5],
         "radial-tangential",

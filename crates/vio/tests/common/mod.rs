@@ -4,12 +4,10 @@
 
 use image::GrayImage;
 use slam::{Trajectory, eval};
+use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{
-    Camera, RgbdFrontEnd, StereoFrontEnd, StereoRectification, Tracker, TrackerConfig,
-    TrackingState,
-};
+use slam_vio::{RgbdFrontEnd, StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
 
 /// The tracker's camera model of a simulated camera.
 pub fn camera(c: &slam_sim::Camera) -> Camera {

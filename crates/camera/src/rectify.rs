@@ -13,8 +13,8 @@
 use nalgebra::{Matrix3, Vector2, Vector3};
 use slam_optim::lie::{LieGroup, Se3, So3};
 
-use crate::camera::{Camera, CameraModel, Pinhole};
 use crate::error::{Error, Result};
+use crate::model::{Camera, CameraModel, Pinhole};
 use crate::remap::RemapTable;
 
 /// Grid of points per side whose undistortion bounds the valid region (OpenCV's `N`).

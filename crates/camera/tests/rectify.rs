@@ -2,8 +2,8 @@
 //! ORB-SLAM2's published EuRoC numbers.
 
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
+use slam_camera::{Camera, CameraModel, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3, So3};
-use slam_vio::{Camera, CameraModel, StereoRectification};
 
 const FIXTURE: &str = include_str!("../../../tools/fixtures/vio/rectify_euroc.json");
 

@@ -5,8 +5,8 @@
 use image::GrayImage;
 use nalgebra::{Matrix3, Vector2};
 
-use crate::camera::{CameraModel, Pinhole};
 use crate::error::{Error, Result};
+use crate::model::{CameraModel, Pinhole};
 
 /// Bits of the fixed-point bilinear weights (OpenCV uses 5 for the table, 15 for the sum;
 /// 8 keeps the sum of four products in `u32` with room to spare).
@@ -135,7 +135,7 @@ const MISS: Tap = Tap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::{Camera, RadTan};
+    use crate::model::{Camera, RadTan};
 
     #[test]
     fn identity_table_copies_and_distortion_moves_corners() {
