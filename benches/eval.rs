@@ -3,8 +3,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector3, Vector6};
-use slam::eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
-use slam::{Trajectory, TrajectoryFormat};
+use slam_dataset::{Trajectory, TrajectoryFormat};
+use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
 use slam_optim::lie::{LieGroup, Se3, So3};
 use std::hint::black_box;
 

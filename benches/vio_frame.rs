@@ -5,8 +5,7 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use image::GrayImage;
-use slam_camera::{Camera, StereoRectification};
-use slam_optim::lie::Se3;
+use slam::{Images, Sequence};
 use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
 
 /// The front end and two consecutive raw pairs.
@@ -16,80 +15,39 @@ struct Input {
     source: &'static str,
 }
 
-fn real() -> Option<Input> {
-    let dir = std::env::var("SLAM_DATA_DIR").ok()?;
-    let seq =
-        slam::dataset::Euroc::open(std::path::Path::new(&dir).join("euroc/V1_01_easy_head/mav0"))
-            .ok()?;
-    let cal = |c: &Option<slam::dataset::euroc::Camera>| {
-        let c = c.as_ref()?.calibration.as_ref()?;
-        let model = Camera::from_kalibr(
-            &c.camera_model,
-            &c.intrinsics,
-            &c.distortion_model,
-            &c.distortion_coefficients,
-        )
-        .ok()?;
-        Some((model, c.t_bc(), (c.resolution[0], c.resolution[1])))
+/// The real EuRoC head when `SLAM_DATA_DIR` has it, else a simulated pair.
+fn input() -> Input {
+    let euroc = std::env::var("SLAM_DATA_DIR").ok().and_then(|dir| {
+        slam_dataset::Euroc::open(std::path::Path::new(&dir).join("euroc/V1_01_easy_head/mav0"))
+            .ok()
+    });
+    let (sequence, source) = match euroc {
+        Some(seq) => (Sequence::Euroc(Box::new(seq)), "euroc"),
+        None => {
+            let mut scenario = slam_sim::Scenario::preset("indoor-easy", 0.2, 0).expect("preset");
+            scenario.supersampling = 1;
+            let sim = slam_sim::Simulation::new(&scenario).expect("simulation");
+            (Sequence::Simulated(Box::new(sim)), "sim")
+        }
     };
-    let ((c0, t0, size), (c1, t1, _)) = (cal(&seq.cam0)?, cal(&seq.cam1)?);
-    let rect = StereoRectification::from_body_poses(&c0, &t0, &c1, &t1, size, 0.0).ok()?;
-    let front = StereoFrontEnd::new(&rect, &c0, &c1, &slam_orb::OrbConfig::default()).ok()?;
-    let pair = |i: usize| {
-        let f = seq.stereo.get(i)?;
-        let (l, r) = f.load().ok()?;
-        Some((f.stamp_ns as f64 * 1e-9, l, r))
-    };
-    Some(Input {
-        front,
-        pairs: [pair(0)?, pair(1)?],
-        source: "euroc",
-    })
-}
-
-fn simulated() -> Input {
-    let mut scenario = slam_sim::Scenario::preset("indoor-easy", 0.2, 0).expect("preset");
-    scenario.supersampling = 1;
-    let sim = slam_sim::Simulation::new(&scenario).expect("simulation");
-    let slam_sim::Imaging::Stereo(rig) = &scenario.imaging else {
-        panic!("indoor-easy is stereo");
-    };
-    let camera = |c: &slam_sim::Camera| {
-        let k = &c.intrinsics;
-        Camera::from_kalibr(
-            "pinhole",
-            &[k.fx, k.fy, k.cx, k.cy],
-            "radial-tangential",
-            &k.distortion,
-        )
-        .expect("simulated intrinsics")
-    };
-    let (l, r) = (camera(&rig.left), camera(&rig.right));
-    let size = (rig.left.width as u32, rig.left.height as u32);
-    let rect = StereoRectification::from_body_poses(
-        &l,
-        &Se3::from_isometry(&rig.left.t_bc),
-        &r,
-        &Se3::from_isometry(&rig.right.t_bc),
-        size,
-        0.0,
-    )
-    .expect("rectification");
-    let front = StereoFrontEnd::new(&rect, &l, &r, &slam_orb::OrbConfig::default()).expect("front");
-    let pair = |i: usize| {
-        let f = sim.frame(i).expect("frame");
-        let image = |k: usize| GrayImage::from_raw(size.0, size.1, f.images[k].clone()).unwrap();
-        (scenario.seconds(f.stamp), image(0), image(1))
+    let rig = sequence.rig(None).expect("a stereo rig");
+    let front = rig
+        .stereo_front_end(&slam_orb::OrbConfig::default())
+        .expect("front end")
+        .front_end;
+    let pair = |i: usize| match sequence.images(i).expect("frame") {
+        (stamp_ns, Images::Stereo(l, r)) => (stamp_ns as f64 * 1e-9, l, r),
+        _ => panic!("a stereo sequence"),
     };
     Input {
         front,
         pairs: [pair(0), pair(1)],
-        source: "sim",
+        source,
     }
 }
 
 fn bench(c: &mut Criterion) {
-    let input = real().unwrap_or_else(simulated);
+    let input = input();
     let front = &input.front;
     let [(t0, l0, r0), (t1, l1, r1)] = &input.pairs;
     c.bench_function(&format!("vio_stereo_front_end_{}", input.source), |b| {

@@ -18,8 +18,8 @@ use std::time::Instant;
 
 use clap::Parser;
 use serde_json::json;
-use slam::eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
-use slam::{Trajectory, TrajectoryFormat};
+use slam_dataset::{Trajectory, TrajectoryFormat};
+use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
 
 #[derive(Parser)]
 #[command(
@@ -73,7 +73,7 @@ fn parse_unit(s: &str) -> Result<DeltaUnit, String> {
     }
 }
 
-fn read(path: &Path, format: Option<TrajectoryFormat>) -> slam::Result<Trajectory> {
+fn read(path: &Path, format: Option<TrajectoryFormat>) -> Result<Trajectory, slam_dataset::Error> {
     let format = match format {
         Some(f) => f,
         None => TrajectoryFormat::guess(path)?,
@@ -81,7 +81,7 @@ fn read(path: &Path, format: Option<TrajectoryFormat>) -> slam::Result<Trajector
     Trajectory::read(path, format)
 }
 
-fn run(args: &Args) -> slam::Result<()> {
+fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
     let est = read(&args.est, args.est_format)?;
     let gt = read(&args.gt, args.gt_format)?;
@@ -102,7 +102,7 @@ fn run(args: &Args) -> slam::Result<()> {
     let ev = evaluate(&gt, &est, &settings)?;
     let eval_ms = start.elapsed().as_secs_f64() * 1e3;
     if let Some(path) = &args.plot {
-        slam::plot::write_plot(&ev, path)?;
+        slam_eval::plot::write_plot(&ev, path)?;
     }
     if args.json {
         let doc = json!({

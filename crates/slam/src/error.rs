@@ -1,94 +1,27 @@
-//! The crate's error type: every failure names the file, and for text files the line.
+//! The crate's error type: the error of the part that failed, kept whole.
 
-use std::path::PathBuf;
-
-/// Errors of dataset reading, trajectory IO, evaluation and plotting.
+/// Errors of building a rig or running a sequence.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file or directory could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// A row of a text file could not be parsed.
-    #[error("{path}:{line}: {message}")]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What was wrong, with the offending text.
-        message: String,
-    },
-    /// A timestamp is not after the previous one.
-    #[error("{path}:{line}: timestamp {stamp} is not after the previous one ({previous})")]
-    NonMonotonic {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// The offending stamp, as written.
-        stamp: String,
-        /// The previous stamp, as written.
-        previous: String,
-    },
-    /// An image listed in a `data.csv` does not exist.
-    #[error("{path}:{line}: listed image {image} does not exist")]
-    MissingImage {
-        /// The listing file (`data.csv`, `rgb.txt`, …).
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// The image that is missing.
-        image: PathBuf,
-    },
-    /// A `sensor.yaml` could not be parsed or lacks a field.
-    #[error("{path}: {message}")]
-    Yaml {
-        /// The file.
-        path: PathBuf,
-        /// What was wrong.
-        message: String,
-    },
-    /// An image could not be decoded.
-    #[error("{path}: {source}")]
-    Image {
-        /// The image file.
-        path: PathBuf,
-        /// The decoder's error.
-        source: image::ImageError,
-    },
-    /// A required part of a dataset is missing.
-    #[error("{path}: {what} not found")]
-    Missing {
-        /// Where it was looked for.
-        path: PathBuf,
-        /// What is missing.
-        what: &'static str,
-    },
-    /// Evaluation input or settings that cannot give a result.
-    #[error("evaluation: {0}")]
-    Eval(String),
-    /// A picture could not be drawn.
-    #[error("{path}: plotting failed: {message}")]
-    Plot {
-        /// The output file.
-        path: PathBuf,
-        /// The backend's message.
-        message: String,
-    },
+    /// A dataset file could not be read.
+    #[error(transparent)]
+    Dataset(#[from] slam_dataset::Error),
+    /// A camera model or rectification could not be built.
+    #[error(transparent)]
+    Camera(#[from] slam_camera::Error),
+    /// The pipeline rejected its settings or a frame.
+    #[error(transparent)]
+    Vio(#[from] slam_vio::Error),
+    /// The simulator failed.
+    #[error(transparent)]
+    Sim(#[from] slam_sim::Error),
+    /// IMU noise parameters are invalid.
+    #[error(transparent)]
+    Imu(#[from] slam_preint::Error),
+    /// The sensors of a sequence do not make the rig asked for.
+    #[error("{0}")]
+    Rig(String),
 }
 
-/// Result with the crate's [`Error`].
+/// `Result` with this crate's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
-
-impl Error {
-    /// An [`Error::Io`] for `path`.
-    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
-        let path = path.into();
-        move |source| Self::Io { path, source }
-    }
-}

@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use nalgebra::{Matrix3, Vector3};
-use slam::dataset::Euroc;
-use slam_camera::{Camera, StereoRectification};
+use slam_camera::StereoRectification;
+use slam_dataset::Euroc;
 use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
 use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
@@ -16,26 +16,27 @@ fn sequence() -> Euroc {
     Euroc::open(PathBuf::from(dir).join("euroc/V1_01_easy_head/mav0")).unwrap()
 }
 
-fn camera(cal: &slam::dataset::CameraCalibration) -> Camera {
-    Camera::from_kalibr(
-        &cal.camera_model,
-        &cal.intrinsics,
-        &cal.distortion_model,
-        &cal.distortion_coefficients,
-    )
-    .unwrap()
-}
-
 /// Rectification and front end from the sequence's calibration, and `T_b,rect`.
 fn front_end(seq: &Euroc) -> (StereoRectification, StereoFrontEnd, Se3) {
-    let c0 = seq.cam0.as_ref().unwrap().calibration.as_ref().unwrap();
-    let c1 = seq.cam1.as_ref().unwrap().calibration.as_ref().unwrap();
-    let (l, r) = (camera(c0), camera(c1));
-    let size = (c0.resolution[0], c0.resolution[1]);
-    let rect =
-        StereoRectification::from_body_poses(&l, &c0.t_bc(), &r, &c1.t_bc(), size, 0.0).unwrap();
-    let front = StereoFrontEnd::new(&rect, &l, &r, &slam_orb::OrbConfig::default()).unwrap();
-    let t_b_rect = rect.rectified_left_pose(&c0.t_bc());
+    let c0 = seq.cam0.as_ref().unwrap().calibration.unwrap();
+    let c1 = seq.cam1.as_ref().unwrap().calibration.unwrap();
+    let rect = StereoRectification::from_body_poses(
+        &c0.camera,
+        &c0.t_bc,
+        &c1.camera,
+        &c1.t_bc,
+        c0.resolution,
+        0.0,
+    )
+    .unwrap();
+    let front = StereoFrontEnd::new(
+        &rect,
+        &c0.camera,
+        &c1.camera,
+        &slam_orb::OrbConfig::default(),
+    )
+    .unwrap();
+    let t_b_rect = rect.rectified_left_pose(&c0.t_bc);
     (rect, front, t_b_rect)
 }
 
@@ -78,13 +79,19 @@ fn stereo_matches_tracking_and_gyroscope() {
 
     // Vision against the gyroscope, in the IMU frame.
     let imu = seq.imu.as_ref().unwrap();
-    let t_bi = imu.calibration.as_ref().unwrap().t_bi();
+    let t_bi = imu.calibration.as_ref().unwrap().t_bi;
     let t_ic = t_bi.inverse().compose(&t_b_rect);
     let t0 = poses[0].0;
     let samples: Vec<ImuSample> = imu
         .samples
         .iter()
-        .map(|s| ImuSample::new((s.stamp_ns - t0) as f64 * 1e-9, s.gyro, s.accel))
+        .map(|s| {
+            ImuSample::new(
+                (s.stamp_ns - t0) as f64 * 1e-9,
+                s.sample.gyro,
+                s.sample.accel,
+            )
+        })
         .collect();
     let secs = |ns: i64| (ns - t0) as f64 * 1e-9;
     // Vision's rotation over each interval: R_ck,ck+1 = R_cw(k) R_cw(k+1)^T, into the IMU frame.

@@ -1,5 +1,5 @@
 //! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, ATE RMSE
-//! under 5 cm (SE(3) alignment, slam::eval) without local BA. Rendered without supersampling
+//! under 5 cm (SE(3) alignment, slam_eval) without local BA. Rendered without supersampling
 //! (rendering dominates the time). The short runs are CI's; the 30 s runs on three
 //! seeds, stereo and RGB-D, take about a minute of CPU each and are ignored tests (CI runs them
 //! with `--include-ignored`). Measured: stereo ATE 1.86 / 3.70 / 2.97 cm, RGB-D 0.52 / 0.84 /

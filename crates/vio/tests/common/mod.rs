@@ -3,8 +3,9 @@
 #![allow(dead_code)]
 
 use image::GrayImage;
-use slam::{Trajectory, eval};
 use slam_camera::{Camera, StereoRectification};
+use slam_dataset::Trajectory;
+use slam_eval as eval;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
 use slam_vio::{RgbdFrontEnd, StereoFrontEnd, Tracker, TrackerConfig, TrackingState};

@@ -116,26 +116,49 @@ impl Row<'_> {
     }
 }
 
-/// Checks that stamps strictly increase, remembering the previous row.
+/// Checks the order of stamps, remembering the previous row: listings of sensor data need
+/// strictly increasing stamps, trajectory files only non-decreasing ones (real ground truths and
+/// estimates repeat a stamp now and then, and evo evaluates them).
 pub(crate) struct Monotonic<T> {
     previous: Option<T>,
+    allow_equal: bool,
 }
 
 impl<T: PartialOrd + Copy + std::fmt::Display> Monotonic<T> {
-    pub fn new() -> Self {
-        Self { previous: None }
+    /// Each stamp after the previous one.
+    pub fn strict() -> Self {
+        Self {
+            previous: None,
+            allow_equal: false,
+        }
+    }
+
+    /// Each stamp equal to or after the previous one.
+    pub fn non_decreasing() -> Self {
+        Self {
+            previous: None,
+            allow_equal: true,
+        }
     }
 
     pub fn check(&mut self, row: &Row<'_>, stamp: T) -> Result<()> {
-        if let Some(previous) = self.previous
-            && stamp.partial_cmp(&previous) != Some(std::cmp::Ordering::Greater)
-        {
-            return Err(Error::NonMonotonic {
-                path: row.path.to_path_buf(),
-                line: row.line,
-                stamp: stamp.to_string(),
-                previous: previous.to_string(),
-            });
+        if let Some(previous) = self.previous {
+            let order = stamp.partial_cmp(&previous);
+            let ok = order == Some(std::cmp::Ordering::Greater)
+                || (self.allow_equal && order == Some(std::cmp::Ordering::Equal));
+            if !ok {
+                return Err(Error::NonMonotonic {
+                    path: row.path.to_path_buf(),
+                    line: row.line,
+                    stamp: stamp.to_string(),
+                    previous: previous.to_string(),
+                    allowed: if self.allow_equal {
+                        "not before"
+                    } else {
+                        "after"
+                    },
+                });
+            }
         }
         self.previous = Some(stamp);
         Ok(())

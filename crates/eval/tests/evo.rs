@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use serde_json::Value;
-use slam::eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, Statistics, evaluate};
-use slam::{Trajectory, TrajectoryFormat};
+use slam_dataset::{Trajectory, TrajectoryFormat};
+use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, Statistics, evaluate};
 
 fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tools/fixtures/slam")
@@ -121,4 +121,52 @@ fn numbers_match_evo() {
         }
     }
     println!("largest difference to evo: {worst:e}");
+}
+
+/// Trajectories that repeat a stamp (`make_repeated_stamps.py`): read, associated to the same
+/// index pairs as evo's `matching_time_indices`, and evaluated to evo's APE.
+#[test]
+fn repeated_stamps_match_evo() {
+    let text = std::fs::read_to_string(fixtures().join("repeated.json")).expect("repeated.json");
+    let doc: Value = serde_json::from_str(&text).expect("json");
+    let cases = doc["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 4);
+    let indices = |case: &Value, key: &str| -> Vec<usize> {
+        case[key]
+            .as_array()
+            .expect("indices")
+            .iter()
+            .map(|i| i.as_u64().expect("index") as usize)
+            .collect()
+    };
+    for case in cases {
+        let open = |which: &str| {
+            let path = fixtures().join(case[which].as_str().expect("file name"));
+            Trajectory::read(&path, TrajectoryFormat::Tum).expect("repeated stamps are read")
+        };
+        let (gt, est) = (open("gt"), open("est"));
+        let stamps = |t: &Trajectory| t.stamps.clone().expect("stamped");
+        let (gt_stamps, est_stamps) = (stamps(&gt), stamps(&est));
+        assert!(
+            gt_stamps.windows(2).any(|w| w[0] == w[1])
+                && est_stamps.windows(2).any(|w| w[0] == w[1]),
+            "the fixture repeats stamps in both files"
+        );
+        let pairs = slam_eval::associate(&gt_stamps, &est_stamps, 0.01, 0.0);
+        assert_eq!(pairs.reference, indices(case, "reference_indices"));
+        assert_eq!(pairs.estimate, indices(case, "estimate_indices"));
+        let align = match case["align"].as_str().expect("align") {
+            "se3" => Alignment::Se3,
+            _ => Alignment::Sim3,
+        };
+        let settings = EvalSettings {
+            align,
+            ..EvalSettings::default()
+        };
+        let ev = evaluate(&gt, &est, &settings).expect("evaluated");
+        assert_eq!(ev.pairs, pairs.reference.len());
+        let scale = case["scale"].as_f64().expect("scale");
+        assert!((ev.scale() - scale).abs() < 1e-9, "{} {scale}", ev.scale());
+        assert_stats(&ev.ape, &case["ape"], "repeated-stamp APE");
+    }
 }

@@ -1,26 +1,24 @@
-//! Trajectory evaluation as evo computes it: association by timestamp, Umeyama alignment
-//! (SE(3), Sim(3) or none, optionally on the first N poses), absolute pose error (APE/ATE) of
-//! the translation and the rotation, relative pose error (RPE) over a delta in frames or metres.
-//!
-//! Every step mirrors evo 1.38's code (`sync.associate_trajectories`,
-//! `PosePath3D.align`, `metrics.APE` / `metrics.RPE`), so the numbers agree with `evo_ape` /
-//! `evo_rpe` to rounding; `tools/fixtures/slam/` holds the comparison.
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
 
 mod align;
 mod associate;
+mod error;
+#[cfg(feature = "plot")]
+pub mod plot;
 mod rpe;
 mod stats;
 
 pub use align::{Alignment, umeyama};
 pub use associate::{Association, associate};
+pub use error::{Error, Result};
 pub use rpe::{DeltaUnit, RpeSettings, pairs as rpe_pairs, relative_error};
 pub use stats::Statistics;
 
 use nalgebra::Vector3;
 use slam_optim::lie::{LieGroup, Se3, Sim3, So3};
 
-use crate::error::{Error, Result};
-use crate::trajectory::Trajectory;
+use slam_dataset::Trajectory;
 
 /// How to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,7 +110,7 @@ pub fn evaluate(
             estimate: (0..estimate.len()).collect(),
         },
         _ => {
-            return Err(Error::Eval(format!(
+            return Err(Error::Invalid(format!(
                 "trajectories without stamps are paired by index and must be equally long \
                  (reference {}, estimate {})",
                 reference.len(),
@@ -121,7 +119,7 @@ pub fn evaluate(
         }
     };
     if association.reference.is_empty() {
-        return Err(Error::Eval(format!(
+        return Err(Error::Invalid(format!(
             "no associated poses with max. time difference {} s and offset {} s",
             settings.max_diff, settings.offset
         )));
@@ -176,13 +174,13 @@ pub fn evaluate(
     if settings.rpe.unit == DeltaUnit::Frames
         && !(settings.rpe.delta >= 1.0 && settings.rpe.delta.fract() == 0.0)
     {
-        return Err(Error::Eval(format!(
+        return Err(Error::Invalid(format!(
             "RPE delta in frames must be a positive whole number, got {}",
             settings.rpe.delta
         )));
     }
     if !(settings.rpe.delta > 0.0 && settings.rpe.delta.is_finite()) {
-        return Err(Error::Eval(format!(
+        return Err(Error::Invalid(format!(
             "RPE delta must be positive, got {}",
             settings.rpe.delta
         )));
@@ -220,10 +218,10 @@ pub fn evaluate(
 
 fn check_stamps(stamps: &[f64], which: &str) -> Result<()> {
     if let Some(i) = stamps.iter().position(|s| !s.is_finite()) {
-        return Err(Error::Eval(format!("{which} stamp {i} is not finite")));
+        return Err(Error::Invalid(format!("{which} stamp {i} is not finite")));
     }
     if let Some(i) = stamps.windows(2).position(|w| w[1] < w[0]) {
-        return Err(Error::Eval(format!(
+        return Err(Error::Invalid(format!(
             "{which} stamps decrease at pose {}: {} after {}",
             i + 1,
             stamps[i + 1],
@@ -235,7 +233,7 @@ fn check_stamps(stamps: &[f64], which: &str) -> Result<()> {
 
 fn statistics(errors: &[f64], what: &str) -> Result<Statistics> {
     Statistics::of(errors).ok_or_else(|| {
-        Error::Eval(if errors.is_empty() {
+        Error::Invalid(if errors.is_empty() {
             format!("{what}: no pose pairs (trajectory too short for the delta?)")
         } else {
             format!("{what}: non-finite errors (non-finite poses?)")

@@ -38,7 +38,7 @@ impl std::str::FromStr for Alignment {
 /// cross-covariance has rank two, otherwise (like evo) it is an error.
 pub fn umeyama(x: &[Vector3<f64>], y: &[Vector3<f64>], with_scale: bool) -> Result<Sim3> {
     if x.len() != y.len() || x.is_empty() {
-        return Err(Error::Eval(format!(
+        return Err(Error::Invalid(format!(
             "alignment needs two equally long, non-empty point sets (found {} and {})",
             x.len(),
             y.len()
@@ -57,15 +57,17 @@ pub fn umeyama(x: &[Vector3<f64>], y: &[Vector3<f64>], with_scale: bool) -> Resu
     sigma_x /= n;
     cov /= n;
     if !cov.iter().all(|v| v.is_finite()) {
-        return Err(Error::Eval("non-finite positions in the alignment".into()));
+        return Err(Error::Invalid(
+            "non-finite positions in the alignment".into(),
+        ));
     }
     let svd = cov.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(Error::Eval("SVD of the cross-covariance failed".into()));
+        return Err(Error::Invalid("SVD of the cross-covariance failed".into()));
     };
     let d = svd.singular_values;
     if d.iter().filter(|&&s| s > f64::EPSILON).count() < 2 {
-        return Err(Error::Eval(
+        return Err(Error::Invalid(
             "degenerate covariance rank, Umeyama alignment is not possible".into(),
         ));
     }

@@ -178,7 +178,7 @@ fn read_list(root: &Path, name: &str) -> Result<Vec<StampedImage>> {
         });
     }
     let file = TextFile::read(&path)?;
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::strict();
     let mut images = Vec::new();
     for row in file.rows(Separator::Whitespace) {
         row.expect_fields(2, 2)?;
@@ -203,7 +203,7 @@ fn read_list(root: &Path, name: &str) -> Result<Vec<StampedImage>> {
 
 fn read_accelerometer(path: &Path) -> Result<Vec<AccelSample>> {
     let file = TextFile::read(path)?;
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::strict();
     let mut samples = Vec::new();
     for row in file.rows(Separator::Whitespace) {
         row.expect_fields(4, 4)?;

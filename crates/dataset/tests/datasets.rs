@@ -4,8 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use slam::dataset::{Euroc, Event, TumRgbd, tum};
-use slam::{Error, Trajectory, TrajectoryFormat};
+use slam_dataset::{Error, Euroc, Event, Trajectory, TrajectoryFormat, TumRgbd, tum};
 use slam_sim::{Imaging, Scenario, Simulation, writer};
 
 /// A fresh directory for one test.
@@ -58,16 +57,14 @@ fn reads_what_slam_sim_writes_as_euroc() {
     assert_eq!(imu.samples.len(), sim.imu.len());
     for ((s, ns), truth) in imu.samples.iter().zip(&sim.imu_stamps).zip(&sim.imu) {
         assert_eq!(s.stamp_ns, *ns);
-        assert_eq!(s.gyro, truth.gyro);
-        assert_eq!(s.accel, truth.accel);
+        assert_eq!(s.sample.gyro, truth.gyro);
+        assert_eq!(s.sample.accel, truth.accel);
+        assert_eq!(s.sample.t, *ns as f64 * 1e-9);
     }
     let noise = &sim.scenario.imu.noise;
     let cal = imu.calibration.as_ref().expect("imu sensor.yaml");
-    assert_eq!(cal.gyroscope_noise_density, noise.gyroscope_noise_density);
-    assert_eq!(
-        cal.accelerometer_random_walk,
-        noise.accelerometer_random_walk
-    );
+    assert_eq!(cal.noise.gyro_noise_density, noise.gyroscope_noise_density);
+    assert_eq!(cal.noise.accel_random_walk, noise.accelerometer_random_walk);
     let Imaging::Stereo(rig) = &sim.scenario.imaging else {
         panic!("stereo preset")
     };
@@ -76,23 +73,21 @@ fn reads_what_slam_sim_writes_as_euroc() {
         .as_ref()
         .and_then(|c| c.calibration.as_ref())
         .expect("cam0 yaml");
-    assert_eq!(cam0.t_bs, rig.left.t_bc.to_homogeneous());
-    assert_eq!(
-        cam0.intrinsics,
-        vec![
-            rig.left.intrinsics.fx,
-            rig.left.intrinsics.fy,
-            rig.left.intrinsics.cx,
-            rig.left.intrinsics.cy
-        ]
-    );
-    assert_eq!(
-        cam0.distortion_coefficients,
-        rig.left.intrinsics.distortion.to_vec()
-    );
+    let written = cam0.t_bc.matrix();
+    let truth = rig.left.t_bc.to_homogeneous();
+    assert!((written - truth).abs().max() < 1e-15, "{written} {truth}");
+    let k = &rig.left.intrinsics;
+    let expected = slam_camera::Camera::from_kalibr(
+        "pinhole",
+        &[k.fx, k.fy, k.cx, k.cy],
+        "radial-tangential",
+        &k.distortion,
+    )
+    .expect("simulated camera");
+    assert_eq!(cam0.camera, expected);
     assert_eq!(
         cam0.resolution,
-        [rig.left.width as u32, rig.left.height as u32]
+        (rig.left.width as u32, rig.left.height as u32)
     );
 
     // Events: every frame and sample once, in time order, IMU first at equal stamps.
@@ -301,42 +296,47 @@ fn real_euroc_v1_01_head() {
             .windows(2)
             .all(|w| w[0].stamp_ns < w[1].stamp_ns)
     );
-    assert_eq!(imu.samples[0].gyro.y, 0.017453292519943295);
+    assert_eq!(imu.samples[0].sample.gyro.y, 0.017453292519943295);
     assert_eq!(
-        Some(imu.samples[0].accel.x),
+        Some(imu.samples[0].sample.accel.x),
         "9.0874956666666655".parse().ok()
     );
     let cal = imu.calibration.as_ref().expect("imu yaml");
     assert_eq!(cal.rate_hz, 200.0);
-    assert_eq!(cal.gyroscope_noise_density, 1.6968e-04);
-    assert_eq!(cal.gyroscope_random_walk, 1.9393e-05);
-    assert_eq!(cal.accelerometer_noise_density, 2.0e-3);
-    assert_eq!(cal.accelerometer_random_walk, 3.0e-3);
+    assert_eq!(cal.noise, slam_preint::ImuNoise::euroc());
     let cam0 = seq
         .cam0
         .as_ref()
         .and_then(|c| c.calibration.as_ref())
         .expect("cam0 yaml");
-    assert_eq!(cam0.intrinsics, vec![458.654, 457.296, 367.215, 248.375]);
-    assert_eq!(cam0.distortion_model, "radial-tangential");
-    assert_eq!(
-        cam0.distortion_coefficients,
-        vec![-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
-    );
-    assert_eq!(cam0.resolution, [752, 480]);
+    let euroc_cam0 = slam_camera::Camera::from_kalibr(
+        "pinhole",
+        &[458.654, 457.296, 367.215, 248.375],
+        "radial-tangential",
+        &[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05],
+    )
+    .expect("cam0 model");
+    assert_eq!(cam0.camera, euroc_cam0);
+    assert_eq!(cam0.resolution, (752, 480));
     assert_eq!(cam0.rate_hz, 20.0);
-    assert_eq!(cam0.t_bs[(0, 0)], 0.0148655429818);
-    assert_eq!(cam0.t_bs[(1, 3)], -0.064676986768);
-    assert_eq!(cam0.t_bs[(2, 0)], -0.0257744366974);
+    // The rotation is re-orthonormalised (to 1e-12 here); the translation is as written.
+    let t_bc0 = cam0.t_bc.matrix();
+    assert!((t_bc0[(0, 0)] - 0.0148655429818).abs() < 1e-9);
+    assert!((t_bc0[(2, 0)] + 0.0257744366974).abs() < 1e-9);
+    assert_eq!(cam0.t_bc.translation.y, -0.064676986768);
     let cam1 = seq
         .cam1
         .as_ref()
         .and_then(|c| c.calibration.as_ref())
         .expect("cam1 yaml");
-    assert_eq!(cam1.intrinsics, vec![457.587, 456.134, 379.999, 255.238]);
-    assert_eq!(cam1.t_bs[(1, 3)], 0.0453689425024);
+    let k1 = cam1.camera.pinhole();
+    assert_eq!(
+        [k1.fx, k1.fy, k1.cx, k1.cy],
+        [457.587, 456.134, 379.999, 255.238]
+    );
+    assert_eq!(cam1.t_bc.translation.y, 0.0453689425024);
     // baseline of the rig, as published with ORB-SLAM2's settings (≈ 0.1101 m)
-    let baseline = (cam0.t_bc().translation - cam1.t_bc().translation).norm();
+    let baseline = (cam0.t_bc.translation - cam1.t_bc.translation).norm();
     assert!((baseline - 0.1101).abs() < 5e-4, "{baseline}");
     // No ground truth data.csv in this copy.
     assert!(seq.ground_truth.is_none());

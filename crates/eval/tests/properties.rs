@@ -1,13 +1,12 @@
-//! Trajectory files (round trips, format guessing, errors) and evaluation properties that hold
-//! whatever evo says: exact copies give zero error, a similarity-transformed copy aligns back,
-//! bad input gives errors rather than panics.
+//! Evaluation properties that hold whatever evo says: exact copies give zero error, a
+//! similarity-transformed copy aligns back, bad input gives errors rather than panics.
 
 use std::path::PathBuf;
 
 use nalgebra::{Vector3, Vector6};
 use proptest::prelude::*;
-use slam::eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
-use slam::{Error, Trajectory, TrajectoryFormat};
+use slam_dataset::{Trajectory, TrajectoryFormat};
+use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
 use slam_optim::lie::{LieGroup, Se3, So3};
 
 fn scratch(name: &str) -> PathBuf {
@@ -36,72 +35,9 @@ fn wavy(n: usize) -> Trajectory {
 }
 
 #[test]
-fn files_round_trip_and_are_recognised() {
-    let traj = wavy(50);
-    for (format, name) in [
-        (TrajectoryFormat::Tum, "wavy.txt"),
-        (TrajectoryFormat::Euroc, "wavy.csv"),
-        (TrajectoryFormat::Kitti, "wavy.kitti"),
-    ] {
-        let path = scratch(name);
-        traj.write(&path, format).expect("written");
-        assert_eq!(TrajectoryFormat::guess(&path).expect("guessed"), format);
-        let back = Trajectory::read(&path, format).expect("read");
-        assert_eq!(back.len(), traj.len());
-        match (format, &back.stamps, &traj.stamps) {
-            (TrajectoryFormat::Kitti, None, _) => {}
-            (TrajectoryFormat::Tum, Some(a), Some(b)) => assert_eq!(a, b),
-            (TrajectoryFormat::Euroc, Some(a), Some(b)) => {
-                assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9));
-            }
-            other => panic!("unexpected stamps {other:?}"),
-        }
-        for (a, b) in back.poses.iter().zip(&traj.poses) {
-            assert!((a.translation - b.translation).norm() < 1e-12);
-            assert!(a.rotation.between(&b.rotation).angle() < 1e-12);
-        }
-    }
-}
-
-#[test]
-fn malformed_files_name_the_line() {
-    let cases = [
-        (
-            "1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 1\n",
-            2,
-            "expected 8 fields",
-        ),
-        (
-            "# c\n1.0 0 0 0 0 0 0 1\n2.0 x 0 0 0 0 0 1\n",
-            3,
-            "not a number",
-        ),
-        ("1.0 0 0 0 0 0 0 1\n2.0 NaN 0 0 0 0 0 1\n", 2, "not finite"),
-        ("1.0 0 0 0 0 0 0 0\n", 1, "zero quaternion"),
-    ];
-    for (text, want_line, want) in cases {
-        let path = scratch("bad.txt");
-        std::fs::write(&path, text).expect("written");
-        match Trajectory::read(&path, TrajectoryFormat::Tum) {
-            Err(Error::Parse { line, message, .. }) => {
-                assert_eq!(line, want_line, "{text}");
-                assert!(message.contains(want), "{message}");
-            }
-            other => panic!("{text}: expected a parse error, got {other:?}"),
-        }
-    }
-    let path = scratch("backwards.txt");
-    std::fs::write(&path, "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n").expect("written");
-    assert!(matches!(
-        Trajectory::read(&path, TrajectoryFormat::Tum),
-        Err(Error::NonMonotonic { line: 2, .. })
-    ));
-    let empty = scratch("empty.txt");
-    std::fs::write(&empty, "").expect("written");
-    let t = Trajectory::read(&empty, TrajectoryFormat::Tum).expect("empty is fine");
-    assert!(t.is_empty());
-    assert!(TrajectoryFormat::guess(&empty).is_err());
-    assert!(evaluate(&t, &t, &EvalSettings::default()).is_err());
+fn empty_trajectories_give_an_error() {
+    let empty = Trajectory::default();
+    assert!(evaluate(&empty, &empty, &EvalSettings::default()).is_err());
 }
 
 #[test]
@@ -113,7 +49,7 @@ fn evaluation_errors_instead_of_panics() {
     late.stamps = late.stamps.map(|s| s.iter().map(|t| t + 100.0).collect());
     assert!(matches!(
         evaluate(&gt, &late, &settings),
-        Err(Error::Eval(_))
+        Err(slam_eval::Error::Invalid(_))
     ));
     // KITTI-style trajectories of different lengths
     let a = Trajectory {
@@ -209,11 +145,11 @@ fn pictures_are_written() {
     .expect("stamps");
     let ev = evaluate(&gt, &est, &EvalSettings::default()).expect("evaluated");
     let png = scratch("evaluation.png");
-    slam::plot::write_plot(&ev, &png).expect("png");
+    slam_eval::plot::write_plot(&ev, &png).expect("png");
     let img = image::open(&png).expect("decodes");
     assert_eq!((img.width(), img.height()), (1600, 720));
     let svg = scratch("evaluation.svg");
-    slam::plot::write_plot(&ev, &svg).expect("svg");
+    slam_eval::plot::write_plot(&ev, &svg).expect("svg");
     assert!(
         std::fs::read_to_string(&svg)
             .expect("text")

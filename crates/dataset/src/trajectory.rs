@@ -17,7 +17,8 @@ use crate::text::{Monotonic, Row, Separator, TextFile};
 /// Poses `T_wb` (body or camera in the world), with stamps unless read from a KITTI file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
-    /// Stamps in seconds, strictly increasing, one per pose; `None` for KITTI files.
+    /// Stamps in seconds, non-decreasing (a stamp may repeat), one per pose; `None` for KITTI
+    /// files.
     pub stamps: Option<Vec<f64>>,
     /// The poses.
     pub poses: Vec<Se3>,
@@ -74,9 +75,10 @@ impl TrajectoryFormat {
 }
 
 impl Trajectory {
-    /// A stamped trajectory; `None` when the lengths differ or stamps do not strictly increase.
+    /// A stamped trajectory; `None` when the lengths differ, a stamp is not finite or a stamp
+    /// is before its predecessor (equal stamps are kept, as evo keeps them).
     pub fn stamped(stamps: Vec<f64>, poses: Vec<Se3>) -> Option<Self> {
-        let ordered = stamps.windows(2).all(|w| w[0] < w[1]);
+        let ordered = stamps.windows(2).all(|w| w[0] <= w[1]);
         let finite = stamps.iter().all(|s| s.is_finite());
         (stamps.len() == poses.len() && ordered && finite).then_some(Self {
             stamps: Some(stamps),
@@ -94,7 +96,8 @@ impl Trajectory {
         self.poses.is_empty()
     }
 
-    /// Reads a trajectory file; stamps must strictly increase, numbers be finite and
+    /// Reads a trajectory file; stamps must not decrease (a repeated stamp is kept), numbers be
+    /// finite and
     /// quaternions non-zero. An empty file gives an empty trajectory.
     pub fn read(path: impl AsRef<Path>, format: TrajectoryFormat) -> Result<Self> {
         let file = TextFile::read(path.as_ref())?;
@@ -152,10 +155,14 @@ impl Trajectory {
             (TrajectoryFormat::Kitti, _) => None,
             (_, Some(s)) => Some(s),
             (_, None) => {
-                return Err(Error::Eval(format!(
-                    "{}: {format:?} files need stamps, the trajectory has none",
-                    path.display()
-                )));
+                return Err(Error::MissingStamps {
+                    path: path.to_path_buf(),
+                    format: if format == TrajectoryFormat::Tum {
+                        "TUM"
+                    } else {
+                        "EuRoC"
+                    },
+                });
             }
         };
         if format == TrajectoryFormat::Euroc {
@@ -195,7 +202,7 @@ impl Trajectory {
     }
 }
 
-/// Reads rows of `(stamp, pose)` with `min..=max` fields and strictly increasing stamps.
+/// Reads rows of `(stamp, pose)` with `min..=max` fields and non-decreasing stamps.
 fn read_stamped(
     file: &TextFile,
     separator: Separator,
@@ -205,7 +212,7 @@ fn read_stamped(
 ) -> Result<Trajectory> {
     let mut stamps = Vec::new();
     let mut poses = Vec::new();
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::non_decreasing();
     for row in file.rows(separator) {
         row.expect_fields(min, max)?;
         let (stamp, pose) = parse(&row)?;

@@ -11,8 +11,8 @@ use std::sync::OnceLock;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::Evaluation;
 use crate::error::{Error, Result};
-use crate::eval::Evaluation;
 
 const FONT: &str = "sans-serif";
 const SIZE: (u32, u32) = (1600, 720);

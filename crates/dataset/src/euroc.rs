@@ -12,10 +12,12 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
+use slam_camera::CameraCalibration;
 use slam_optim::lie::{Se3, So3};
+use slam_preint::ImuSample;
 
-use super::sensor::{CameraCalibration, ImuCalibration};
 use crate::error::{Error, Result};
+use crate::sensor::{ImuCalibration, read_camera_yaml, read_imu_yaml};
 use crate::text::{Monotonic, Separator, TextFile};
 
 /// One row of a camera's `data.csv`.
@@ -40,9 +42,9 @@ impl ImageEntry {
     }
 }
 
-/// A camera: its calibration (when `sensor.yaml` exists) and its listed images.
+/// A camera folder: its calibration (when `sensor.yaml` exists) and its listed images.
 #[derive(Debug, Clone)]
-pub struct Camera {
+pub struct CameraFolder {
     /// `camN/sensor.yaml`.
     pub calibration: Option<CameraCalibration>,
     /// Every row of `camN/data.csv`, in time order.
@@ -86,16 +88,14 @@ pub struct Unpaired {
     pub line: usize,
 }
 
-/// One IMU sample, in the IMU frame.
+/// One row of `imu0/data.csv`: the file's stamp and the sample (`w_RS_S`, `a_RS_S`, in the
+/// IMU frame; its time `ns as f64 * 1e-9` seconds).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct ImuSample {
-    /// Stamp in nanoseconds.
+pub struct StampedImuSample {
+    /// Stamp in nanoseconds, as written.
     pub stamp_ns: i64,
-    /// Angular rate `w_RS_S`, rad/s.
-    pub gyro: Vector3<f64>,
-    /// Specific force `a_RS_S`, m/s².
-    pub accel: Vector3<f64>,
+    /// The reading.
+    pub sample: ImuSample,
 }
 
 /// The IMU: calibration (when `sensor.yaml` exists) and samples in time order.
@@ -104,7 +104,7 @@ pub struct Imu {
     /// `imu0/sensor.yaml`.
     pub calibration: Option<ImuCalibration>,
     /// Every row of `imu0/data.csv`.
-    pub samples: Vec<ImuSample>,
+    pub samples: Vec<StampedImuSample>,
 }
 
 /// One ground-truth row. `state_groundtruth_estimate0` has everything, `vicon0` a pose, and
@@ -164,7 +164,7 @@ pub enum Event<'a> {
     /// A stereo pair.
     Stereo(&'a StereoFrame),
     /// An IMU sample.
-    Imu(&'a ImuSample),
+    Imu(&'a StampedImuSample),
 }
 
 impl Event<'_> {
@@ -183,9 +183,9 @@ pub struct Euroc {
     /// The `mav0` folder.
     pub mav0: PathBuf,
     /// `cam0` (left), when present.
-    pub cam0: Option<Camera>,
+    pub cam0: Option<CameraFolder>,
     /// `cam1` (right), when present.
-    pub cam1: Option<Camera>,
+    pub cam1: Option<CameraFolder>,
     /// `imu0`, when present.
     pub imu: Option<Imu>,
     /// Ground truth, when one of the sources has a `data.csv`.
@@ -262,7 +262,7 @@ impl Euroc {
     /// Stereo frames and IMU samples merged in time order; at equal stamps the IMU sample
     /// comes first, so a tracker has the inertial data up to the frame when it sees the frame.
     pub fn events(&self) -> impl Iterator<Item = Event<'_>> {
-        let imu: &[ImuSample] = self.imu.as_ref().map_or(&[], |i| &i.samples);
+        let imu: &[StampedImuSample] = self.imu.as_ref().map_or(&[], |i| &i.samples);
         let mut frames = self.stereo.iter().peekable();
         let mut samples = imu.iter().peekable();
         std::iter::from_fn(move || match (frames.peek(), samples.peek()) {
@@ -277,8 +277,8 @@ impl Euroc {
 /// Merge-joins two stamp-ordered listings, checking with `exists(camera, entry)` that the
 /// images of each pair are there.
 fn pair(
-    left: &Camera,
-    right: &Camera,
+    left: &CameraFolder,
+    right: &CameraFolder,
     exists: impl Fn(usize, &ImageEntry) -> Result<()>,
 ) -> Result<(Vec<StereoFrame>, Vec<Unpaired>)> {
     let (l, r) = (&left.images, &right.images);
@@ -318,14 +318,14 @@ fn pair(
     }
 }
 
-fn read_camera(dir: &Path) -> Result<Option<Camera>> {
+fn read_camera(dir: &Path) -> Result<Option<CameraFolder>> {
     let csv = dir.join("data.csv");
     if !csv.is_file() {
         return Ok(None);
     }
     let file = TextFile::read(&csv)?;
     let mut images = Vec::new();
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::strict();
     for row in file.rows(Separator::Comma) {
         row.expect_fields(2, 2)?;
         let stamp_ns = row.i64(0)?;
@@ -343,9 +343,9 @@ fn read_camera(dir: &Path) -> Result<Option<Camera>> {
     let yaml = dir.join("sensor.yaml");
     let calibration = yaml
         .is_file()
-        .then(|| CameraCalibration::read(&yaml))
+        .then(|| read_camera_yaml(&yaml))
         .transpose()?;
-    Ok(Some(Camera {
+    Ok(Some(CameraFolder {
         calibration,
         images,
     }))
@@ -358,22 +358,18 @@ fn read_imu(dir: &Path) -> Result<Option<Imu>> {
     }
     let file = TextFile::read(&csv)?;
     let mut samples = Vec::new();
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::strict();
     for row in file.rows(Separator::Comma) {
         row.expect_fields(7, 7)?;
         let stamp_ns = row.i64(0)?;
         order.check(&row, stamp_ns)?;
-        samples.push(ImuSample {
+        samples.push(StampedImuSample {
             stamp_ns,
-            gyro: row.vector3(1)?,
-            accel: row.vector3(4)?,
+            sample: ImuSample::new(stamp_ns as f64 * 1e-9, row.vector3(1)?, row.vector3(4)?),
         });
     }
     let yaml = dir.join("sensor.yaml");
-    let calibration = yaml
-        .is_file()
-        .then(|| ImuCalibration::read(&yaml))
-        .transpose()?;
+    let calibration = yaml.is_file().then(|| read_imu_yaml(&yaml)).transpose()?;
     Ok(Some(Imu {
         calibration,
         samples,
@@ -383,7 +379,7 @@ fn read_imu(dir: &Path) -> Result<Option<Imu>> {
 fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {
     let file = TextFile::read(&dir.join("data.csv"))?;
     let mut states = Vec::new();
-    let mut order = Monotonic::new();
+    let mut order = Monotonic::non_decreasing();
     for row in file.rows(Separator::Comma) {
         // leica0: position; vicon0: + quaternion; state estimate: + velocity and biases.
         let n = row.fields.len();

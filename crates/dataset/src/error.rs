@@ -1,0 +1,107 @@
+//! The crate's error type: every failure names the file, and for text files the line.
+
+use std::path::PathBuf;
+
+/// Errors of dataset reading and trajectory IO.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file or directory could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A row of a text file could not be parsed.
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What was wrong, with the offending text.
+        message: String,
+    },
+    /// A timestamp is out of order: before the previous one (trajectories), or not after it
+    /// (sensor listings).
+    #[error("{path}:{line}: timestamp {stamp} is not {allowed} the previous one ({previous})")]
+    NonMonotonic {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The offending stamp, as written.
+        stamp: String,
+        /// The previous stamp, as written.
+        previous: String,
+        /// What the file's stamps must be: `after` or `not before` the previous one.
+        allowed: &'static str,
+    },
+    /// An image listed in a `data.csv` does not exist.
+    #[error("{path}:{line}: listed image {image} does not exist")]
+    MissingImage {
+        /// The listing file (`data.csv`, `rgb.txt`, …).
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The image that is missing.
+        image: PathBuf,
+    },
+    /// A `sensor.yaml` could not be parsed or lacks a field.
+    #[error("{path}: {message}")]
+    Yaml {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        message: String,
+    },
+    /// An image could not be decoded.
+    #[error("{path}: {source}")]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The decoder's error.
+        source: image::ImageError,
+    },
+    /// A required part of a dataset is missing.
+    #[error("{path}: {what} not found")]
+    Missing {
+        /// Where it was looked for.
+        path: PathBuf,
+        /// What is missing.
+        what: &'static str,
+    },
+    /// A per-frame file (KITTI `times.txt`, `poses.txt`) has another number of rows than the
+    /// sequence has frames.
+    #[error("{path}: {found} {what} for {frames} frames")]
+    FrameCount {
+        /// The file or sequence folder.
+        path: PathBuf,
+        /// What was counted (`stamps`, `poses`).
+        what: &'static str,
+        /// How many the file has.
+        found: usize,
+        /// How many frames the sequence has.
+        frames: usize,
+    },
+    /// A trajectory without stamps cannot be written in a stamped format.
+    #[error("{path}: {format} files need stamps, the trajectory has none")]
+    MissingStamps {
+        /// The output file.
+        path: PathBuf,
+        /// The format asked for.
+        format: &'static str,
+    },
+}
+
+/// Result with the crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.into();
+        move |source| Self::Io { path, source }
+    }
+}

@@ -1,0 +1,158 @@
+//! EuRoC `sensor.yaml` files: extrinsics `T_BS` and the camera or IMU parameters, read into
+//! slam-camera's [`CameraCalibration`] and slam-preint's [`ImuNoise`].
+//!
+//! The files begin with `%YAML:1.0`, an OpenCV-style directive that is not valid YAML; it is
+//! dropped before parsing, the rest is plain YAML (`T_BS` as `{cols, rows, data}`).
+
+use std::path::Path;
+
+use nalgebra::Matrix4;
+use serde::Deserialize;
+use slam_camera::{Camera, CameraCalibration};
+use slam_optim::lie::{Se3, So3};
+use slam_preint::ImuNoise;
+
+use crate::error::{Error, Result};
+
+/// The IMU's `sensor.yaml`: its mounting, rate and noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuCalibration {
+    /// `T_BS` as written: the IMU in the body frame (identity for EuRoC).
+    pub t_bi: Se3,
+    /// Sample rate in Hz.
+    pub rate_hz: f64,
+    /// White-noise densities and bias random walks, Kalibr/EuRoC units.
+    pub noise: ImuNoise,
+}
+
+/// Reads a camera `sensor.yaml` (`T_BS`, `rate_hz`, `resolution`, `camera_model`,
+/// `intrinsics`, `distortion_model`, `distortion_coefficients`) into a calibration; a missing
+/// key or a model slam-camera rejects is an error naming the file.
+pub fn read_camera_yaml(path: impl AsRef<Path>) -> Result<CameraCalibration> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    let raw: RawSensor = parse(path, &text)?;
+    let missing = |field: &str| yaml_error(path, format!("missing field {field}"));
+    let camera = Camera::from_kalibr(
+        raw.camera_model
+            .as_deref()
+            .ok_or_else(|| missing("camera_model"))?,
+        raw.intrinsics
+            .as_deref()
+            .ok_or_else(|| missing("intrinsics"))?,
+        raw.distortion_model
+            .as_deref()
+            .ok_or_else(|| missing("distortion_model"))?,
+        raw.distortion_coefficients
+            .as_deref()
+            .ok_or_else(|| missing("distortion_coefficients"))?,
+    )
+    .map_err(|e| yaml_error(path, e.to_string()))?;
+    let [width, height] = raw.resolution.ok_or_else(|| missing("resolution"))?;
+    CameraCalibration::new(
+        camera,
+        (width, height),
+        se3(&raw.t_bs(path)?),
+        raw.rate_hz.ok_or_else(|| missing("rate_hz"))?,
+    )
+    .map_err(|e| yaml_error(path, e.to_string()))
+}
+
+/// Reads an IMU `sensor.yaml`; the noise keys are read by [`ImuNoise::from_yaml_str`], the
+/// one parser of them.
+pub fn read_imu_yaml(path: impl AsRef<Path>) -> Result<ImuCalibration> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    let raw: RawSensor = parse(path, &text)?;
+    let noise = ImuNoise::from_yaml_str(&text).map_err(|e| yaml_error(path, e.to_string()))?;
+    Ok(ImuCalibration {
+        t_bi: se3(&raw.t_bs(path)?),
+        rate_hz: raw
+            .rate_hz
+            .ok_or_else(|| yaml_error(path, "missing field rate_hz".into()))?,
+        noise,
+    })
+}
+
+/// Reads only `T_BS` of any `sensor.yaml` (ground truth, body).
+pub fn read_t_bs(path: impl AsRef<Path>) -> Result<Se3> {
+    let path = path.as_ref();
+    let text = read_text(path)?;
+    Ok(se3(&parse::<RawSensor>(path, &text)?.t_bs(path)?))
+}
+
+fn se3(m: &Matrix4<f64>) -> Se3 {
+    Se3::new(
+        So3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned()),
+        m.fixed_view::<3, 1>(0, 3).into_owned(),
+    )
+}
+
+#[derive(Deserialize)]
+struct RawMatrix {
+    cols: usize,
+    rows: usize,
+    data: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+struct RawSensor {
+    #[serde(rename = "T_BS")]
+    t_bs: Option<RawMatrix>,
+    rate_hz: Option<f64>,
+    resolution: Option<[u32; 2]>,
+    camera_model: Option<String>,
+    intrinsics: Option<Vec<f64>>,
+    distortion_model: Option<String>,
+    distortion_coefficients: Option<Vec<f64>>,
+}
+
+impl RawSensor {
+    fn t_bs(&self, path: &Path) -> Result<Matrix4<f64>> {
+        let m = self
+            .t_bs
+            .as_ref()
+            .ok_or_else(|| yaml_error(path, "missing field T_BS".into()))?;
+        if m.rows != 4 || m.cols != 4 || m.data.len() != 16 {
+            return Err(yaml_error(
+                path,
+                format!(
+                    "T_BS must be 4x4 with 16 numbers, found {}x{} with {}",
+                    m.rows,
+                    m.cols,
+                    m.data.len()
+                ),
+            ));
+        }
+        let t = Matrix4::from_row_slice(&m.data);
+        let last = t.fixed_view::<1, 4>(3, 0);
+        if !t.iter().all(|v| v.is_finite()) || last != nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)
+        {
+            return Err(yaml_error(
+                path,
+                format!("T_BS is not a finite rigid transform: {t}"),
+            ));
+        }
+        Ok(t)
+    }
+}
+
+fn yaml_error(path: &Path, message: String) -> Error {
+    Error::Yaml {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(Error::io(path))
+}
+
+fn parse<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T> {
+    // `%YAML:1.0` (OpenCV's spelling) is not a valid YAML directive: drop it.
+    let body = match text.strip_prefix("%YAML") {
+        Some(rest) => rest.split_once('\n').map_or("", |(_, body)| body),
+        None => text,
+    };
+    serde_saphyr::from_str(body).map_err(|e| yaml_error(path, e.to_string()))
+}

@@ -1,0 +1,195 @@
+//! Sensor rigs: the calibrated cameras (and IMU) of a dataset or a simulation, and the
+//! pipeline's front end built from them, so that no program writes this glue again.
+
+use slam_camera::{Camera, CameraCalibration, StereoRectification};
+use slam_dataset::{Euroc, ImuCalibration, Kitti};
+use slam_optim::camera::StereoPinhole;
+use slam_optim::lie::{LieGroup, Se3};
+use slam_orb::OrbConfig;
+use slam_sim::{Imaging, Simulation};
+use slam_vio::{RgbdFrontEnd, StereoFrontEnd};
+
+use crate::error::{Error, Result};
+
+/// The cameras of a rig.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cameras {
+    /// Two raw cameras that need rectification (EuRoC).
+    Stereo {
+        /// The left camera (cam0).
+        left: CameraCalibration,
+        /// The right camera (cam1).
+        right: CameraCalibration,
+    },
+    /// A rectified pair (KITTI): the left camera, an ideal pinhole, and the baseline.
+    RectifiedStereo {
+        /// The left camera.
+        left: CameraCalibration,
+        /// Distance between the camera centres, metres.
+        baseline: f64,
+    },
+    /// A camera with a registered depth image (TUM RGB-D).
+    Rgbd {
+        /// The colour camera.
+        camera: CameraCalibration,
+        /// The virtual `fx · baseline` that turns depth into a right-image column (ORB-SLAM2's
+        /// `bf`), pixel·metres.
+        bf: f64,
+    },
+}
+
+/// A sensor rig.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rig {
+    /// The cameras.
+    pub cameras: Cameras,
+    /// The IMU, when the rig has one.
+    pub imu: Option<ImuCalibration>,
+}
+
+/// A stereo front end and where its rectified left camera sits on the body.
+#[derive(Debug)]
+pub struct StereoSetup {
+    /// Rectification (when needed), ORB extraction on both images, stereo matching.
+    pub front_end: StereoFrontEnd,
+    /// The rectified left camera in the body frame, `T_bc`.
+    pub t_bc: Se3,
+}
+
+impl Rig {
+    /// The stereo rig of a EuRoC sequence: cam0 and cam1 with their `sensor.yaml`, and imu0's.
+    pub fn from_euroc(seq: &Euroc) -> Result<Self> {
+        let calibration = |folder: &Option<slam_dataset::euroc::CameraFolder>, name: &str| {
+            folder
+                .as_ref()
+                .and_then(|c| c.calibration)
+                .ok_or_else(|| Error::Rig(format!("{}: no {name}/sensor.yaml", seq.mav0.display())))
+        };
+        Ok(Self {
+            cameras: Cameras::Stereo {
+                left: calibration(&seq.cam0, "cam0")?,
+                right: calibration(&seq.cam1, "cam1")?,
+            },
+            imu: seq.imu.as_ref().and_then(|imu| imu.calibration),
+        })
+    }
+
+    /// The rectified stereo rig of a KITTI sequence (no IMU).
+    pub fn from_kitti(seq: &Kitti) -> Self {
+        Self {
+            cameras: Cameras::RectifiedStereo {
+                left: seq.calibration.left,
+                baseline: seq.calibration.baseline,
+            },
+            imu: None,
+        }
+    }
+
+    /// An RGB-D camera without IMU (TUM RGB-D folders carry no calibration: it is given).
+    pub fn rgbd(camera: CameraCalibration, bf: f64) -> Self {
+        Self {
+            cameras: Cameras::Rgbd { camera, bf },
+            imu: None,
+        }
+    }
+
+    /// The rig a simulation renders: its stereo pair or RGB-D camera, and its IMU.
+    pub fn from_simulation(sim: &Simulation, bf: f64) -> Result<Self> {
+        let cameras = match &sim.scenario.imaging {
+            Imaging::Stereo(rig) => Cameras::Stereo {
+                left: sim_calibration(&rig.left)?,
+                right: sim_calibration(&rig.right)?,
+            },
+            Imaging::Rgbd(camera) => Cameras::Rgbd {
+                camera: sim_calibration(camera)?,
+                bf,
+            },
+        };
+        let imu = &sim.scenario.imu;
+        let noise = slam_preint::ImuNoise::new(
+            imu.noise.gyroscope_noise_density,
+            imu.noise.accelerometer_noise_density,
+            imu.noise.gyroscope_random_walk,
+            imu.noise.accelerometer_random_walk,
+        )?;
+        Ok(Self {
+            cameras,
+            imu: Some(ImuCalibration {
+                t_bi: Se3::identity(),
+                rate_hz: imu.rate_hz,
+                noise,
+            }),
+        })
+    }
+
+    /// The stereo front end: Bouguet rectification of a raw pair (as OpenCV's `stereoRectify`
+    /// with zero disparity), or none for a rectified one.
+    pub fn stereo_front_end(&self, orb: &OrbConfig) -> Result<StereoSetup> {
+        match self.cameras {
+            Cameras::Stereo { left, right } => {
+                let rectification = StereoRectification::from_body_poses(
+                    &left.camera,
+                    &left.t_bc,
+                    &right.camera,
+                    &right.t_bc,
+                    left.resolution,
+                    0.0,
+                )?;
+                Ok(StereoSetup {
+                    front_end: StereoFrontEnd::new(
+                        &rectification,
+                        &left.camera,
+                        &right.camera,
+                        orb,
+                    )?,
+                    t_bc: rectification.rectified_left_pose(&left.t_bc),
+                })
+            }
+            Cameras::RectifiedStereo { left, baseline } => {
+                let k = *left.camera.pinhole();
+                let camera = StereoPinhole {
+                    fx: k.fx,
+                    fy: k.fy,
+                    cx: k.cx,
+                    cy: k.cy,
+                    bf: k.fx * baseline,
+                };
+                Ok(StereoSetup {
+                    front_end: StereoFrontEnd::rectified(camera, left.resolution, orb)?,
+                    t_bc: left.t_bc,
+                })
+            }
+            Cameras::Rgbd { .. } => Err(Error::Rig("an RGB-D rig has no stereo pair".into())),
+        }
+    }
+
+    /// The RGB-D front end (keypoints undistorted, depth from the registered image).
+    pub fn rgbd_front_end(&self, orb: &OrbConfig) -> Result<RgbdFrontEnd> {
+        match self.cameras {
+            Cameras::Rgbd { camera, bf } => Ok(RgbdFrontEnd::new(
+                camera.camera,
+                camera.resolution,
+                bf,
+                orb,
+            )?),
+            _ => Err(Error::Rig("a stereo rig has no depth camera".into())),
+        }
+    }
+}
+
+/// A simulated camera (EuRoC-style pinhole + radial-tangential) as a calibration.
+fn sim_calibration(c: &slam_sim::Camera) -> Result<CameraCalibration> {
+    let k = &c.intrinsics;
+    let camera = Camera::from_kalibr(
+        "pinhole",
+        &[k.fx, k.fy, k.cx, k.cy],
+        "radial-tangential",
+        &k.distortion,
+    )?;
+    Ok(CameraCalibration::new(
+        camera,
+        (c.width as u32, c.height as u32),
+        Se3::from_isometry(&c.t_bc),
+        c.rate_hz,
+    )?)
+}

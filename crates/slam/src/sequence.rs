@@ -1,0 +1,168 @@
+//! Where a run's frames come from: a EuRoC, KITTI or TUM RGB-D folder, or a simulation, with
+//! its ground truth in the frame it was recorded in.
+
+use image::GrayImage;
+use slam_camera::{Camera, CameraCalibration};
+use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
+use slam_optim::lie::{LieGroup, Se3};
+use slam_sim::Simulation;
+
+use crate::config::Rig;
+use crate::error::{Error, Result};
+
+/// The frame rate of TUM RGB-D's Kinect, Hz.
+const TUM_RATE_HZ: f64 = 30.0;
+
+/// The images of one frame.
+#[derive(Debug, Clone)]
+pub enum Images {
+    /// A raw (or rectified) stereo pair.
+    Stereo(GrayImage, GrayImage),
+    /// A gray image and its registered depth, metres (0 where unknown), row major.
+    Rgbd(GrayImage, Vec<f32>),
+}
+
+/// Which frame a ground truth describes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TruthFrame {
+    /// The body (IMU or motion-capture marker frame): EuRoC, simulated stereo.
+    Body,
+    /// The (left or colour) camera: KITTI, TUM RGB-D, simulated RGB-D.
+    Camera,
+}
+
+/// A sequence of frames.
+#[derive(Debug)]
+pub enum Sequence {
+    /// A EuRoC MAV sequence (stereo).
+    Euroc(Box<Euroc>),
+    /// A KITTI odometry sequence (rectified stereo).
+    Kitti(Box<Kitti>),
+    /// A TUM RGB-D sequence with its colour/depth pairs (indices into `rgb`, `depth`).
+    Tum(Box<TumRgbd>, Vec<(usize, usize)>),
+    /// A simulated sequence (stereo or RGB-D, as its scenario says).
+    Simulated(Box<Simulation>),
+}
+
+impl Sequence {
+    /// A TUM RGB-D sequence with colour and depth associated as `associate.py` (20 ms).
+    pub fn tum(seq: TumRgbd) -> Self {
+        let pairs = seq
+            .associate(slam_dataset::tum::DEFAULT_MAX_DIFFERENCE, 0.0)
+            .iter()
+            .filter_map(|p| {
+                let index = |list: &[slam_dataset::tum::StampedImage], x| {
+                    list.iter().position(|i| std::ptr::eq(i, x))
+                };
+                Some((index(&seq.rgb, p.rgb)?, index(&seq.depth, p.depth)?))
+            })
+            .collect();
+        Self::Tum(Box::new(seq), pairs)
+    }
+
+    /// The number of frames.
+    pub fn len(&self) -> usize {
+        match self {
+            Self::Euroc(s) => s.stereo.len(),
+            Self::Kitti(s) => s.stereo.len(),
+            Self::Tum(_, pairs) => pairs.len(),
+            Self::Simulated(s) => s.camera_stamps.len(),
+        }
+    }
+
+    /// True without frames.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The rig. A TUM folder has no calibration: `rgbd` gives its camera model and `bf` (the
+    /// image size is the first colour image's); a simulated RGB-D rig takes `bf` from it too
+    /// (ORB-SLAM2's 40 without it).
+    pub fn rig(&self, rgbd: Option<(Camera, f64)>) -> Result<Rig> {
+        match self {
+            Self::Euroc(s) => Rig::from_euroc(s),
+            Self::Kitti(s) => Ok(Rig::from_kitti(s)),
+            Self::Tum(s, pairs) => {
+                let (camera, bf) =
+                    rgbd.ok_or_else(|| Error::Rig("a TUM RGB-D sequence needs its camera".into()))?;
+                let &(first, _) = pairs
+                    .first()
+                    .ok_or_else(|| Error::Rig("no associated colour/depth pairs".into()))?;
+                let path = &s.rgb[first].path;
+                let size =
+                    image::image_dimensions(path).map_err(|source| slam_dataset::Error::Image {
+                        path: path.clone(),
+                        source,
+                    })?;
+                let calibration =
+                    CameraCalibration::new(camera, size, Se3::identity(), TUM_RATE_HZ)?;
+                Ok(Rig::rgbd(calibration, bf))
+            }
+            Self::Simulated(s) => Rig::from_simulation(s, rgbd.map_or(40.0, |(_, bf)| bf)),
+        }
+    }
+
+    /// Stamp (ns) and images of frame `i`.
+    pub fn images(&self, i: usize) -> Result<(i64, Images)> {
+        let out_of_range = || Error::Rig(format!("frame {i} of {}", self.len()));
+        match self {
+            Self::Euroc(s) => {
+                let f = s.stereo.get(i).ok_or_else(out_of_range)?;
+                let (l, r) = f.load()?;
+                Ok((f.stamp_ns, Images::Stereo(l, r)))
+            }
+            Self::Kitti(s) => {
+                let f = s.stereo.get(i).ok_or_else(out_of_range)?;
+                let (l, r) = f.load()?;
+                Ok((f.stamp_ns, Images::Stereo(l, r)))
+            }
+            Self::Tum(s, pairs) => {
+                let &(c, d) = pairs.get(i).ok_or_else(out_of_range)?;
+                let rgb = &s.rgb[c];
+                let gray = image::DynamicImage::ImageRgb8(rgb.load_rgb()?).into_luma8();
+                let (_, _, depth) = s.depth[d].load_depth()?;
+                Ok(((rgb.stamp * 1e9).round() as i64, Images::Rgbd(gray, depth)))
+            }
+            Self::Simulated(s) => {
+                let f = s.frame(i).ok_or_else(out_of_range)?;
+                let cameras = s.scenario.imaging.cameras();
+                let image = |k: usize| {
+                    let c = &cameras[k];
+                    GrayImage::from_raw(c.width as u32, c.height as u32, f.images[k].clone())
+                        .ok_or_else(|| Error::Rig("a simulated image of the wrong size".into()))
+                };
+                let images = match &s.scenario.imaging {
+                    slam_sim::Imaging::Stereo(_) => Images::Stereo(image(0)?, image(1)?),
+                    slam_sim::Imaging::Rgbd(_) => Images::Rgbd(image(0)?, f.depths[0].clone()),
+                };
+                Ok((f.stamp, images))
+            }
+        }
+    }
+
+    /// The ground truth (stamps in seconds) and the frame it describes, when there is one.
+    pub fn ground_truth(&self) -> Option<(Trajectory, TruthFrame)> {
+        match self {
+            Self::Euroc(s) => Some((s.ground_truth.as_ref()?.trajectory()?, TruthFrame::Body)),
+            Self::Kitti(s) => Some((s.ground_truth.clone()?, TruthFrame::Camera)),
+            Self::Tum(s, _) => Some((s.ground_truth.clone()?, TruthFrame::Camera)),
+            Self::Simulated(sim) => {
+                let (stamps_ns, frame) = match sim.scenario.imaging {
+                    slam_sim::Imaging::Stereo(_) => (&sim.imu_stamps, TruthFrame::Body),
+                    slam_sim::Imaging::Rgbd(_) => (&sim.camera_stamps, TruthFrame::Camera),
+                };
+                let poses = stamps_ns
+                    .iter()
+                    .map(|&ns| match frame {
+                        TruthFrame::Body => Some(Se3::from_isometry(&sim.state(ns).pose())),
+                        TruthFrame::Camera => {
+                            sim.camera_pose(0, ns).map(|p| Se3::from_isometry(&p))
+                        }
+                    })
+                    .collect::<Option<Vec<_>>>()?;
+                let stamps = stamps_ns.iter().map(|&ns| ns as f64 * 1e-9).collect();
+                Some((Trajectory::stamped(stamps, poses)?, frame))
+            }
+        }
+    }
+}
