@@ -64,12 +64,14 @@ pub mod graph;
 pub mod lie;
 mod linear;
 mod linearization;
+#[cfg(feature = "nist")]
 pub mod nist;
 pub mod noise;
 mod parallel;
 pub mod pose_only;
 pub mod robust;
 pub mod solver;
+#[cfg(feature = "synthetic")]
 pub mod synthetic;
 pub mod variable;
 
