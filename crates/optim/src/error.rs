@@ -56,6 +56,14 @@ pub enum Error {
     /// The sparse linear solver could not be set up (out of memory or index overflow).
     #[error("linear solver: {0}")]
     LinearSolver(String),
+    /// Arguments that do not fit together (point sets of different lengths, a weight that is not
+    /// positive).
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// Input that does not determine the result (too few points, points that coincide or lie
+    /// on a line).
+    #[error("degenerate input: {0}")]
+    Degenerate(String),
     /// The system matrix at the solution is singular, so no covariance exists.
     #[error("the information matrix is singular: the variables are not fully constrained")]
     Singular,

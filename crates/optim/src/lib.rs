@@ -53,6 +53,7 @@
 //! # Ok::<(), slam_optim::Error>(())
 //! ```
 
+pub mod align;
 pub mod bal;
 pub mod camera;
 pub mod covariance;
