@@ -9,17 +9,17 @@ use slam_optim::synthetic::{EUROC_RECTIFIED, PoseOnlyScene};
 use std::hint::black_box;
 
 fn pose_only(c: &mut Criterion) {
-    let truth = PoseOnlyScene::default_pose();
-    let initial = truth.plus(&Vector6::new(0.02, -0.03, 0.01, 0.05, 0.08, -0.1));
+    let truth_t_cw = PoseOnlyScene::default_t_cw();
+    let initial_t_cw = truth_t_cw.plus(&Vector6::new(0.02, -0.03, 0.01, 0.05, 0.08, -0.1));
     let options = PoseOnlyOptions::default();
     let mut group = c.benchmark_group("pose_only");
     for (name, outliers) in [("500_obs", 0.0), ("500_obs_30pct_outliers", 0.3)] {
-        let scene = PoseOnlyScene::generate(&truth, 500, outliers, 7);
+        let scene = PoseOnlyScene::generate(&truth_t_cw, 500, outliers, 7);
         group.bench_function(name, |b| {
             b.iter(|| {
                 black_box(optimize_pose(
                     &EUROC_RECTIFIED,
-                    &initial,
+                    &initial_t_cw,
                     &scene.observations,
                     &options,
                 ))

@@ -1,6 +1,6 @@
 //! Pose graphs in g2o's text format (`VERTEX_SE3:QUAT`, `EDGE_SE3:QUAT`, `VERTEX_SE2`,
 //! `EDGE_SE2`, `FIX`), built into a [`FactorGraph`] with exactly the objective GTSAM's
-//! `readG2o` + `BetweenFactor` give: `r = Log(Z⁻¹ · T_i⁻¹ · T_j)`, information from the file
+//! `readG2o` + `BetweenFactor` give: `r = Log(Z⁻¹ · T_wi⁻¹ · T_wj)`, information from the file
 //! (SE3 blocks reordered from g2o's (translation, rotation) to our (rotation, translation)),
 //! cost `½ Σ rᵀ Ω r`, and the first pose fixed when the file fixes none.
 
@@ -18,11 +18,11 @@ use std::path::Path;
 /// A relative-pose measurement between two vertices.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Edge<G, const N: usize> {
-    /// Vertex id of `T_i`.
+    /// Vertex id of `T_wi`.
     pub from: usize,
-    /// Vertex id of `T_j`.
+    /// Vertex id of `T_wj`.
     pub to: usize,
-    /// The measured `T_i⁻¹ · T_j`.
+    /// The measured `T_ij = T_wi⁻¹ · T_wj`.
     pub measured: G,
     /// Information matrix in our tangent order (rotation first for SE3; x, y, θ for SE2).
     pub information: SMatrix<f64, N, N>,
@@ -31,7 +31,7 @@ pub struct Edge<G, const N: usize> {
 /// A pose graph: vertices by id (in file order), edges, and fixed vertex ids.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseGraph<G, const N: usize> {
-    /// `(id, pose)` in file order.
+    /// `(id, T_wi)` in file order: vertex i's pose in the graph's world frame.
     pub vertices: Vec<(usize, G)>,
     /// Edges in file order.
     pub edges: Vec<Edge<G, N>>,
@@ -350,14 +350,14 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
     /// order, a missing `from` vertex starts at the identity, a missing `to` vertex is
     /// `T_from · Z`.
     fn vertices_from_edges(&self) -> Vec<(usize, G)> {
-        let mut poses: HashMap<usize, G> = HashMap::new();
+        // `T_wi` of each vertex i met so far.
+        let mut t_w: HashMap<usize, G> = HashMap::new();
         for e in &self.edges {
-            let from = poses.entry(e.from).or_insert_with(G::identity).clone();
-            poses
-                .entry(e.to)
-                .or_insert_with(|| from.compose(&e.measured));
+            let t_w_from = t_w.entry(e.from).or_insert_with(G::identity).clone();
+            t_w.entry(e.to)
+                .or_insert_with(|| t_w_from.compose(&e.measured));
         }
-        let mut vertices: Vec<(usize, G)> = poses.into_iter().collect();
+        let mut vertices: Vec<(usize, G)> = t_w.into_iter().collect();
         vertices.sort_by_key(|(id, _)| *id);
         vertices
     }
@@ -379,8 +379,8 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
         let vertices = self.initial_vertices();
         let mut keys = HashMap::with_capacity(vertices.len());
         let mut ordered = Vec::with_capacity(vertices.len());
-        for (id, pose) in vertices {
-            let key = graph.add_variable(pose);
+        for (id, t_wi) in vertices {
+            let key = graph.add_variable(t_wi);
             keys.insert(id, key);
             ordered.push((id, key));
         }
@@ -415,7 +415,7 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
         Self {
             vertices: keys
                 .iter()
-                .filter_map(|(id, k)| graph.value(*k).map(|p| (*id, p.clone())))
+                .filter_map(|(id, k)| graph.value(*k).map(|t_wi| (*id, t_wi.clone())))
                 .collect(),
             edges: self.edges.clone(),
             fixed: self.fixed.clone(),
@@ -425,9 +425,9 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
     /// The g2o text.
     pub fn to_g2o_string(&self) -> String {
         let mut out = String::new();
-        for (id, pose) in &self.vertices {
+        for (id, t_wi) in &self.vertices {
             let _ = write!(out, "{} {id} ", G::VERTEX);
-            pose.write(&mut out);
+            t_wi.write(&mut out);
             out.push('\n');
         }
         for e in &self.edges {

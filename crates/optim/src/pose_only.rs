@@ -115,18 +115,18 @@ struct Linearized {
 
 fn linearize(
     camera: &StereoPinhole,
-    pose: &Se3,
+    t_cw: &Se3,
     observations: &[PoseObservation],
     active: &[bool],
     huber: bool,
     options: &PoseOnlyOptions,
 ) -> Linearized {
-    let rotation = pose.rotation.matrix();
+    let rotation = t_cw.rotation.matrix();
     let mut h = [[0.0f64; 6]; 6];
     let mut g = [0.0f64; 6];
     let mut cost = 0.0;
     for (o, _) in observations.iter().zip(active).filter(|(_, a)| **a) {
-        let pc = rotation * o.point + pose.translation;
+        let pc = rotation * o.point + t_cw.translation;
         let Some(r) = residual(camera, &pc, &o.measurement) else {
             cost = f64::INFINITY;
             continue;
@@ -163,17 +163,17 @@ fn linearize(
     }
 }
 
-/// Levenberg-Marquardt on the pose over the active observations; stops when a step improves
+/// Levenberg-Marquardt on `T_cw` over the active observations; stops when a step improves
 /// the cost by less than 1e-6 of it (sub-micrometre pose changes for real frames).
 fn optimise_round(
     camera: &StereoPinhole,
-    mut pose: Se3,
+    mut t_cw: Se3,
     observations: &[PoseObservation],
     active: &[bool],
     huber: bool,
     options: &PoseOnlyOptions,
 ) -> Se3 {
-    let mut at = linearize(camera, &pose, observations, active, huber, options);
+    let mut at = linearize(camera, &t_cw, observations, active, huber, options);
     let mut lambda = 1e-5;
     for _ in 0..options.iterations_per_round {
         loop {
@@ -187,38 +187,38 @@ fn optimise_round(
                 // that rounding makes fail.
                 let predicted = 0.5 * delta.dot(&((damped - at.h) * delta - at.g));
                 if predicted <= 1e-6 * at.cost {
-                    return pose;
+                    return t_cw;
                 }
-                let candidate = Se3::exp(&delta).compose(&pose);
+                let candidate = Se3::exp(&delta).compose(&t_cw);
                 let next = linearize(camera, &candidate, observations, active, huber, options);
                 if next.cost < at.cost {
                     let converged = at.cost - next.cost <= 1e-6 * at.cost;
-                    pose = candidate;
+                    t_cw = candidate;
                     at = next;
                     lambda = (lambda / 10.0).max(1e-12);
                     if converged {
-                        return pose;
+                        return t_cw;
                     }
                     break;
                 }
             }
             lambda *= 10.0;
             if lambda > 1e10 {
-                return pose;
+                return t_cw;
             }
         }
     }
-    pose
+    t_cw
 }
 
-/// Optimises `T_cw` from `initial` on the observations with the ORB-SLAM2 schedule: after each
+/// Optimises `T_cw` from `initial_t_cw` on the observations with the ORB-SLAM2 schedule: after each
 /// round every observation is re-tested (outliers too) against its χ² threshold, and only the
 /// inliers enter the next round. Observations with non-finite numbers or behind the camera are
 /// outliers. With no observations, or fewer than `min_inliers` usable ones, the initial pose is
 /// returned with the inlier test at that pose.
 pub fn optimize_pose(
     camera: &StereoPinhole,
-    initial: &Se3,
+    initial_t_cw: &Se3,
     observations: &[PoseObservation],
     options: &PoseOnlyOptions,
 ) -> PoseOnlyResult {
@@ -233,16 +233,16 @@ pub fn optimize_pose(
     };
     let usable: Vec<bool> = observations.iter().map(finite).collect();
     let mut inliers = usable.clone();
-    let mut pose = *initial;
+    let mut t_cw = *initial_t_cw;
     for round in 0..options.rounds {
         if inliers.iter().filter(|x| **x).count() < options.min_inliers {
             break;
         }
         let huber = round < options.robust_rounds;
-        pose = optimise_round(camera, pose, observations, &inliers, huber, options);
-        let rotation = pose.rotation.matrix();
+        t_cw = optimise_round(camera, t_cw, observations, &inliers, huber, options);
+        let rotation = t_cw.rotation.matrix();
         for ((o, inlier), ok) in observations.iter().zip(inliers.iter_mut()).zip(&usable) {
-            let pc = rotation * o.point + pose.translation;
+            let pc = rotation * o.point + t_cw.translation;
             *inlier = *ok
                 && residual(camera, &pc, &o.measurement)
                     .is_some_and(|r| o.information * r.norm_squared() <= threshold(o, options));
@@ -250,7 +250,7 @@ pub fn optimize_pose(
     }
     let num_inliers = inliers.iter().filter(|x| **x).count();
     PoseOnlyResult {
-        pose,
+        pose: t_cw,
         inliers,
         num_inliers,
     }
@@ -264,22 +264,27 @@ mod tests {
 
     const CAMERA: StereoPinhole = EUROC_RECTIFIED;
 
-    fn scene(truth: &Se3, n: usize, outliers: f64, seed: u64) -> (Vec<PoseObservation>, Vec<bool>) {
-        let s = PoseOnlyScene::generate(truth, n, outliers, seed);
+    fn scene(
+        truth_t_cw: &Se3,
+        n: usize,
+        outliers: f64,
+        seed: u64,
+    ) -> (Vec<PoseObservation>, Vec<bool>) {
+        let s = PoseOnlyScene::generate(truth_t_cw, n, outliers, seed);
         (s.observations, s.outliers)
     }
 
-    fn truth() -> Se3 {
-        PoseOnlyScene::default_pose()
+    fn truth_t_cw() -> Se3 {
+        PoseOnlyScene::default_t_cw()
     }
 
     #[test]
     fn recovers_the_pose_and_flags_gross_outliers() {
-        let truth = truth();
-        let (obs, is_outlier) = scene(&truth, 500, 0.3, 7);
-        let initial = truth.plus(&Vector6::new(0.02, -0.03, 0.01, 0.05, 0.08, -0.1));
-        let result = optimize_pose(&CAMERA, &initial, &obs, &PoseOnlyOptions::default());
-        let err = truth.between(&result.pose);
+        let truth_t_cw = truth_t_cw();
+        let (obs, is_outlier) = scene(&truth_t_cw, 500, 0.3, 7);
+        let initial_t_cw = truth_t_cw.plus(&Vector6::new(0.02, -0.03, 0.01, 0.05, 0.08, -0.1));
+        let result = optimize_pose(&CAMERA, &initial_t_cw, &obs, &PoseOnlyOptions::default());
+        let err = truth_t_cw.between(&result.pose);
         assert!(err.translation.norm() < 0.01, "{}", err.translation.norm());
         assert!(err.rotation.angle().to_degrees() < 0.1);
         let outliers = is_outlier.iter().filter(|x| **x).count();
@@ -298,12 +303,12 @@ mod tests {
 
     #[test]
     fn jacobian_matches_central_differences() {
-        let pose = truth();
-        let (obs, _) = scene(&pose, 20, 0.0, 3);
+        let t_cw = truth_t_cw();
+        let (obs, _) = scene(&t_cw, 20, 0.0, 3);
         for o in &obs {
-            let rows = jacobian_rows(&CAMERA, &pose.act(&o.point));
+            let rows = jacobian_rows(&CAMERA, &t_cw.act(&o.point));
             let r = |d: Vector6<f64>| {
-                let p = Se3::exp(&d).compose(&pose).act(&o.point);
+                let p = Se3::exp(&d).compose(&t_cw).act(&o.point);
                 residual(&CAMERA, &p, &o.measurement).unwrap()
             };
             let n = if matches!(o.measurement, Measurement::Mono(_)) {
@@ -329,17 +334,17 @@ mod tests {
 
     #[test]
     fn degenerate_input_is_handled() {
-        let pose = truth();
-        let none = optimize_pose(&CAMERA, &pose, &[], &PoseOnlyOptions::default());
+        let t_cw = truth_t_cw();
+        let none = optimize_pose(&CAMERA, &t_cw, &[], &PoseOnlyOptions::default());
         assert_eq!(none.num_inliers, 0);
-        assert_eq!(none.pose, pose);
-        let (mut obs, _) = scene(&pose, 50, 0.0, 5);
+        assert_eq!(none.pose, t_cw);
+        let (mut obs, _) = scene(&t_cw, 50, 0.0, 5);
         obs[0].point.x = f64::NAN;
-        obs[1].point = pose.inverse().act(&Vector3::new(0.0, 0.0, -5.0)); // behind the camera
+        obs[1].point = t_cw.inverse().act(&Vector3::new(0.0, 0.0, -5.0)); // behind the camera
         obs[2].information = 0.0;
-        let result = optimize_pose(&CAMERA, &pose, &obs, &PoseOnlyOptions::default());
+        let result = optimize_pose(&CAMERA, &t_cw, &obs, &PoseOnlyOptions::default());
         assert!(!result.inliers[0] && !result.inliers[1] && !result.inliers[2]);
-        assert!(truth().between(&result.pose).translation.norm() < 0.05);
+        assert!(t_cw.between(&result.pose).translation.norm() < 0.05);
     }
 
     #[test]

@@ -98,21 +98,21 @@ fn local_ba_reaches_the_optimum_the_noise_allows() {
     let dof = 2 * problem.observations.len() - 3 * 2000 - 6 * 18;
     assert_within_chi2(cost, dof);
     let at_truth = BundleProblem {
-        initial_poses: problem.truth_poses.clone(),
+        initial_t_cw: problem.truth_t_cw.clone(),
         initial_points: problem.truth_points.clone(),
         ..problem.clone()
     };
     assert!(cost <= at_truth.build(&fixed).unwrap().0.cost().unwrap());
     // Rotations and camera centres are much closer to the truth than the initial guess.
     let (_, keys) = problem.build(&fixed).unwrap();
-    let error = |pose: &Se3, truth: &Se3| {
-        let rotation = truth
+    let error = |t_cw: &Se3, truth_t_cw: &Se3| {
+        let rotation = truth_t_cw
             .inverse()
-            .compose(pose)
+            .compose(t_cw)
             .log()
             .fixed_rows::<3>(0)
             .norm();
-        let centre = pose.inverse().translation - truth.inverse().translation;
+        let centre = t_cw.inverse().translation - truth_t_cw.inverse().translation;
         (rotation, centre.norm())
     };
     let mean = |errors: Vec<(f64, f64)>| {
@@ -126,13 +126,13 @@ fn local_ba_reaches_the_optimum_the_noise_allows() {
     let before = mean(
         (0..20)
             .filter(free)
-            .map(|i| error(&problem.initial_poses[i], &problem.truth_poses[i]))
+            .map(|i| error(&problem.initial_t_cw[i], &problem.truth_t_cw[i]))
             .collect(),
     );
     let after = mean(
         (0..20)
             .filter(free)
-            .map(|i| error(graph.value(keys.poses[i]).unwrap(), &problem.truth_poses[i]))
+            .map(|i| error(graph.value(keys.t_cw[i]).unwrap(), &problem.truth_t_cw[i]))
             .collect(),
     );
     assert!(
@@ -177,12 +177,12 @@ fn a_factor_between_two_eliminated_variables_is_rejected() {
 #[test]
 fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
     let mut graph = FactorGraph::new();
-    let pose = graph.add_variable(Se3::identity());
+    let t_cw = graph.add_variable(Se3::identity());
     let point = graph.add_variable(Vector3::new(0.0, 0.0, -3.0));
     graph.eliminate(point);
     let m = Measurement::Mono(Vector2::new(300.0, 200.0));
     graph
-        .add_factor(Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0))
+        .add_factor(Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, 1.0))
         .unwrap();
     let e = Solver::default().solve(&mut graph).unwrap_err();
     assert!(matches!(e, Error::Evaluation { factor: 0, .. }), "{e}");
@@ -192,13 +192,13 @@ fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
 fn a_point_seen_once_is_solved_through_the_damping() {
     // One camera, one point: H_pp is singular along the viewing ray; the damped system is not.
     let mut graph = FactorGraph::new();
-    let pose = graph.add_variable(Se3::identity());
-    graph.fix(pose);
+    let t_cw = graph.add_variable(Se3::identity());
+    graph.fix(t_cw);
     let point = graph.add_variable(Vector3::new(0.1, 0.0, 5.0));
     graph.eliminate(point);
     let m = Measurement::Mono(Vector2::new(400.0, 260.0));
     graph
-        .add_factor(Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0))
+        .add_factor(Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, 1.0))
         .unwrap();
     let summary = Solver::default().solve(&mut graph).unwrap();
     assert!(summary.final_cost < 1e-10, "{}", summary.final_cost);

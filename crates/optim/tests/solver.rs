@@ -25,9 +25,9 @@ fn small_grid(seed: u64) -> (PoseGraph<Se3, 6>, Vec<Se3>) {
 }
 
 /// The cost of the pose graph at the ground truth.
-fn cost_at(graph: &PoseGraph<Se3, 6>, poses: &[Se3]) -> f64 {
+fn cost_at(graph: &PoseGraph<Se3, 6>, t_wb: &[Se3]) -> f64 {
     let at_truth = PoseGraph {
-        vertices: poses.iter().copied().enumerate().collect(),
+        vertices: t_wb.iter().copied().enumerate().collect(),
         ..graph.clone()
     };
     at_truth.build().unwrap().0.cost().unwrap()
@@ -39,8 +39,8 @@ fn solve(
 ) -> (Vec<Se3>, slam_optim::SolverSummary) {
     let (mut fg, keys) = graph.build().unwrap();
     let summary = Solver::new(options).solve(&mut fg).unwrap();
-    let poses = keys.iter().map(|(_, k)| *fg.value(*k).unwrap()).collect();
-    (poses, summary)
+    let t_wb = keys.iter().map(|(_, k)| *fg.value(*k).unwrap()).collect();
+    (t_wb, summary)
 }
 
 fn rmse(a: &[Se3], b: &[Se3]) -> f64 {
@@ -54,20 +54,20 @@ fn rmse(a: &[Se3], b: &[Se3]) -> f64 {
 
 #[test]
 fn pose_graph_converges_to_ground_truth() {
-    let (graph, truth) = small_grid(3);
-    let initial: Vec<Se3> = graph.vertices.iter().map(|(_, p)| *p).collect();
-    let (poses, summary) = solve(&graph, SolverOptions::default());
+    let (graph, truth_t_wb) = small_grid(3);
+    let initial_t_wb: Vec<Se3> = graph.vertices.iter().map(|(_, t_wb)| *t_wb).collect();
+    let (t_wb, summary) = solve(&graph, SolverOptions::default());
     // The maximum-likelihood estimate is at least as likely as the truth...
-    assert!(summary.final_cost <= cost_at(&graph, &truth));
+    assert!(summary.final_cost <= cost_at(&graph, &truth_t_wb));
     // ...its χ² (twice the cost) is near the degrees of freedom...
-    let dof = ((graph.edges.len() - truth.len() + 1) * 6) as f64;
+    let dof = ((graph.edges.len() - truth_t_wb.len() + 1) * 6) as f64;
     assert!(
         (0.7 * dof..1.3 * dof).contains(&(2.0 * summary.final_cost)),
         "{} vs {dof}",
         summary.final_cost
     );
     // ...and it is much closer to the truth than the odometry guess.
-    let (before, after) = (rmse(&initial, &truth), rmse(&poses, &truth));
+    let (before, after) = (rmse(&initial_t_wb, &truth_t_wb), rmse(&t_wb, &truth_t_wb));
     assert!(after < 0.2 * before && after < 0.06, "{before} -> {after}");
     assert_eq!(summary.termination, Termination::FunctionTolerance);
 }
@@ -155,9 +155,9 @@ fn gauss_newton_reaches_the_same_minimum() {
 
 #[test]
 fn robust_kernels_suppress_wrong_loop_closures() {
-    let (mut graph, truth) = small_grid(11);
+    let (mut graph, truth_t_wb) = small_grid(11);
     // Corrupt a tenth of the loop closures with gross errors.
-    let n_odometry = truth.len() - 1;
+    let n_odometry = truth_t_wb.len() - 1;
     let loops: Vec<usize> = (n_odometry..graph.edges.len()).step_by(10).collect();
     for &k in &loops {
         let e = &mut graph.edges[k];
@@ -185,8 +185,8 @@ fn robust_kernels_suppress_wrong_loop_closures() {
             };
         }
         Solver::default().solve(&mut fg).unwrap();
-        let poses: Vec<Se3> = keys.iter().map(|(_, k)| *fg.value(*k).unwrap()).collect();
-        rmse(&poses, &truth)
+        let t_wb: Vec<Se3> = keys.iter().map(|(_, k)| *fg.value(*k).unwrap()).collect();
+        rmse(&t_wb, &truth_t_wb)
     };
     let plain = build(None);
     for kernel in [RobustKernel::Huber(1.0), RobustKernel::Cauchy(1.0)] {

@@ -19,16 +19,16 @@ pub struct Reprojection {
 }
 
 impl Reprojection {
-    /// The observation `measurement` of `point` from `pose` with information `1/σ²` (px⁻²).
+    /// The observation `measurement` of `point` from the camera pose `t_cw` with information `1/σ²` (px⁻²).
     pub fn new(
-        pose: Key<Se3>,
+        t_cw: Key<Se3>,
         point: Key<Vector3<f64>>,
         camera: StereoPinhole,
         measurement: Measurement,
         information: f64,
     ) -> Self {
         Self {
-            keys: [pose.id(), point.id()],
+            keys: [t_cw.id(), point.id()],
             camera,
             measurement,
             sqrt_information: information.sqrt(),
@@ -55,10 +55,10 @@ impl Factor for Reprojection {
         out: &mut [f64],
         jacobian: Option<DMatrixViewMut<'_, f64>>,
     ) -> Result<(), EvalError> {
-        let pose = vars.get::<Se3>(0)?;
+        let t_cw = vars.get::<Se3>(0)?;
         let point = vars.get::<Vector3<f64>>(1)?;
-        let rotation = pose.rotation.matrix();
-        let pc = rotation * point + pose.translation;
+        let rotation = t_cw.rotation.matrix();
+        let pc = rotation * point + t_cw.translation;
         let r = residual(&self.camera, &pc, &self.measurement).ok_or_else(|| {
             EvalError(format!(
                 "point is not in front of the camera (depth {})",
@@ -99,9 +99,9 @@ mod tests {
 
     fn check(measurement: Measurement, xi: Vector6<f64>, point: Vector3<f64>) {
         let mut values = Values::new();
-        let pose = values.insert(Se3::exp(&xi));
+        let t_cw = values.insert(Se3::exp(&xi));
         let point = values.insert(point);
-        let f = Reprojection::new(pose, point, EUROC_RECTIFIED, measurement, 0.7);
+        let f = Reprojection::new(t_cw, point, EUROC_RECTIFIED, measurement, 0.7);
         let (Ok(a), Ok(n)) = (
             analytic_jacobian(&f, &values),
             numeric_jacobian(&f, &values),
@@ -129,10 +129,10 @@ mod tests {
     #[test]
     fn point_behind_the_camera_is_an_evaluation_error() {
         let mut values = Values::new();
-        let pose = values.insert(Se3::identity());
+        let t_cw = values.insert(Se3::identity());
         let point = values.insert(Vector3::new(0.0, 0.0, -1.0));
         let m = Measurement::Mono(Vector2::new(1.0, 2.0));
-        let f = Reprojection::new(pose, point, EUROC_RECTIFIED, m, 1.0);
+        let f = Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, 1.0);
         let mut r = [0.0; 2];
         assert!(
             f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
@@ -148,12 +148,12 @@ mod tests {
     #[test]
     fn residual_is_measurement_minus_projection_weighted() {
         let mut values = Values::new();
-        let pose = values.insert(Se3::identity());
+        let t_cw = values.insert(Se3::identity());
         let point = values.insert(Vector3::new(1.0, -0.5, 4.0));
         let c = EUROC_RECTIFIED;
         let (u, v) = (c.fx * 0.25 + c.cx, -c.fy * 0.125 + c.cy);
         let m = Measurement::Stereo(Vector3::new(u + 1.0, v, u - c.bf / 4.0 - 2.0));
-        let f = Reprojection::new(pose, point, c, m, 4.0);
+        let f = Reprojection::new(t_cw, point, c, m, 4.0);
         let mut r = [0.0; 3];
         f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
             .unwrap();

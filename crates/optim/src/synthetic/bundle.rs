@@ -54,11 +54,11 @@ pub struct BundleProblem {
     /// The camera.
     pub camera: StereoPinhole,
     /// True `T_cw` of every camera.
-    pub truth_poses: Vec<Se3>,
+    pub truth_t_cw: Vec<Se3>,
     /// True world points.
     pub truth_points: Vec<Vector3<f64>>,
-    /// Perturbed initial poses.
-    pub initial_poses: Vec<Se3>,
+    /// Perturbed initial `T_cw`.
+    pub initial_t_cw: Vec<Se3>,
     /// Perturbed initial points.
     pub initial_points: Vec<Vector3<f64>>,
     /// `(camera, point, pixel)`.
@@ -68,8 +68,8 @@ pub struct BundleProblem {
 /// The variables of a problem built with [`BundleProblem::build`].
 #[derive(Debug, Clone)]
 pub struct BundleKeys {
-    /// One per camera.
-    pub poses: Vec<Key<Se3>>,
+    /// `T_cw`, one per camera.
+    pub t_cw: Vec<Key<Se3>>,
     /// One per point.
     pub points: Vec<Key<Vector3<f64>>>,
 }
@@ -101,7 +101,7 @@ impl BundleScene {
         let unit = Normal::new(0.0, 1.0).expect("valid sigma");
         let gauss = |sigma: f64, rng: &mut ChaCha8Rng| sigma * unit.sample(rng);
         let n = self.cameras.max(1);
-        let truth_poses: Vec<Se3> = (0..self.cameras)
+        let truth_t_cw: Vec<Se3> = (0..self.cameras)
             .map(|i| {
                 let angle = std::f64::consts::FRAC_PI_2 * (i as f64 / n as f64 - 0.5);
                 let height = 1.0 + 0.5 * (3.0 * angle).sin();
@@ -112,11 +112,11 @@ impl BundleScene {
         let mut observations = Vec::new();
         while truth_points.len() < self.points {
             let p = Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0));
-            let visible: Vec<(usize, Vector2<f64>)> = truth_poses
+            let visible: Vec<(usize, Vector2<f64>)> = truth_t_cw
                 .iter()
                 .enumerate()
-                .filter_map(|(c, pose)| {
-                    let pc = pose.act(&p);
+                .filter_map(|(c, t_cw)| {
+                    let pc = t_cw.act(&p);
                     let u = camera.fx * pc.x / pc.z + camera.cx;
                     let v = camera.fy * pc.y / pc.z + camera.cy;
                     (pc.z > 0.1 && (0.0..WIDTH).contains(&u) && (0.0..HEIGHT).contains(&v))
@@ -138,9 +138,9 @@ impl BundleScene {
             }
             truth_points.push(p);
         }
-        let initial_poses = truth_poses
+        let initial_t_cw = truth_t_cw
             .iter()
-            .map(|t| {
+            .map(|t_cw| {
                 let delta = Vector6::from_fn(|i, _| {
                     let sigma = if i < 3 {
                         self.rotation_sigma
@@ -149,7 +149,7 @@ impl BundleScene {
                     };
                     gauss(sigma, &mut rng)
                 });
-                t.plus(&delta)
+                t_cw.plus(&delta)
             })
             .collect();
         let initial_points = truth_points
@@ -158,9 +158,9 @@ impl BundleScene {
             .collect();
         BundleProblem {
             camera,
-            truth_poses,
+            truth_t_cw,
             truth_points,
-            initial_poses,
+            initial_t_cw,
             initial_points,
             observations,
         }
@@ -173,14 +173,14 @@ impl BundleProblem {
     /// elimination, monocular [`Reprojection`] factors with unit information.
     pub fn build(&self, fixed: &[usize]) -> crate::Result<(FactorGraph, BundleKeys)> {
         let mut graph = FactorGraph::new();
-        let poses: Vec<_> = (0..self.initial_poses.len())
+        let t_cw: Vec<_> = (0..self.initial_t_cw.len())
             .map(|i| {
                 if fixed.contains(&i) {
-                    let key = graph.add_variable(self.truth_poses[i]);
+                    let key = graph.add_variable(self.truth_t_cw[i]);
                     graph.fix(key);
                     key
                 } else {
-                    graph.add_variable(self.initial_poses[i])
+                    graph.add_variable(self.initial_t_cw[i])
                 }
             })
             .collect();
@@ -191,9 +191,9 @@ impl BundleProblem {
             .collect();
         for &(c, p, pixel) in &self.observations {
             let m = Measurement::Mono(pixel);
-            graph.add_factor(Reprojection::new(poses[c], points[p], self.camera, m, 1.0))?;
+            graph.add_factor(Reprojection::new(t_cw[c], points[p], self.camera, m, 1.0))?;
         }
-        Ok((graph, BundleKeys { poses, points }))
+        Ok((graph, BundleKeys { t_cw, points }))
     }
 
     /// The same problem for the BAL camera model (camera looking down −z, y up, pixels centred
@@ -203,13 +203,13 @@ impl BundleProblem {
         // BAL's camera frame is ours rotated by π about x.
         let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
         let cameras = self
-            .initial_poses
+            .initial_t_cw
             .iter()
-            .map(|pose| {
-                let rotation = So3::from_matrix(&(flip * pose.rotation.matrix()));
+            .map(|t_cw| {
+                let rotation = So3::from_matrix(&(flip * t_cw.rotation.matrix()));
                 BalCamera {
                     rotation: rotation.log(),
-                    translation: flip * pose.translation,
+                    translation: flip * t_cw.translation,
                     focal: self.camera.fx,
                     k1: 0.0,
                     k2: 0.0,
@@ -259,12 +259,12 @@ mod tests {
     #[test]
     fn bal_conversion_projects_like_the_pinhole() {
         let mut p = small();
-        p.initial_poses = p.truth_poses.clone();
+        p.initial_t_cw = p.truth_t_cw.clone();
         p.initial_points = p.truth_points.clone();
         let bal = p.to_bal();
         for (o, &(c, point, _)) in bal.observations.iter().zip(&p.observations) {
             let predicted = bal.cameras[c].project(&bal.points[point]).unwrap();
-            let pc = p.truth_poses[c].act(&p.truth_points[point]);
+            let pc = p.truth_t_cw[c].act(&p.truth_points[point]);
             let u = p.camera.fx * pc.x / pc.z;
             let v = p.camera.fy * pc.y / pc.z;
             assert!((predicted - Vector2::new(u, -v)).norm() < 1e-9);

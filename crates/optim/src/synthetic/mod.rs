@@ -47,7 +47,8 @@ impl Default for GridPoseGraph {
 }
 
 impl GridPoseGraph {
-    /// The pose graph (initial values from odometry) and the ground-truth poses, by vertex id.
+    /// The pose graph (initial values from odometry) and the ground-truth poses `T_wb`, by vertex
+    /// id.
     pub fn generate(&self) -> (PoseGraph<Se3, 6>, Vec<Se3>) {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let [nx, ny, nz] = self.size;
@@ -66,7 +67,7 @@ impl GridPoseGraph {
                 }
             }
         }
-        let truth: Vec<Se3> = cells
+        let truth_t_wb: Vec<Se3> = cells
             .iter()
             .map(|c| {
                 let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
@@ -100,12 +101,12 @@ impl GridPoseGraph {
             Edge {
                 from: i,
                 to: j,
-                measured: truth[i].between(&truth[j]).plus(&noise),
+                measured: truth_t_wb[i].between(&truth_t_wb[j]).plus(&noise),
                 information: Matrix6::from_diagonal(&info_diag),
             }
         };
 
-        let mut edges: Vec<Edge<Se3, 6>> = (1..truth.len())
+        let mut edges: Vec<Edge<Se3, 6>> = (1..truth_t_wb.len())
             .map(|j| noisy_edge(&mut rng, j - 1, j))
             .collect();
         for (i, c) in cells.iter().enumerate() {
@@ -122,17 +123,17 @@ impl GridPoseGraph {
             }
         }
 
-        let mut initial = vec![truth[0]];
-        for e in edges.iter().take(truth.len() - 1) {
-            let last = initial[initial.len() - 1];
-            initial.push(last.compose(&e.measured));
+        let mut initial_t_wb = vec![truth_t_wb[0]];
+        for e in edges.iter().take(truth_t_wb.len() - 1) {
+            let last_t_wb = initial_t_wb[initial_t_wb.len() - 1];
+            initial_t_wb.push(last_t_wb.compose(&e.measured));
         }
         let graph = PoseGraph {
-            vertices: initial.into_iter().enumerate().collect(),
+            vertices: initial_t_wb.into_iter().enumerate().collect(),
             edges,
             fixed: Vec::new(),
         };
-        (graph, truth)
+        (graph, truth_t_wb)
     }
 }
 
@@ -150,7 +151,7 @@ pub const EUROC_RECTIFIED: StereoPinhole = StereoPinhole {
 #[derive(Debug, Clone)]
 pub struct PoseOnlyScene {
     /// The true `T_cw`.
-    pub truth: Se3,
+    pub truth_t_cw: Se3,
     /// The observations (information 1).
     pub observations: Vec<PoseObservation>,
     /// Which observations are gross outliers.
@@ -158,17 +159,17 @@ pub struct PoseOnlyScene {
 }
 
 impl PoseOnlyScene {
-    /// A camera pose away from the identity.
-    pub fn default_pose() -> Se3 {
+    /// A camera pose `T_cw` away from the identity.
+    pub fn default_t_cw() -> Se3 {
         Se3::exp(&Vector6::new(0.1, -0.3, 0.05, 0.5, -0.2, 1.0))
     }
 
-    /// `n` observations seen from `truth` with the given outlier fraction.
-    pub fn generate(truth: &Se3, n: usize, outlier_fraction: f64, seed: u64) -> Self {
+    /// `n` observations seen from `truth_t_cw` with the given outlier fraction.
+    pub fn generate(truth_t_cw: &Se3, n: usize, outlier_fraction: f64, seed: u64) -> Self {
         let camera = EUROC_RECTIFIED;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let noise = Normal::new(0.0, 1.0).expect("valid sigma");
-        let world_from_camera = truth.inverse();
+        let t_wc = truth_t_cw.inverse();
         let (observations, outliers) = (0..n)
             .map(|i| {
                 let z = rng.random_range(1.0..20.0);
@@ -193,7 +194,7 @@ impl PoseOnlyScene {
                     Measurement::Stereo(m)
                 };
                 let observation = PoseObservation {
-                    point: world_from_camera.act(&pc),
+                    point: t_wc.act(&pc),
                     measurement,
                     information: 1.0,
                 };
@@ -201,7 +202,7 @@ impl PoseOnlyScene {
             })
             .unzip();
         Self {
-            truth: *truth,
+            truth_t_cw: *truth_t_cw,
             observations,
             outliers,
         }
