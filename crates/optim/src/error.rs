@@ -69,5 +69,5 @@ pub enum Error {
     Singular,
 }
 
-/// Result with the crate's [`Error`].
+/// Result with the crate's [`Error`](enum@Error).
 pub type Result<T> = std::result::Result<T, Error>;

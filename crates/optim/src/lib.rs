@@ -53,6 +53,8 @@
 //! # Ok::<(), slam_optim::Error>(())
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod align;
 pub mod bal;
 pub mod camera;

@@ -22,7 +22,7 @@ pub enum LinearSolver {
     /// faer's sparse Cholesky with AMD ordering, symbolic analysis reused across iterations.
     Sparse,
     /// Conjugate gradients with a block-Jacobi preconditioner on sparse storage: for camera
-    /// systems too large to factorise (with [`FactorGraph::eliminate`] on the landmarks, this
+    /// systems too large to factorise (with [`FactorGraph::eliminate`](crate::FactorGraph::eliminate) on the landmarks, this
     /// is Ceres's `ITERATIVE_SCHUR` with an explicit Schur complement).
     Iterative,
 }
@@ -62,7 +62,7 @@ pub struct SolverOptions {
     pub parameter_tolerance: f64,
     /// Initial damping `λ` (relative to the diagonal of `JᵀJ`).
     pub initial_lambda: f64,
-    /// Remove the variables marked by [`FactorGraph::eliminate`] with the Schur complement;
+    /// Remove the variables marked by [`FactorGraph::eliminate`](crate::FactorGraph::eliminate) with the Schur complement;
     /// `false` solves the full system instead (same steps, for comparison).
     pub schur: bool,
     /// Evaluate factors and reduce the system on rayon's thread pool (identical result to the

@@ -37,7 +37,7 @@ pub struct IterationSummary {
     /// Whether the step was accepted.
     pub accepted: bool,
     /// Whether the step came from a new factorisation (false for a last step solved with the
-    /// previous iteration's factorisation, see [`SolverOptions::function_tolerance`]).
+    /// previous iteration's factorisation, see [`SolverOptions::function_tolerance`](super::SolverOptions::function_tolerance)).
     pub factorized: bool,
     /// Time in factorisation and solve.
     pub linear_solver_time: Duration,
