@@ -10,6 +10,33 @@ use nalgebra::{DMatrixViewMut, Vector3};
 
 /// One keypoint observation of a map point, weighted by `1/σ²` of its pyramid level
 /// ([`level_information`](crate::camera::level_information)).
+///
+/// Bundle adjustment in ORB-SLAM2's form: `T_cw` poses, points eliminated by the Schur
+/// complement.
+///
+/// ```
+/// use nalgebra::{Vector2, Vector3, Vector6};
+/// use slam_optim::camera::{Measurement, StereoPinhole};
+/// use slam_optim::factors::Reprojection;
+/// use slam_optim::lie::{LieGroup, Se3};
+/// use slam_optim::{FactorGraph, Solver};
+///
+/// let camera = StereoPinhole { fx: 435.2, fy: 435.2, cx: 367.5, cy: 252.2, bf: 47.9 };
+/// let mut graph = FactorGraph::new();
+/// let t_c0w = graph.add_variable(Se3::identity());
+/// let t_c1w = graph.add_variable(Se3::exp(&Vector6::new(0.0, 0.01, 0.0, -0.5, 0.0, 0.0)));
+/// graph.fix(t_c0w);
+/// graph.fix(t_c1w);
+/// let point = graph.add_variable(Vector3::new(0.3, -0.2, 4.0));
+/// graph.eliminate(point);
+/// for (t_cw, pixel) in [(t_c0w, Vector2::new(400.0, 230.0)), (t_c1w, Vector2::new(340.0, 230.0))] {
+///     let m = Measurement::Mono(pixel);
+///     graph.add_factor(Reprojection::new(t_cw, point, camera, m, 1.0))?;
+/// }
+/// let summary = Solver::default().solve(&mut graph)?;
+/// assert!(summary.final_cost < summary.initial_cost);
+/// # Ok::<(), slam_optim::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Reprojection {
     keys: [VariableId; 2],

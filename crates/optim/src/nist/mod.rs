@@ -4,7 +4,7 @@
 //!
 //! ```no_run
 //! use slam_optim::nist::{self, Problem, Start};
-//! let problem = Problem::read("../shared/data/nist/Misra1a.dat")?;
+//! let problem = Problem::read("nist/Misra1a.dat")?;
 //! let run = nist::run(&problem, Start::One, &nist::solver_options())?;
 //! println!("{} start {}: LRE {:.1}", run.problem, run.start.number(), run.lre);
 //! # Ok::<(), slam_optim::Error>(())

@@ -1,5 +1,6 @@
 //! Synthetic bundle adjustment: a camera path looking at a point cloud.
 
+use super::gaussian;
 use crate::bal::{BalCamera, BalObservation, BalProblem};
 use crate::camera::{Measurement, StereoPinhole};
 use crate::factors::Reprojection;
@@ -9,7 +10,6 @@ use crate::variable::Key;
 use nalgebra::{Matrix3, Vector2, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 
 /// Cameras on an arc of a circle around a cloud of points, all looking at its centre (a 640x480
 /// pinhole, f = 500 px, 12 m from the centre, spread over 90°); each point is tracked by 2–10
@@ -34,7 +34,7 @@ pub struct BundleScene {
 }
 
 impl Default for BundleScene {
-    /// The 50 cameras / 20 000 points with 1 px noise.
+    /// 50 cameras, 20 000 points, 1 px noise.
     fn default() -> Self {
         Self {
             cameras: 50,
@@ -98,8 +98,6 @@ impl BundleScene {
             bf: 0.0,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let unit = Normal::new(0.0, 1.0).expect("valid sigma");
-        let gauss = |sigma: f64, rng: &mut ChaCha8Rng| sigma * unit.sample(rng);
         let n = self.cameras.max(1);
         let truth_t_cw: Vec<Se3> = (0..self.cameras)
             .map(|i| {
@@ -131,8 +129,8 @@ impl BundleScene {
             let index = truth_points.len();
             for &(c, pixel) in &visible[first..first + track] {
                 let noise = Vector2::new(
-                    gauss(self.pixel_sigma, &mut rng),
-                    gauss(self.pixel_sigma, &mut rng),
+                    gaussian(&mut rng, self.pixel_sigma),
+                    gaussian(&mut rng, self.pixel_sigma),
                 );
                 observations.push((c, index, pixel + noise));
             }
@@ -147,14 +145,14 @@ impl BundleScene {
                     } else {
                         self.translation_sigma
                     };
-                    gauss(sigma, &mut rng)
+                    gaussian(&mut rng, sigma)
                 });
                 t_cw.plus(&delta)
             })
             .collect();
         let initial_points = truth_points
             .iter()
-            .map(|p| p + Vector3::from_fn(|_, _| gauss(self.point_sigma, &mut rng)))
+            .map(|p| p + Vector3::from_fn(|_, _| gaussian(&mut rng, self.point_sigma)))
             .collect();
         BundleProblem {
             camera,

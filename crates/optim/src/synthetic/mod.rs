@@ -12,7 +12,13 @@ use crate::pose_only::PoseObservation;
 use nalgebra::{Matrix6, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::StandardNormal;
+
+/// A sample of `N(0, σ²)`: `σ·z`, so any `σ` is taken (a normal distribution refuses negative
+/// or NaN ones).
+fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
+    sigma * rng.sample::<f64, _>(StandardNormal)
+}
 
 /// A 3D grid pose graph: a robot snakes through an `nx × ny × nz` lattice of poses (1 m apart,
 /// random headings), odometry links consecutive poses, and loop closures link lattice
@@ -49,6 +55,10 @@ impl Default for GridPoseGraph {
 impl GridPoseGraph {
     /// The pose graph (initial values from odometry) and the ground-truth poses `T_wb`, by vertex
     /// id.
+    ///
+    /// # Panics
+    ///
+    /// If `loop_probability` is not in `[0, 1]` (settings are code, not data).
     pub fn generate(&self) -> (PoseGraph<Se3, 6>, Vec<Se3>) {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let [nx, ny, nz] = self.size;
@@ -80,8 +90,6 @@ impl GridPoseGraph {
         let index_of: std::collections::HashMap<[usize; 3], usize> =
             cells.iter().enumerate().map(|(i, &c)| (c, i)).collect();
 
-        let rot = Normal::new(0.0, self.rotation_sigma).expect("valid sigma");
-        let tra = Normal::new(0.0, self.translation_sigma).expect("valid sigma");
         let info_diag = Vector6::new(
             1.0 / self.rotation_sigma.powi(2),
             1.0 / self.rotation_sigma.powi(2),
@@ -93,9 +101,9 @@ impl GridPoseGraph {
         let noisy_edge = |rng: &mut ChaCha8Rng, i: usize, j: usize| {
             let noise = Vector6::from_fn(|k, _| {
                 if k < 3 {
-                    rot.sample(&mut *rng)
+                    gaussian(rng, self.rotation_sigma)
                 } else {
-                    tra.sample(&mut *rng)
+                    gaussian(rng, self.translation_sigma)
                 }
             });
             Edge {
@@ -165,10 +173,13 @@ impl PoseOnlyScene {
     }
 
     /// `n` observations seen from `truth_t_cw` with the given outlier fraction.
+    ///
+    /// # Panics
+    ///
+    /// If `outlier_fraction` is not in `[0, 1]` (settings are code, not data).
     pub fn generate(truth_t_cw: &Se3, n: usize, outlier_fraction: f64, seed: u64) -> Self {
         let camera = EUROC_RECTIFIED;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let noise = Normal::new(0.0, 1.0).expect("valid sigma");
         let t_wc = truth_t_cw.inverse();
         let (observations, outliers) = (0..n)
             .map(|i| {
@@ -181,7 +192,7 @@ impl PoseOnlyScene {
                     z,
                 );
                 let mut m = Vector3::new(u, v, u - camera.bf / z)
-                    + Vector3::from_fn(|_, _| noise.sample(&mut rng));
+                    + Vector3::from_fn(|_, _| gaussian(&mut rng, 1.0));
                 let outlier = rng.random_bool(outlier_fraction);
                 if outlier {
                     m.x = rng.random_range(0.0..752.0);
