@@ -1,5 +1,6 @@
 //! Synthetic bundle adjustment: a camera path looking at a point cloud.
 
+use super::gaussian;
 use crate::bal::{BalCamera, BalObservation, BalProblem};
 use crate::camera::{Measurement, StereoPinhole};
 use crate::factors::Reprojection;
@@ -9,7 +10,6 @@ use crate::variable::Key;
 use nalgebra::{Matrix3, Vector2, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 
 /// Cameras on an arc of a circle around a cloud of points, all looking at its centre (a 640x480
 /// pinhole, f = 500 px, 12 m from the centre, spread over 90°); each point is tracked by 2–10
@@ -34,7 +34,7 @@ pub struct BundleScene {
 }
 
 impl Default for BundleScene {
-    /// The 50 cameras / 20 000 points with 1 px noise.
+    /// 50 cameras, 20 000 points, 1 px noise.
     fn default() -> Self {
         Self {
             cameras: 50,
@@ -54,11 +54,11 @@ pub struct BundleProblem {
     /// The camera.
     pub camera: StereoPinhole,
     /// True `T_cw` of every camera.
-    pub truth_poses: Vec<Se3>,
+    pub truth_t_cw: Vec<Se3>,
     /// True world points.
     pub truth_points: Vec<Vector3<f64>>,
-    /// Perturbed initial poses.
-    pub initial_poses: Vec<Se3>,
+    /// Perturbed initial `T_cw`.
+    pub initial_t_cw: Vec<Se3>,
     /// Perturbed initial points.
     pub initial_points: Vec<Vector3<f64>>,
     /// `(camera, point, pixel)`.
@@ -68,8 +68,8 @@ pub struct BundleProblem {
 /// The variables of a problem built with [`BundleProblem::build`].
 #[derive(Debug, Clone)]
 pub struct BundleKeys {
-    /// One per camera.
-    pub poses: Vec<Key<Se3>>,
+    /// `T_cw`, one per camera.
+    pub t_cw: Vec<Key<Se3>>,
     /// One per point.
     pub points: Vec<Key<Vector3<f64>>>,
 }
@@ -98,10 +98,8 @@ impl BundleScene {
             bf: 0.0,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let unit = Normal::new(0.0, 1.0).expect("valid sigma");
-        let gauss = |sigma: f64, rng: &mut ChaCha8Rng| sigma * unit.sample(rng);
         let n = self.cameras.max(1);
-        let truth_poses: Vec<Se3> = (0..self.cameras)
+        let truth_t_cw: Vec<Se3> = (0..self.cameras)
             .map(|i| {
                 let angle = std::f64::consts::FRAC_PI_2 * (i as f64 / n as f64 - 0.5);
                 let height = 1.0 + 0.5 * (3.0 * angle).sin();
@@ -112,11 +110,11 @@ impl BundleScene {
         let mut observations = Vec::new();
         while truth_points.len() < self.points {
             let p = Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0));
-            let visible: Vec<(usize, Vector2<f64>)> = truth_poses
+            let visible: Vec<(usize, Vector2<f64>)> = truth_t_cw
                 .iter()
                 .enumerate()
-                .filter_map(|(c, pose)| {
-                    let pc = pose.act(&p);
+                .filter_map(|(c, t_cw)| {
+                    let pc = t_cw.act(&p);
                     let u = camera.fx * pc.x / pc.z + camera.cx;
                     let v = camera.fy * pc.y / pc.z + camera.cy;
                     (pc.z > 0.1 && (0.0..WIDTH).contains(&u) && (0.0..HEIGHT).contains(&v))
@@ -131,36 +129,36 @@ impl BundleScene {
             let index = truth_points.len();
             for &(c, pixel) in &visible[first..first + track] {
                 let noise = Vector2::new(
-                    gauss(self.pixel_sigma, &mut rng),
-                    gauss(self.pixel_sigma, &mut rng),
+                    gaussian(&mut rng, self.pixel_sigma),
+                    gaussian(&mut rng, self.pixel_sigma),
                 );
                 observations.push((c, index, pixel + noise));
             }
             truth_points.push(p);
         }
-        let initial_poses = truth_poses
+        let initial_t_cw = truth_t_cw
             .iter()
-            .map(|t| {
+            .map(|t_cw| {
                 let delta = Vector6::from_fn(|i, _| {
                     let sigma = if i < 3 {
                         self.rotation_sigma
                     } else {
                         self.translation_sigma
                     };
-                    gauss(sigma, &mut rng)
+                    gaussian(&mut rng, sigma)
                 });
-                t.plus(&delta)
+                t_cw.plus(&delta)
             })
             .collect();
         let initial_points = truth_points
             .iter()
-            .map(|p| p + Vector3::from_fn(|_, _| gauss(self.point_sigma, &mut rng)))
+            .map(|p| p + Vector3::from_fn(|_, _| gaussian(&mut rng, self.point_sigma)))
             .collect();
         BundleProblem {
             camera,
-            truth_poses,
+            truth_t_cw,
             truth_points,
-            initial_poses,
+            initial_t_cw,
             initial_points,
             observations,
         }
@@ -173,14 +171,14 @@ impl BundleProblem {
     /// elimination, monocular [`Reprojection`] factors with unit information.
     pub fn build(&self, fixed: &[usize]) -> crate::Result<(FactorGraph, BundleKeys)> {
         let mut graph = FactorGraph::new();
-        let poses: Vec<_> = (0..self.initial_poses.len())
+        let t_cw: Vec<_> = (0..self.initial_t_cw.len())
             .map(|i| {
                 if fixed.contains(&i) {
-                    let key = graph.add_variable(self.truth_poses[i]);
+                    let key = graph.add_variable(self.truth_t_cw[i]);
                     graph.fix(key);
                     key
                 } else {
-                    graph.add_variable(self.initial_poses[i])
+                    graph.add_variable(self.initial_t_cw[i])
                 }
             })
             .collect();
@@ -191,9 +189,9 @@ impl BundleProblem {
             .collect();
         for &(c, p, pixel) in &self.observations {
             let m = Measurement::Mono(pixel);
-            graph.add_factor(Reprojection::new(poses[c], points[p], self.camera, m, 1.0))?;
+            graph.add_factor(Reprojection::new(t_cw[c], points[p], self.camera, m, 1.0))?;
         }
-        Ok((graph, BundleKeys { poses, points }))
+        Ok((graph, BundleKeys { t_cw, points }))
     }
 
     /// The same problem for the BAL camera model (camera looking down −z, y up, pixels centred
@@ -203,13 +201,13 @@ impl BundleProblem {
         // BAL's camera frame is ours rotated by π about x.
         let flip = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
         let cameras = self
-            .initial_poses
+            .initial_t_cw
             .iter()
-            .map(|pose| {
-                let rotation = So3::from_matrix(&(flip * pose.rotation.matrix()));
+            .map(|t_cw| {
+                let rotation = So3::from_matrix(&(flip * t_cw.rotation.matrix()));
                 BalCamera {
                     rotation: rotation.log(),
-                    translation: flip * pose.translation,
+                    translation: flip * t_cw.translation,
                     focal: self.camera.fx,
                     k1: 0.0,
                     k2: 0.0,
@@ -259,12 +257,12 @@ mod tests {
     #[test]
     fn bal_conversion_projects_like_the_pinhole() {
         let mut p = small();
-        p.initial_poses = p.truth_poses.clone();
+        p.initial_t_cw = p.truth_t_cw.clone();
         p.initial_points = p.truth_points.clone();
         let bal = p.to_bal();
         for (o, &(c, point, _)) in bal.observations.iter().zip(&p.observations) {
             let predicted = bal.cameras[c].project(&bal.points[point]).unwrap();
-            let pc = p.truth_poses[c].act(&p.truth_points[point]);
+            let pc = p.truth_t_cw[c].act(&p.truth_points[point]);
             let u = p.camera.fx * pc.x / pc.z;
             let v = p.camera.fy * pc.y / pc.z;
             assert!((predicted - Vector2::new(u, -v)).norm() < 1e-9);

@@ -12,7 +12,13 @@ use crate::pose_only::PoseObservation;
 use nalgebra::{Matrix6, Vector3, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::StandardNormal;
+
+/// A sample of `N(0, σ²)`: `σ·z`, so any `σ` is taken (a normal distribution refuses negative
+/// or NaN ones).
+fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
+    sigma * rng.sample::<f64, _>(StandardNormal)
+}
 
 /// A 3D grid pose graph: a robot snakes through an `nx × ny × nz` lattice of poses (1 m apart,
 /// random headings), odometry links consecutive poses, and loop closures link lattice
@@ -47,7 +53,12 @@ impl Default for GridPoseGraph {
 }
 
 impl GridPoseGraph {
-    /// The pose graph (initial values from odometry) and the ground-truth poses, by vertex id.
+    /// The pose graph (initial values from odometry) and the ground-truth poses `T_wb`, by vertex
+    /// id.
+    ///
+    /// # Panics
+    ///
+    /// If `loop_probability` is not in `[0, 1]` (settings are code, not data).
     pub fn generate(&self) -> (PoseGraph<Se3, 6>, Vec<Se3>) {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let [nx, ny, nz] = self.size;
@@ -66,7 +77,7 @@ impl GridPoseGraph {
                 }
             }
         }
-        let truth: Vec<Se3> = cells
+        let truth_t_wb: Vec<Se3> = cells
             .iter()
             .map(|c| {
                 let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
@@ -79,8 +90,6 @@ impl GridPoseGraph {
         let index_of: std::collections::HashMap<[usize; 3], usize> =
             cells.iter().enumerate().map(|(i, &c)| (c, i)).collect();
 
-        let rot = Normal::new(0.0, self.rotation_sigma).expect("valid sigma");
-        let tra = Normal::new(0.0, self.translation_sigma).expect("valid sigma");
         let info_diag = Vector6::new(
             1.0 / self.rotation_sigma.powi(2),
             1.0 / self.rotation_sigma.powi(2),
@@ -92,20 +101,20 @@ impl GridPoseGraph {
         let noisy_edge = |rng: &mut ChaCha8Rng, i: usize, j: usize| {
             let noise = Vector6::from_fn(|k, _| {
                 if k < 3 {
-                    rot.sample(&mut *rng)
+                    gaussian(rng, self.rotation_sigma)
                 } else {
-                    tra.sample(&mut *rng)
+                    gaussian(rng, self.translation_sigma)
                 }
             });
             Edge {
                 from: i,
                 to: j,
-                measured: truth[i].between(&truth[j]).plus(&noise),
+                measured: truth_t_wb[i].between(&truth_t_wb[j]).plus(&noise),
                 information: Matrix6::from_diagonal(&info_diag),
             }
         };
 
-        let mut edges: Vec<Edge<Se3, 6>> = (1..truth.len())
+        let mut edges: Vec<Edge<Se3, 6>> = (1..truth_t_wb.len())
             .map(|j| noisy_edge(&mut rng, j - 1, j))
             .collect();
         for (i, c) in cells.iter().enumerate() {
@@ -122,17 +131,17 @@ impl GridPoseGraph {
             }
         }
 
-        let mut initial = vec![truth[0]];
-        for e in edges.iter().take(truth.len() - 1) {
-            let last = initial[initial.len() - 1];
-            initial.push(last.compose(&e.measured));
+        let mut initial_t_wb = vec![truth_t_wb[0]];
+        for e in edges.iter().take(truth_t_wb.len() - 1) {
+            let last_t_wb = initial_t_wb[initial_t_wb.len() - 1];
+            initial_t_wb.push(last_t_wb.compose(&e.measured));
         }
         let graph = PoseGraph {
-            vertices: initial.into_iter().enumerate().collect(),
+            vertices: initial_t_wb.into_iter().enumerate().collect(),
             edges,
             fixed: Vec::new(),
         };
-        (graph, truth)
+        (graph, truth_t_wb)
     }
 }
 
@@ -150,7 +159,7 @@ pub const EUROC_RECTIFIED: StereoPinhole = StereoPinhole {
 #[derive(Debug, Clone)]
 pub struct PoseOnlyScene {
     /// The true `T_cw`.
-    pub truth: Se3,
+    pub truth_t_cw: Se3,
     /// The observations (information 1).
     pub observations: Vec<PoseObservation>,
     /// Which observations are gross outliers.
@@ -158,17 +167,20 @@ pub struct PoseOnlyScene {
 }
 
 impl PoseOnlyScene {
-    /// A camera pose away from the identity.
-    pub fn default_pose() -> Se3 {
+    /// A camera pose `T_cw` away from the identity.
+    pub fn default_t_cw() -> Se3 {
         Se3::exp(&Vector6::new(0.1, -0.3, 0.05, 0.5, -0.2, 1.0))
     }
 
-    /// `n` observations seen from `truth` with the given outlier fraction.
-    pub fn generate(truth: &Se3, n: usize, outlier_fraction: f64, seed: u64) -> Self {
+    /// `n` observations seen from `truth_t_cw` with the given outlier fraction.
+    ///
+    /// # Panics
+    ///
+    /// If `outlier_fraction` is not in `[0, 1]` (settings are code, not data).
+    pub fn generate(truth_t_cw: &Se3, n: usize, outlier_fraction: f64, seed: u64) -> Self {
         let camera = EUROC_RECTIFIED;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let noise = Normal::new(0.0, 1.0).expect("valid sigma");
-        let world_from_camera = truth.inverse();
+        let t_wc = truth_t_cw.inverse();
         let (observations, outliers) = (0..n)
             .map(|i| {
                 let z = rng.random_range(1.0..20.0);
@@ -180,7 +192,7 @@ impl PoseOnlyScene {
                     z,
                 );
                 let mut m = Vector3::new(u, v, u - camera.bf / z)
-                    + Vector3::from_fn(|_, _| noise.sample(&mut rng));
+                    + Vector3::from_fn(|_, _| gaussian(&mut rng, 1.0));
                 let outlier = rng.random_bool(outlier_fraction);
                 if outlier {
                     m.x = rng.random_range(0.0..752.0);
@@ -193,7 +205,7 @@ impl PoseOnlyScene {
                     Measurement::Stereo(m)
                 };
                 let observation = PoseObservation {
-                    point: world_from_camera.act(&pc),
+                    point: t_wc.act(&pc),
                     measurement,
                     information: 1.0,
                 };
@@ -201,7 +213,7 @@ impl PoseOnlyScene {
             })
             .unzip();
         Self {
-            truth: *truth,
+            truth_t_cw: *truth_t_cw,
             observations,
             outliers,
         }
