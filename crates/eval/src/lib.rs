@@ -9,7 +9,7 @@ pub mod plot;
 mod rpe;
 mod stats;
 
-pub use align::{Alignment, umeyama};
+pub use align::Alignment;
 pub use associate::{Association, associate};
 pub use error::{Error, Result};
 pub use rpe::{DeltaUnit, RpeSettings, pairs as rpe_pairs, relative_error};
@@ -141,7 +141,8 @@ pub fn evaluate(
             let n = settings.align_first.unwrap_or(q.len()).min(q.len());
             let x: Vec<Vector3<f64>> = (0..n).map(|k| p(k).translation).collect();
             let y: Vec<Vector3<f64>> = q[..n].iter().map(|t| t.translation).collect();
-            umeyama(&x, &y, align == Alignment::Sim3)?
+            slam_optim::align::umeyama(&x, &y, align == Alignment::Sim3)
+                .map_err(|e| Error::Invalid(format!("alignment: {e}")))?
         }
     };
     // evo scales the translations, then applies the rigid part from the left.

@@ -176,46 +176,30 @@ pub fn align_4dof(
     })
 }
 
-/// The weighted Umeyama fit: rigid (6-DoF) or with scale (7-DoF). An error with fewer than 3
-/// pairs or bad numbers.
+/// The weighted Umeyama fit (`slam_optim::align::umeyama_weighted`, ENU onto SLAM): rigid
+/// (6-DoF) or with scale (7-DoF), with the rotation's information from the spread of the ENU
+/// points. An error with fewer than 3 pairs or bad numbers.
 pub fn umeyama(
     pairs: &[AlignmentPair],
     with_scale: bool,
     min_pairs: usize,
     max_rotation_sigma: f64,
 ) -> Result<Alignment> {
-    let (cw, co, w_sum) = centroids(pairs, 3)?;
-    let mut sigma = Matrix3::zeros();
-    let mut var_o = 0.0;
-    let mut info = Matrix3::zeros();
-    for p in pairs {
+    let (_, co, w_sum) = centroids(pairs, 3)?;
+    let enu: Vec<Vector3<f64>> = pairs.iter().map(|p| p.enu).collect();
+    let slam: Vec<Vector3<f64>> = pairs.iter().map(|p| p.slam).collect();
+    let weights: Vec<f64> = pairs.iter().map(|p| p.weight).collect();
+    let fit = slam_optim::align::umeyama_weighted(&enu, &slam, &weights, with_scale)
+        .map_err(|e| Error::Degenerate(format!("alignment: {e}")))?;
+    let (r, t, scale) = (
+        fit.transform.rotation,
+        fit.transform.translation,
+        fit.transform.scale,
+    );
+    let info = pairs.iter().fold(Matrix3::zeros(), |info, p| {
         let a = p.enu - co;
-        let b = p.slam - cw;
-        sigma += b * a.transpose() * p.weight;
-        var_o += p.weight * a.norm_squared();
-        info += (Matrix3::identity() * a.norm_squared() - a * a.transpose()) * p.weight;
-    }
-    sigma /= w_sum;
-    var_o /= w_sum;
-    let svd = sigma.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(Error::Degenerate("alignment SVD failed".into()));
-    };
-    let mut d = Matrix3::identity();
-    if (u.determinant() * v_t.determinant()) < 0.0 {
-        d[(2, 2)] = -1.0;
-    }
-    let rot = u * d * v_t;
-    let scale = if with_scale {
-        if var_o <= 0.0 || var_o.is_nan() {
-            return Err(Error::Degenerate("all ENU positions coincide".into()));
-        }
-        (svd.singular_values.component_mul(&d.diagonal())).sum() / var_o
-    } else {
-        1.0
-    };
-    let r = So3::from_matrix(&rot);
-    let t = cw - r.act(&co) * scale;
+        info + (Matrix3::identity() * a.norm_squared() - a * a.transpose()) * p.weight
+    });
     let weakest = info.symmetric_eigenvalues().min();
     let rotation_sigma = if weakest > 0.0 {
         weakest.sqrt().recip() / scale
