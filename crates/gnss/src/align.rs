@@ -5,7 +5,7 @@
 //! freedom: a yaw and a translation. [`align_4dof`] solves the weighted least squares in closed
 //! form (the yaw from the weighted 2-D cross-covariance, the translation from the weighted
 //! centroids). A visual-only world is not gravity aligned and may have an arbitrary scale:
-//! [`umeyama`] fits the 6-DoF rigid or 7-DoF similarity transform (Umeyama 1991, weighted).
+//! [`align_6dof_or_7dof`] fits the 6-DoF rigid or 7-DoF similarity transform (Umeyama 1991, weighted).
 //!
 //! Whether the motion so far determines the rotation is in [`Alignment::observable`]: with
 //! weights equal to the pairs' inverse variances, the Gauss-Newton information of the rotation
@@ -179,7 +179,7 @@ pub fn align_4dof(
 /// The weighted Umeyama fit (`slam_optim::align::umeyama_weighted`, ENU onto SLAM): rigid
 /// (6-DoF) or with scale (7-DoF), with the rotation's information from the spread of the ENU
 /// points. An error with fewer than 3 pairs or bad numbers.
-pub fn umeyama(
+pub fn align_6dof_or_7dof(
     pairs: &[AlignmentPair],
     with_scale: bool,
     min_pairs: usize,
@@ -300,9 +300,9 @@ impl Aligner {
         let c = &self.config;
         match c.model {
             AlignmentModel::Yaw4Dof => align_4dof(pairs, c.min_pairs, c.max_rotation_sigma),
-            AlignmentModel::Rigid6Dof => umeyama(pairs, false, c.min_pairs, c.max_rotation_sigma),
+            AlignmentModel::Rigid6Dof => align_6dof_or_7dof(pairs, false, c.min_pairs, c.max_rotation_sigma),
             AlignmentModel::Similarity7Dof => {
-                umeyama(pairs, true, c.min_pairs, c.max_rotation_sigma)
+                align_6dof_or_7dof(pairs, true, c.min_pairs, c.max_rotation_sigma)
             }
         }
     }
@@ -354,10 +354,10 @@ mod tests {
     #[test]
     fn umeyama_recovers_rigid_and_similarity() {
         let truth = Se3::exp(&Vector6::new(0.3, -0.2, 1.2, 5.0, 6.0, -7.0));
-        let a = umeyama(&pairs(&truth, 1.0, 100, 30.0, 0.0), false, 10, 0.05).unwrap();
+        let a = align_6dof_or_7dof(&pairs(&truth, 1.0, 100, 30.0, 0.0), false, 10, 0.05).unwrap();
         assert!(truth.minus(&a.t_wo).norm() < 1e-8 && (a.scale - 1.0).abs() < 1e-12);
         assert!(a.observable);
-        let a = umeyama(&pairs(&truth, 0.37, 100, 30.0, 0.0), true, 10, 0.05).unwrap();
+        let a = align_6dof_or_7dof(&pairs(&truth, 0.37, 100, 30.0, 0.0), true, 10, 0.05).unwrap();
         assert!(truth.minus(&a.t_wo).norm() < 1e-8 && (a.scale - 0.37).abs() < 1e-10);
         assert!(
             (a.enu_to_world(&Vector3::new(1.0, 2.0, 3.0))
@@ -377,7 +377,7 @@ mod tests {
                 }
             })
             .collect();
-        assert!(!umeyama(&line, false, 10, 0.05).unwrap().observable);
+        assert!(!align_6dof_or_7dof(&line, false, 10, 0.05).unwrap().observable);
     }
 
     #[test]

@@ -94,7 +94,7 @@ fn setup(seed: u64) -> Setup {
             }
         })
         .collect();
-    let truth = slam_gnss::align::umeyama(&truth_pairs, false, 10, 0.01).unwrap();
+    let truth = slam_gnss::align::align_6dof_or_7dof(&truth_pairs, false, 10, 0.01).unwrap();
     assert!(truth.rms < 1e-6, "{truth:?}");
     let configured = g.t_ow.inverse();
     assert!(
