@@ -87,8 +87,8 @@ fn rendered_images(frames: usize) -> Vec<Vec<Descriptor>> {
     for i in 0..frames {
         let frame = sim.frame(i * stride).expect("a frame");
         for pixels in frame.images {
-            let img = image::GrayImage::from_raw(cam.width as u32, cam.height as u32, pixels)
-                .expect("frame size");
+            let (w, h) = cam.resolution;
+            let img = image::GrayImage::from_raw(w, h, pixels).expect("frame size");
             out.push(extractor.extract(&img).descriptors);
         }
     }

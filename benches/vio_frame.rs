@@ -6,7 +6,6 @@
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use image::GrayImage;
 use slam_camera::{Camera, StereoRectification};
-use slam_optim::lie::Se3;
 use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
 
 /// The front end and two consecutive raw pairs.
@@ -54,27 +53,11 @@ fn simulated() -> Input {
     let slam_sim::Imaging::Stereo(rig) = &scenario.imaging else {
         panic!("indoor-easy is stereo");
     };
-    let camera = |c: &slam_sim::Camera| {
-        let k = &c.intrinsics;
-        Camera::from_kalibr(
-            "pinhole",
-            &[k.fx, k.fy, k.cx, k.cy],
-            "radial-tangential",
-            &k.distortion,
-        )
-        .expect("simulated intrinsics")
-    };
-    let (l, r) = (camera(&rig.left), camera(&rig.right));
-    let size = (rig.left.width as u32, rig.left.height as u32);
-    let rect = StereoRectification::from_body_poses(
-        &l,
-        &Se3::from_isometry(&rig.left.t_bc),
-        &r,
-        &Se3::from_isometry(&rig.right.t_bc),
-        size,
-        0.0,
-    )
-    .expect("rectification");
+    let (l, r) = (rig.left.camera, rig.right.camera);
+    let size = rig.left.resolution;
+    let rect =
+        StereoRectification::from_body_poses(&l, &rig.left.t_bc, &r, &rig.right.t_bc, size, 0.0)
+            .expect("rectification");
     let front = StereoFrontEnd::new(&rect, &l, &r, &slam_orb::OrbConfig::default()).expect("front");
     let pair = |i: usize| {
         let f = sim.frame(i).expect("frame");

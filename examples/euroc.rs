@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunOptions, RunStats, progress, sim_camera};
+use vo_run::{RunOptions, RunStats, progress};
 
 use clap::Parser;
 use image::GrayImage;
@@ -71,7 +71,7 @@ impl Source {
                 let Imaging::Stereo(rig) = &s.scenario.imaging else {
                     return Err("not a stereo scenario".into());
                 };
-                let (w, h) = (rig.left.width as u32, rig.left.height as u32);
+                let (w, h) = rig.left.resolution;
                 let image = |k: usize| {
                     GrayImage::from_raw(w, h, f.images[k].clone()).ok_or("bad simulated image")
                 };
@@ -107,14 +107,8 @@ fn calibration(source: &Source) -> Result<[CameraMount; 2], Failure> {
             let Imaging::Stereo(rig) = &sim.scenario.imaging else {
                 return Err("not a stereo scenario".into());
             };
-            let cal = |c: &slam_sim::Camera| -> Result<_, Failure> {
-                Ok((
-                    sim_camera(c)?,
-                    Se3::from_isometry(&c.t_bc),
-                    (c.width as u32, c.height as u32),
-                ))
-            };
-            Ok([cal(&rig.left)?, cal(&rig.right)?])
+            let mount = |c: &slam_camera::CameraCalibration| (c.camera, c.t_bc, c.resolution);
+            Ok([mount(&rig.left), mount(&rig.right)])
         }
     }
 }
@@ -128,7 +122,7 @@ fn ground_truth(source: &Source) -> Option<Trajectory> {
             let poses = sim
                 .imu_stamps
                 .iter()
-                .map(|&ns| Se3::from_isometry(&sim.state(ns).pose()))
+                .map(|&ns| Se3::from_isometry(&sim.state(ns).t_wb()))
                 .collect();
             Trajectory::stamped(stamps, poses)
         }

@@ -27,8 +27,8 @@ use slam_gnss::align::{Aligner, AlignmentConfig, AlignmentPair};
 use slam_gnss::csv::read_fix_csv;
 use slam_gnss::export::{write_geojson, write_kml};
 use slam_gnss::{
-    Accuracy, FallbackFilter, FilterConfig, FixStatus, Geodetic, GnssFix, GpsFallback, GpsOutcome,
-    InitialSigmas, LocalFrame, ValidationConfig, Validator,
+    FallbackFilter, FilterConfig, Geodetic, GnssFix, GpsFallback, GpsOutcome, InitialSigmas,
+    LocalFrame, ValidationConfig, Validator,
 };
 use slam_optim::lie::{LieGroup, So3};
 use slam_preint::{ImuBias, ImuSample, NavState};
@@ -90,41 +90,21 @@ fn simulated(seconds: f64, seed: u64) -> Result<Sequence, Box<dyn std::error::Er
     let truth = sim
         .imu
         .iter()
-        .map(|s| {
+        .zip(&sim.imu_biases)
+        .map(|(s, &bias)| {
             let st = scenario.trajectory.state(s.t);
             Truth {
                 position: st.position,
                 rotation: st.rotation,
                 velocity: st.velocity,
-                bias: ImuBias::new(s.gyro_bias, s.accel_bias),
+                bias,
             }
         })
         .collect();
-    let fixes = sim
-        .gps
-        .iter()
-        .map(|(_, f)| {
-            let p = &f.position;
-            Ok(GnssFix {
-                t: f.t,
-                position: Geodetic::from_degrees(p.latitude, p.longitude, p.altitude)?,
-                accuracy: Accuracy::Sigmas {
-                    horizontal: g.sigma_horizontal,
-                    vertical: g.sigma_vertical,
-                },
-                status: FixStatus::Fix,
-                satellites: None,
-            })
-        })
-        .collect::<Result<_, slam_gnss::Error>>()?;
     Ok(Sequence {
-        imu: sim
-            .imu
-            .iter()
-            .map(|s| ImuSample::new(s.t, s.gyro, s.accel))
-            .collect(),
+        imu: sim.imu.clone(),
         truth,
-        fixes,
+        fixes: sim.gps.iter().map(|&(_, fix)| fix).collect(),
         antenna: g.antenna,
         gravity: scenario.imu.gravity,
     })

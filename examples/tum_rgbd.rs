@@ -14,7 +14,7 @@ use std::time::Instant;
 
 #[path = "common/vo_run.rs"]
 mod vo_run;
-use vo_run::{RunOptions, RunStats, progress, sim_camera};
+use vo_run::{RunOptions, RunStats, progress};
 
 use clap::Parser;
 use image::GrayImage;
@@ -83,9 +83,9 @@ impl Source {
                 let Imaging::Rgbd(cam) = &s.scenario.imaging else {
                     return Err("not an RGB-D scenario".into());
                 };
+                let (w, h) = cam.resolution;
                 let image =
-                    GrayImage::from_raw(cam.width as u32, cam.height as u32, f.images[0].clone())
-                        .ok_or("bad simulated image")?;
+                    GrayImage::from_raw(w, h, f.images[0].clone()).ok_or("bad simulated image")?;
                 Ok((f.stamp as f64 * 1e-9, image, f.depths[0].clone()))
             }
         }
@@ -146,8 +146,7 @@ fn run(args: &Args) -> Result<(), Failure> {
             let Imaging::Rgbd(cam) = &scenario.imaging else {
                 return Err("rgbd-easy is not RGB-D".into());
             };
-            let camera = sim_camera(cam)?;
-            let size = (cam.width as u32, cam.height as u32);
+            let (camera, size) = (cam.camera, cam.resolution);
             let name = format!(
                 "simulated rgbd-easy, {} s, seed {}",
                 args.run.seconds, args.run.seed

@@ -217,16 +217,16 @@ impl SimSource {
             let scenario = slam_sim::Scenario::preset(name, self.seconds, self.seed)
                 .map_err(|e| e.to_string())?;
             let sim = slam_sim::Simulation::new(&scenario).map_err(|e| e.to_string())?;
-            let cams: Vec<(usize, usize)> = scenario
+            let cams: Vec<(u32, u32)> = scenario
                 .imaging
                 .cameras()
                 .iter()
-                .map(|c| (c.width, c.height))
+                .map(|c| c.resolution)
                 .collect();
             for i in (0..sim.camera_stamps.len()).step_by(self.stride) {
                 let Some(frame) = sim.frame(i) else { break };
                 for (pixels, &(w, h)) in frame.images.into_iter().zip(&cams) {
-                    let img = image::GrayImage::from_raw(w as u32, h as u32, pixels)
+                    let img = image::GrayImage::from_raw(w, h, pixels)
                         .ok_or("a rendered frame has the wrong size")?;
                     out.push(extractor.extract(&img).descriptors);
                 }

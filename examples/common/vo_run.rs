@@ -3,7 +3,6 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use slam::eval::Evaluation;
-use slam_camera::Camera;
 use slam_vio::{Tracker, TrackingState};
 use std::path::{Path, PathBuf};
 
@@ -22,18 +21,6 @@ pub struct RunOptions {
     /// Print one JSON object instead of the human summary (and no progress bar).
     #[arg(long)]
     pub json: bool,
-}
-
-/// The camera model of a simulated camera (slam-sim renders EuRoC-style pinhole +
-/// radial-tangential cameras).
-pub fn sim_camera(c: &slam_sim::Camera) -> Result<Camera, slam_camera::Error> {
-    let k = &c.intrinsics;
-    Camera::from_kalibr(
-        "pinhole",
-        &[k.fx, k.fy, k.cx, k.cy],
-        "radial-tangential",
-        &k.distortion,
-    )
 }
 
 /// A progress bar over `n` frames, hidden when the output is JSON.

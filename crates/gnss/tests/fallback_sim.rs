@@ -7,9 +7,9 @@ use nalgebra::Vector3;
 use slam_gnss::align::{Aligner, AlignmentConfig, AlignmentPair};
 use slam_gnss::eskf::{FallbackFilter, FilterConfig, InitialSigmas};
 use slam_gnss::fallback::{GpsFallback, GpsOutcome};
-use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix, LocalFrame, ValidationConfig, Validator};
+use slam_gnss::{LocalFrame, ValidationConfig, Validator};
 use slam_optim::lie::{LieGroup, So3};
-use slam_preint::{ImuBias, ImuSample, NavState};
+use slam_preint::{ImuBias, NavState};
 use slam_sim::{Scenario, Simulation};
 
 const OUTAGE_START: f64 = 24.0;
@@ -21,34 +21,12 @@ struct Setup {
     filter: FallbackFilter,
 }
 
-fn fix_of(sim: &Simulation, f: &slam_sim::GpsFix) -> GnssFix {
-    let g = sim.scenario.gps.as_ref().unwrap();
-    GnssFix {
-        t: f.t,
-        position: Geodetic::from_degrees(
-            f.position.latitude,
-            f.position.longitude,
-            f.position.altitude,
-        )
-        .unwrap(),
-        accuracy: Accuracy::Sigmas {
-            horizontal: g.sigma_horizontal,
-            vertical: g.sigma_vertical,
-        },
-        status: FixStatus::Fix,
-        satellites: Some(10),
-    }
-}
-
 /// Alignment before the outage, and the filter started from a perturbed true state.
 fn setup(seed: u64) -> Setup {
     let scenario = Scenario::preset("outdoor-gps", 60.0, seed).unwrap();
     let sim = Simulation::new(&scenario).unwrap();
     let g = scenario.gps.clone().unwrap();
-    let r = &g.reference;
-    let frame =
-        LocalFrame::new(Geodetic::from_degrees(r.latitude, r.longitude, r.altitude).unwrap())
-            .unwrap();
+    let frame = LocalFrame::new(g.reference).unwrap();
 
     // Tracking: pairs (VIO antenna position, validated fix) over the 24 s before the outage.
     let mut validator = Validator::with_reference(ValidationConfig::default(), frame);
@@ -66,7 +44,7 @@ fn setup(seed: u64) -> Setup {
             (i as f64 * 2.1).sin(),
         ) * 0.05;
         let slam = s.position + s.rotation * g.antenna + vio_noise;
-        if let Ok(v) = validator.check(&fix_of(&sim, f), None) {
+        if let Ok(v) = validator.check(f, None) {
             aligner
                 .push(AlignmentPair {
                     t: f.t,
@@ -84,12 +62,13 @@ fn setup(seed: u64) -> Setup {
     let truth_pairs: Vec<AlignmentPair> = sim
         .gps
         .iter()
-        .map(|(_, f)| {
+        .zip(&sim.gps_truth)
+        .map(|((_, f), truth)| {
             let s = scenario.trajectory.state(f.t);
             AlignmentPair {
                 t: f.t,
                 slam: s.position + s.rotation * g.antenna,
-                enu: f.true_enu,
+                enu: truth.antenna_enu,
                 weight: 1.0,
             }
         })
@@ -130,10 +109,10 @@ fn setup(seed: u64) -> Setup {
         truth.position + Vector3::new(0.05, -0.05, 0.03),
         truth.velocity + Vector3::new(0.03, -0.02, 0.01),
     );
-    let imu = &sim.imu[start];
+    let true_bias = &sim.imu_biases[start];
     let bias = ImuBias::new(
-        imu.gyro_bias + Vector3::new(2e-4, -2e-4, 3e-4),
-        imu.accel_bias + Vector3::new(0.02, -0.02, 0.03),
+        true_bias.gyro + Vector3::new(2e-4, -2e-4, 3e-4),
+        true_bias.accel + Vector3::new(0.02, -0.02, 0.03),
     );
     let config = FilterConfig {
         lever_arm: g.antenna,
@@ -170,19 +149,20 @@ fn ten_second_outage_with_gps_stays_within_a_metre_and_a_half() {
         let mut fixes = sim
             .gps
             .iter()
-            .map(|(_, f)| f)
-            .filter(|f| f.t > t0 && f.t <= t0 + OUTAGE)
+            .zip(&sim.gps_truth)
+            .map(|((_, f), truth)| (f, truth))
+            .filter(|(f, _)| f.t > t0 && f.t <= t0 + OUTAGE)
             .peekable();
         let (mut sum2, mut n, mut worst_heading, mut outliers_used) = (0.0, 0usize, 0.0f64, 0);
         for s in sim.imu.iter().filter(|s| s.t >= t0 && s.t <= t0 + OUTAGE) {
-            while let Some(f) = fixes.next_if(|f| f.t <= s.t) {
-                if let GpsOutcome::Accepted { .. } = fallback.gps(&fix_of(&sim, f)).unwrap()
-                    && f.outlier
+            while let Some((f, truth)) = fixes.next_if(|(f, _)| f.t <= s.t) {
+                if let GpsOutcome::Accepted { .. } = fallback.gps(f).unwrap()
+                    && truth.outlier
                 {
                     outliers_used += 1;
                 }
             }
-            fallback.imu(&ImuSample::new(s.t, s.gyro, s.accel)).unwrap();
+            fallback.imu(s).unwrap();
             let truth = sim.scenario.trajectory.state(s.t);
             let est = fallback.estimate();
             sum2 += (est.pose.translation - truth.position).norm_squared();
@@ -226,9 +206,7 @@ fn without_gps_the_covariance_grows_and_covers_the_error() {
     let mut sigmas = Vec::new();
     let mut next_mark = t0 + 1.0;
     for s in sim.imu.iter().filter(|s| s.t >= t0 && s.t <= t0 + OUTAGE) {
-        filter
-            .propagate(&ImuSample::new(s.t, s.gyro, s.accel))
-            .unwrap();
+        filter.propagate(s).unwrap();
         if s.t >= next_mark {
             let est = filter.estimate();
             let sigma = est.covariance.fixed_view::<3, 3>(3, 3).trace().sqrt();

@@ -1,92 +1,14 @@
-//! GPS fixes from the true trajectory: ENU position around a WGS84 reference, converted to
-//! latitude/longitude/altitude, with white noise, dropouts and outliers.
+//! GPS fixes from the true trajectory: the antenna's ENU position around a WGS84 reference with
+//! white noise, dropouts and outliers, converted to latitude/longitude/height by slam-gnss.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix, LocalFrame};
 
 use crate::error::{Error, Result, check_at_least, check_positive};
 use crate::rng::{Stream, rng};
 use crate::trajectory::Trajectory;
-
-/// WGS84 semi-major axis, metres.
-const A: f64 = 6_378_137.0;
-/// WGS84 first eccentricity squared.
-const E2: f64 = 6.694_379_990_141_316e-3;
-
-/// A WGS84 position.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Geodetic {
-    /// Latitude, degrees.
-    pub latitude: f64,
-    /// Longitude, degrees.
-    pub longitude: f64,
-    /// Height above the ellipsoid, metres.
-    pub altitude: f64,
-}
-
-impl Geodetic {
-    /// Earth-centred, earth-fixed coordinates, metres.
-    pub fn to_ecef(&self) -> Vector3<f64> {
-        let (sl, cl) = self.latitude.to_radians().sin_cos();
-        let (so, co) = self.longitude.to_radians().sin_cos();
-        let n = A / (1.0 - E2 * sl * sl).sqrt();
-        Vector3::new(
-            (n + self.altitude) * cl * co,
-            (n + self.altitude) * cl * so,
-            (n * (1.0 - E2) + self.altitude) * sl,
-        )
-    }
-
-    /// The geodetic position of ECEF coordinates (Bowring's iteration, sub-millimetre after
-    /// three rounds near the surface; five are done).
-    pub fn from_ecef(p: &Vector3<f64>) -> Self {
-        let lon = p.y.atan2(p.x);
-        let r = p.x.hypot(p.y);
-        let mut lat = p.z.atan2(r * (1.0 - E2));
-        let mut h = 0.0;
-        for _ in 0..5 {
-            let (s, c) = lat.sin_cos();
-            let n = A / (1.0 - E2 * s * s).sqrt();
-            h = if c.abs() > 1e-9 {
-                r / c - n
-            } else {
-                p.z.abs() - n * (1.0 - E2)
-            };
-            lat = p.z.atan2(r * (1.0 - E2 * n / (n + h)));
-        }
-        Geodetic {
-            latitude: lat.to_degrees(),
-            longitude: lon.to_degrees(),
-            altitude: h,
-        }
-    }
-
-    /// Rotation whose rows are the east, north and up axes at this position, in ECEF.
-    fn enu_axes(&self) -> [Vector3<f64>; 3] {
-        let (sl, cl) = self.latitude.to_radians().sin_cos();
-        let (so, co) = self.longitude.to_radians().sin_cos();
-        [
-            Vector3::new(-so, co, 0.0),
-            Vector3::new(-sl * co, -sl * so, cl),
-            Vector3::new(cl * co, cl * so, sl),
-        ]
-    }
-
-    /// The geodetic position of a point given in the local ENU frame of `self`.
-    pub fn enu_to_geodetic(&self, enu: &Vector3<f64>) -> Geodetic {
-        let [e, n, u] = self.enu_axes();
-        Geodetic::from_ecef(&(self.to_ecef() + e * enu.x + n * enu.y + u * enu.z))
-    }
-
-    /// The ENU coordinates, in the local frame of `self`, of `other`.
-    pub fn geodetic_to_enu(&self, other: &Geodetic) -> Vector3<f64> {
-        let d = other.to_ecef() - self.to_ecef();
-        let [e, n, u] = self.enu_axes();
-        Vector3::new(e.dot(&d), n.dot(&d), u.dot(&d))
-    }
-}
 
 /// GPS settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,7 +16,7 @@ impl Geodetic {
 pub struct GpsConfig {
     /// Fix rate, Hz (5-10 for a typical receiver).
     pub rate_hz: f64,
-    /// Origin of the local ENU frame O.
+    /// Origin of the local ENU frame O (latitude and longitude in radians).
     pub reference: Geodetic,
     /// The simulation's world frame in ENU, `T_ow` (a rotation about up and an offset, since
     /// both frames are gravity aligned).
@@ -122,8 +44,8 @@ impl Default for GpsConfig {
         GpsConfig {
             rate_hz: 5.0,
             reference: Geodetic {
-                latitude: 47.376_887,
-                longitude: 8.547_657,
+                latitude: 47.376_887f64.to_radians(),
+                longitude: 8.547_657f64.to_radians(),
                 altitude: 490.0,
             },
             t_ow: Isometry3::from_parts(
@@ -159,13 +81,7 @@ impl GpsConfig {
                 });
             }
         }
-        let r = &self.reference;
-        if !(r.latitude.abs() <= 90.0 && r.longitude.abs() <= 180.0 && r.altitude.is_finite()) {
-            return Err(Error::InvalidConfig {
-                what: "gps.reference",
-                value: format!("{r:?}"),
-            });
-        }
+        self.local_frame()?;
         for &(a, b) in &self.dropouts {
             if !(a.is_finite() && b.is_finite() && a <= b) {
                 return Err(Error::InvalidConfig {
@@ -176,20 +92,22 @@ impl GpsConfig {
         }
         Ok(())
     }
+
+    /// The ENU frame O at the reference; an error if the reference is out of range.
+    pub fn local_frame(&self) -> Result<LocalFrame> {
+        LocalFrame::new(self.reference).map_err(|e| Error::InvalidConfig {
+            what: "gps.reference",
+            value: e.to_string(),
+        })
+    }
 }
 
-/// One GPS fix.
+/// What the simulator knows about one fix beyond what the receiver reports.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GpsFix {
-    /// Time, seconds from the start of the trajectory.
-    pub t: f64,
-    /// The measured position.
-    pub position: Geodetic,
-    /// The measured position in the ENU frame O.
-    pub enu: Vector3<f64>,
-    /// The true antenna position in O.
-    pub true_enu: Vector3<f64>,
-    /// Whether this fix is an outlier.
+pub struct GpsTruth {
+    /// The true antenna position in the ENU frame O, metres.
+    pub antenna_enu: Vector3<f64>,
+    /// Whether the fix is an outlier.
     pub outlier: bool,
 }
 
@@ -200,13 +118,20 @@ pub fn antenna_enu(trajectory: &Trajectory, config: &GpsConfig, t: f64) -> Vecto
     (config.t_ow * Point3::from(s.position + s.rotation * config.antenna)).coords
 }
 
-/// The fixes at times `times` (seconds), without those lost to dropouts; deterministic in `seed`.
+/// The fixes at times `times` (seconds), without those lost to dropouts, each with its truth;
+/// deterministic in `seed`. A fix reports the configured sigmas as its accuracy, outliers
+/// included (a receiver does not know it is fooled by multipath).
 pub fn synthesize(
     trajectory: &Trajectory,
     config: &GpsConfig,
     times: &[f64],
     seed: u64,
-) -> Vec<GpsFix> {
+) -> Result<Vec<(GnssFix, GpsTruth)>> {
+    let frame = config.local_frame()?;
+    let accuracy = Accuracy::Sigmas {
+        horizontal: config.sigma_horizontal,
+        vertical: config.sigma_vertical,
+    };
     let mut rng = rng(seed, Stream::Gps, 0);
     let mut fixes = Vec::new();
     for &t in times {
@@ -229,71 +154,25 @@ pub fn synthesize(
         if outlier {
             enu += Vector3::new(direction.cos(), direction.sin(), 0.0) * config.outlier_magnitude;
         }
-        fixes.push(GpsFix {
+        let fix = GnssFix {
             t,
-            position: config.reference.enu_to_geodetic(&enu),
-            enu,
-            true_enu,
+            position: frame.enu_to_geodetic(&enu),
+            accuracy,
+            status: FixStatus::Fix,
+            satellites: None,
+        };
+        let truth = GpsTruth {
+            antenna_enu: true_enu,
             outlier,
-        });
+        };
+        fixes.push((fix, truth));
     }
-    fixes
+    Ok(fixes)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn zurich() -> Geodetic {
-        GpsConfig::default().reference
-    }
-
-    #[test]
-    fn ecef_of_known_points() {
-        // On the equator at the prime meridian: (a, 0, 0); at the pole: (0, 0, b).
-        let p = Geodetic {
-            latitude: 0.0,
-            longitude: 0.0,
-            altitude: 0.0,
-        }
-        .to_ecef();
-        assert!((p - Vector3::new(A, 0.0, 0.0)).norm() < 1e-9);
-        let p = Geodetic {
-            latitude: 90.0,
-            longitude: 0.0,
-            altitude: 10.0,
-        }
-        .to_ecef();
-        assert!((p.z - (6_356_752.314_245 + 10.0)).abs() < 1e-3 && p.x.abs() < 1e-6);
-    }
-
-    #[test]
-    fn enu_round_trip_is_exact() {
-        let r = zurich();
-        for enu in [
-            Vector3::new(0.0, 0.0, 0.0),
-            Vector3::new(1000.0, -2500.0, 30.0),
-            Vector3::new(-5.3, 7.1, -2.0),
-            Vector3::new(20_000.0, 15_000.0, 800.0),
-        ] {
-            let g = r.enu_to_geodetic(&enu);
-            let back = r.geodetic_to_enu(&g);
-            assert!((back - enu).norm() < 1e-6, "{enu:?} -> {back:?}");
-        }
-        // Straight up is the ellipsoid normal: only the altitude changes.
-        let g = r.enu_to_geodetic(&Vector3::new(0.0, 0.0, 100.0));
-        assert!(
-            (g.altitude - 590.0).abs() < 1e-6
-                && (g.latitude - r.latitude).abs() < 1e-11
-                && (g.longitude - r.longitude).abs() < 1e-11
-        );
-        // 1 km east changes the longitude by about 1 km / (N cos φ).
-        let g = r.enu_to_geodetic(&Vector3::new(1000.0, 0.0, 0.0));
-        let s = r.latitude.to_radians().sin();
-        let n = A / (1.0 - E2 * s * s).sqrt();
-        let dlon = (1000.0 / ((n + r.altitude) * r.latitude.to_radians().cos())).to_degrees();
-        assert!((g.longitude - r.longitude - dlon).abs() < 1e-8);
-    }
 
     #[test]
     fn fixes_have_configured_noise_dropouts_and_outliers() {
@@ -303,37 +182,48 @@ mod tests {
             ..Default::default()
         };
         config.validate().unwrap();
+        let frame = config.local_frame().unwrap();
         let times: Vec<f64> = (0..5000).map(|i| i as f64 * 0.2).collect();
-        let fixes = synthesize(&traj, &config, &times, 3);
-        assert!(fixes.iter().all(|f| !(100.0..200.0).contains(&f.t)));
+        let fixes = synthesize(&traj, &config, &times, 3).unwrap();
+        assert!(fixes.iter().all(|(f, _)| !(100.0..200.0).contains(&f.t)));
         let expected = (5000 - 500) as f64 * 0.98;
         assert!(
             (fixes.len() as f64 - expected).abs() < 60.0,
             "{} fixes",
             fixes.len()
         );
-        let outliers = fixes.iter().filter(|f| f.outlier).count();
+        let outliers = fixes.iter().filter(|(_, truth)| truth.outlier).count();
         assert!((20..70).contains(&outliers), "{outliers} outliers");
-        let inliers: Vec<_> = fixes.iter().filter(|f| !f.outlier).collect();
+        // The measured ENU, back from the reported WGS84 position.
+        let errors: Vec<(Vector3<f64>, bool)> = fixes
+            .iter()
+            .map(|(f, truth)| {
+                let enu = frame.geodetic_to_enu(&f.position);
+                (enu - truth.antenna_enu, truth.outlier)
+            })
+            .collect();
+        let inliers: Vec<_> = errors.iter().filter(|(_, o)| !o).collect();
         let var = |i: usize| {
-            inliers
-                .iter()
-                .map(|f| (f.enu[i] - f.true_enu[i]).powi(2))
-                .sum::<f64>()
-                / inliers.len() as f64
+            inliers.iter().map(|(e, _)| e[i].powi(2)).sum::<f64>() / inliers.len() as f64
         };
         assert!((var(0).sqrt() - 1.0).abs() < 0.05 && (var(2).sqrt() - 2.0).abs() < 0.1);
-        for f in &fixes {
-            assert!((config.reference.geodetic_to_enu(&f.position) - f.enu).norm() < 1e-6);
-            if f.outlier {
-                let h = (f.enu - f.true_enu).xy().norm();
-                assert!(h > 10.0, "{h}");
+        for (e, outlier) in &errors {
+            if *outlier {
+                assert!(e.xy().norm() > 10.0, "{}", e.xy().norm());
             }
         }
+        for (f, _) in &fixes {
+            assert_eq!(f.status, FixStatus::Fix);
+            assert_eq!(
+                f.enu_covariance(1.0).map(|c| (c[(0, 0)], c[(2, 2)])),
+                Some((1.0, 4.0))
+            );
+        }
         // The truth is the antenna on the trajectory, in O: the full transform of the point.
-        let s = traj.state(fixes[0].t);
+        let (first, truth) = &fixes[0];
+        let s = traj.state(first.t);
         let antenna_w = Point3::from(s.position + s.rotation * config.antenna);
-        assert!(((config.t_ow * antenna_w).coords - fixes[0].true_enu).norm() < 1e-12);
+        assert!(((config.t_ow * antenna_w).coords - truth.antenna_enu).norm() < 1e-12);
     }
 
     #[test]
@@ -350,47 +240,55 @@ mod tests {
             t_ow: Isometry3::from_parts(Translation3::from(offset), rotation),
             ..rotated.clone()
         };
+        let frame = rotated.local_frame().unwrap();
         let times: Vec<f64> = (0..50).map(|i| i as f64 * 0.2).collect();
-        let a = synthesize(&traj, &rotated, &times, 5);
-        let b = synthesize(&traj, &shifted, &times, 5);
+        let a = synthesize(&traj, &rotated, &times, 5).unwrap();
+        let b = synthesize(&traj, &shifted, &times, 5).unwrap();
         assert_eq!(a.len(), times.len());
         assert_eq!(a.len(), b.len());
-        for (fa, fb) in a.iter().zip(&b) {
-            assert!((fb.true_enu - fa.true_enu - offset).norm() < 1e-9);
-            // The same noise draws: the measurement moves with the truth.
-            assert!((fb.enu - fa.enu - offset).norm() < 1e-9);
+        for ((fa, ta), (fb, tb)) in a.iter().zip(&b) {
+            assert!((tb.antenna_enu - ta.antenna_enu - offset).norm() < 1e-9);
+            // The same noise draws: the measurement moves with the truth (read back through
+            // the WGS84 round trip, exact to well below a micrometre).
+            let (ea, eb) = (
+                frame.geodetic_to_enu(&fa.position),
+                frame.geodetic_to_enu(&fb.position),
+            );
+            assert!(
+                (eb - ea - offset).norm() < 1e-6,
+                "{}",
+                (eb - ea - offset).norm()
+            );
             // And the rotation part is applied: the antenna is the rotated body point.
             let s = traj.state(fa.t);
             let expected = rotation * (s.position + s.rotation * rotated.antenna);
-            assert!((fa.true_enu - expected).norm() < 1e-9);
+            assert!((ta.antenna_enu - expected).norm() < 1e-9);
         }
     }
 
     #[test]
     fn invalid_settings_are_rejected() {
-        assert!(
-            GpsConfig {
-                rate_hz: f64::NAN,
-                ..Default::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            GpsConfig {
-                outlier_probability: 1.5,
-                ..Default::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            GpsConfig {
-                dropouts: vec![(3.0, 1.0)],
-                ..Default::default()
-            }
-            .validate()
-            .is_err()
-        );
+        let invalid = |config: GpsConfig| config.validate().is_err();
+        assert!(invalid(GpsConfig {
+            rate_hz: f64::NAN,
+            ..Default::default()
+        }));
+        assert!(invalid(GpsConfig {
+            outlier_probability: 1.5,
+            ..Default::default()
+        }));
+        assert!(invalid(GpsConfig {
+            dropouts: vec![(3.0, 1.0)],
+            ..Default::default()
+        }));
+        // Latitudes are radians: 47 is out of range.
+        assert!(invalid(GpsConfig {
+            reference: Geodetic {
+                latitude: 47.0,
+                longitude: 0.1,
+                altitude: 0.0,
+            },
+            ..Default::default()
+        }));
     }
 }

@@ -7,46 +7,11 @@
 
 use nalgebra::Vector3;
 use rand_distr::{Distribution, StandardNormal};
+use slam_preint::{ImuBias, ImuNoise, ImuSample};
 
-use crate::error::{Result, check_at_least, check_positive};
+use crate::error::{Result, check_positive};
 use crate::rng::{Stream, rng};
 use crate::trajectory::{State, Trajectory};
-
-/// Continuous-time IMU noise densities in Kalibr/EuRoC units.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct ImuNoise {
-    /// Gyroscope white noise, rad/s/√Hz.
-    pub gyroscope_noise_density: f64,
-    /// Gyroscope bias random walk, rad/s²/√Hz.
-    pub gyroscope_random_walk: f64,
-    /// Accelerometer white noise, m/s²/√Hz.
-    pub accelerometer_noise_density: f64,
-    /// Accelerometer bias random walk, m/s³/√Hz.
-    pub accelerometer_random_walk: f64,
-}
-
-impl ImuNoise {
-    /// The ADIS16448 of EuRoC's VI-Sensor, from its imu0/sensor.yaml.
-    pub fn adis16448() -> Self {
-        ImuNoise {
-            gyroscope_noise_density: 1.6968e-4,
-            gyroscope_random_walk: 1.9393e-5,
-            accelerometer_noise_density: 2.0e-3,
-            accelerometer_random_walk: 3.0e-3,
-        }
-    }
-
-    /// No noise at all.
-    pub fn zero() -> Self {
-        ImuNoise {
-            gyroscope_noise_density: 0.0,
-            gyroscope_random_walk: 0.0,
-            accelerometer_noise_density: 0.0,
-            accelerometer_random_walk: 0.0,
-        }
-    }
-}
 
 /// IMU settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,10 +21,8 @@ pub struct ImuConfig {
     pub rate_hz: f64,
     /// Noise densities.
     pub noise: ImuNoise,
-    /// Gyroscope bias at the start, rad/s.
-    pub initial_gyro_bias: Vector3<f64>,
-    /// Accelerometer bias at the start, m/s².
-    pub initial_accel_bias: Vector3<f64>,
+    /// The biases at the start.
+    pub initial_bias: ImuBias,
     /// Gravity in the world frame, m/s².
     pub gravity: Vector3<f64>,
 }
@@ -69,9 +32,11 @@ impl Default for ImuConfig {
     fn default() -> Self {
         ImuConfig {
             rate_hz: 200.0,
-            noise: ImuNoise::adis16448(),
-            initial_gyro_bias: Vector3::new(-0.002, 0.021, 0.076),
-            initial_accel_bias: Vector3::new(-0.013, 0.103, 0.093),
+            noise: ImuNoise::euroc(),
+            initial_bias: ImuBias::new(
+                Vector3::new(-0.002, 0.021, 0.076),
+                Vector3::new(-0.013, 0.103, 0.093),
+            ),
             gravity: Vector3::new(0.0, 0.0, -9.81),
         }
     }
@@ -81,9 +46,13 @@ impl ImuConfig {
     /// Noise-free and bias-free: the exact kinematics.
     pub fn ideal() -> Self {
         ImuConfig {
-            noise: ImuNoise::zero(),
-            initial_gyro_bias: Vector3::zeros(),
-            initial_accel_bias: Vector3::zeros(),
+            noise: ImuNoise {
+                gyro_noise_density: 0.0,
+                accel_noise_density: 0.0,
+                gyro_random_walk: 0.0,
+                accel_random_walk: 0.0,
+            },
+            initial_bias: ImuBias::zero(),
             ..Self::default()
         }
     }
@@ -91,26 +60,15 @@ impl ImuConfig {
     /// Checks rates and densities.
     pub fn validate(&self) -> Result<()> {
         check_positive("imu.rate_hz", self.rate_hz)?;
-        let n = &self.noise;
-        check_at_least(
-            "imu.gyroscope_noise_density",
-            n.gyroscope_noise_density,
-            0.0,
-        )?;
-        check_at_least("imu.gyroscope_random_walk", n.gyroscope_random_walk, 0.0)?;
-        check_at_least(
-            "imu.accelerometer_noise_density",
-            n.accelerometer_noise_density,
-            0.0,
-        )?;
-        check_at_least(
-            "imu.accelerometer_random_walk",
-            n.accelerometer_random_walk,
-            0.0,
-        )?;
+        self.noise
+            .validate()
+            .map_err(|e| crate::Error::InvalidConfig {
+                what: "imu.noise",
+                value: e.to_string(),
+            })?;
         let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
-        if !(finite(&self.initial_gyro_bias)
-            && finite(&self.initial_accel_bias)
+        if !(finite(&self.initial_bias.gyro)
+            && finite(&self.initial_bias.accel)
             && finite(&self.gravity))
         {
             return Err(crate::Error::InvalidConfig {
@@ -122,19 +80,14 @@ impl ImuConfig {
     }
 }
 
-/// One IMU measurement with the true biases that went into it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuSample {
-    /// Time, seconds from the start of the trajectory.
-    pub t: f64,
-    /// Measured angular rate, IMU frame, rad/s.
-    pub gyro: Vector3<f64>,
-    /// Measured specific force, IMU frame, m/s².
-    pub accel: Vector3<f64>,
-    /// True gyroscope bias at this sample.
-    pub gyro_bias: Vector3<f64>,
-    /// True accelerometer bias at this sample.
-    pub accel_bias: Vector3<f64>,
+/// The IMU record of a simulation: the measurements and, per sample, the true biases that went
+/// into it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ImuRecord {
+    /// The measurements.
+    pub samples: Vec<ImuSample>,
+    /// The true biases of each sample.
+    pub biases: Vec<ImuBias>,
 }
 
 /// The exact angular rate and specific force of a state: `(ω_b, R_wbᵀ (a_w − g))`.
@@ -152,36 +105,36 @@ pub fn synthesize(
     config: &ImuConfig,
     times: &[f64],
     seed: u64,
-) -> Vec<ImuSample> {
+) -> ImuRecord {
     let mut rng = rng(seed, Stream::Imu, 0);
     let dt = 1.0 / config.rate_hz;
     let n = &config.noise;
     let (wg, wa) = (
-        n.gyroscope_noise_density / dt.sqrt(),
-        n.accelerometer_noise_density / dt.sqrt(),
+        n.gyro_noise_density / dt.sqrt(),
+        n.accel_noise_density / dt.sqrt(),
     );
     let (rg, ra) = (
-        n.gyroscope_random_walk * dt.sqrt(),
-        n.accelerometer_random_walk * dt.sqrt(),
+        n.gyro_random_walk * dt.sqrt(),
+        n.accel_random_walk * dt.sqrt(),
     );
     let mut gauss = move || Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
-    let (mut bg, mut ba) = (config.initial_gyro_bias, config.initial_accel_bias);
-    times
-        .iter()
-        .map(|&t| {
-            let (w, f) = ideal_measurement(&trajectory.state(t), &config.gravity);
-            let sample = ImuSample {
-                t,
-                gyro: w + bg + gauss() * wg,
-                accel: f + ba + gauss() * wa,
-                gyro_bias: bg,
-                accel_bias: ba,
-            };
-            bg += gauss() * rg;
-            ba += gauss() * ra;
-            sample
-        })
-        .collect()
+    let (mut bg, mut ba) = (config.initial_bias.gyro, config.initial_bias.accel);
+    let mut record = ImuRecord {
+        samples: Vec::with_capacity(times.len()),
+        biases: Vec::with_capacity(times.len()),
+    };
+    for &t in times {
+        let (w, f) = ideal_measurement(&trajectory.state(t), &config.gravity);
+        record.samples.push(ImuSample {
+            t,
+            gyro: w + bg + gauss() * wg,
+            accel: f + ba + gauss() * wa,
+        });
+        record.biases.push(ImuBias::new(bg, ba));
+        bg += gauss() * rg;
+        ba += gauss() * ra;
+    }
+    record
 }
 
 #[cfg(test)]
@@ -234,7 +187,7 @@ mod tests {
         ] {
             for &t0 in &[0.0, 7.35, 41.2] {
                 let times: Vec<f64> = (0..=200).map(|i| t0 + i as f64 / 200.0).collect();
-                let samples = synthesize(&traj, &config, &times, 1);
+                let samples = synthesize(&traj, &config, &times, 1).samples;
                 let (s0, s1) = (traj.state(t0), traj.state(t0 + 1.0));
                 let (q, v, p) = integrate(
                     &samples,
@@ -269,7 +222,7 @@ mod tests {
             mounting: UnitQuaternion::identity(),
         };
         let config = ImuConfig::ideal();
-        let s = synthesize(&traj, &config, &[0.0, 0.005], 0);
+        let s = synthesize(&traj, &config, &[0.0, 0.005], 0).samples;
         let r = UnitQuaternion::from_euler_angles(-0.1, 0.2, 0.3);
         assert!((s[0].accel - r.inverse() * Vector3::new(0.0, 0.0, 9.81)).norm() < 1e-12);
         assert!(s[1].gyro.norm() < 1e-15);
@@ -292,9 +245,15 @@ mod tests {
         let config = ImuConfig::default();
         let n = 40_000;
         let times: Vec<f64> = (0..n).map(|i| i as f64 / 200.0).collect();
-        let s = synthesize(&still, &config, &times, 5);
+        let record = synthesize(&still, &config, &times, 5);
+        let (s, biases) = (&record.samples, &record.biases);
+        assert_eq!(s.len(), biases.len());
         // White part: measurement minus the true bias and the ideal value.
-        let white: Vec<f64> = s.iter().map(|x| x.gyro.x - x.gyro_bias.x).collect();
+        let white: Vec<f64> = s
+            .iter()
+            .zip(biases)
+            .map(|(x, b)| x.gyro.x - b.gyro.x)
+            .collect();
         let sd = (white.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
         let expected = 1.6968e-4 * 200f64.sqrt();
         assert!(
@@ -302,9 +261,9 @@ mod tests {
             "white {sd} vs {expected}"
         );
         // Random walk: the increments of the accelerometer bias.
-        let inc: Vec<f64> = s
+        let inc: Vec<f64> = biases
             .windows(2)
-            .map(|w| w[1].accel_bias.y - w[0].accel_bias.y)
+            .map(|w| w[1].accel.y - w[0].accel.y)
             .collect();
         let sd = (inc.iter().map(|v| v * v).sum::<f64>() / inc.len() as f64).sqrt();
         let expected = 3.0e-3 / 200f64.sqrt();
@@ -314,7 +273,7 @@ mod tests {
         );
         // Deterministic by seed.
         assert_eq!(
-            synthesize(&still, &config, &times[..10], 5),
+            synthesize(&still, &config, &times[..10], 5).samples,
             s[..10].to_vec()
         );
     }

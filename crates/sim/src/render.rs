@@ -1,4 +1,5 @@
-//! Ray-cast rendering of a [`World`] through a [`Camera`], with adaptive (coverage) supersampling.
+//! Ray-cast rendering of a [`World`] through a slam-camera [`CameraCalibration`], with adaptive
+//! (coverage) supersampling.
 //!
 //! Every pixel-centre ray is cast once (the textures are mip-mapped, so the surface interior is
 //! already pre-filtered); pixels on a geometric edge (a neighbour sees another quad) are cast
@@ -6,7 +7,7 @@
 //! seen is shaded once, along the mean of its sub-rays, weighted by its share of them (the
 //! coverage sampling of MSAA): silhouettes are anti-aliased at a few percent of the cost of
 //! supersampling everything, and at a fraction of the cost of shading every sub-ray. Rays are
-//! precomputed per camera (the distortion is inverted once), and quads are culled per 16x16 tile
+//! precomputed per camera (slam-camera's model unprojects each pixel once), and quads are culled per 16x16 tile
 //! by the bounding box of their projection, so a pixel tests only the few quads that can cover
 //! it; a tile's quads are sorted by the distance of their plane, which bounds the distance of
 //! any hit, so a ray stops testing as soon as the remaining quads are all farther than its
@@ -16,8 +17,8 @@
 
 use multiversion::multiversion;
 use nalgebra::{Isometry3, Vector2, Vector3};
+use slam_camera::{CameraCalibration, CameraModel};
 
-use crate::camera::Camera;
 use crate::world::World;
 
 const TILE: usize = 16;
@@ -154,16 +155,22 @@ struct View<'a> {
 
 impl Renderer {
     /// Precomputes the rays of `camera`; `supersampling` sub-pixel rays per side (≥ 1) on edges.
-    pub fn new(camera: &Camera, supersampling: usize) -> Self {
-        let (w, h) = (camera.width.max(1), camera.height.max(1));
-        let k = &camera.intrinsics;
+    pub fn new(camera: &CameraCalibration, supersampling: usize) -> Self {
+        let (w, h) = (
+            (camera.resolution.0 as usize).max(1),
+            (camera.resolution.1 as usize).max(1),
+        );
+        let model = &camera.camera;
         let mut rays = Vec::with_capacity(w * h);
         for v in 0..h {
             for u in 0..w {
-                // Beyond the model's valid region fall back to the pinhole ray.
-                let n = k.unproject(u as f64, v as f64).unwrap_or_else(|| {
-                    Vector2::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy)
-                });
+                let uv = Vector2::new(u as f64, v as f64);
+                // Beyond the model's valid region (or the half space `z > 0` the rays
+                // `(x, y, 1)` span) fall back to the pinhole ray.
+                let n = model.unproject(&uv).filter(|ray| ray.z > 0.0).map_or_else(
+                    || model.pinhole().to_normalized(&uv),
+                    |ray| ray.xy() / ray.z,
+                );
                 rays.push(n);
             }
         }
@@ -582,16 +589,17 @@ fn for_rows<T: Send>(buffer: &mut [T], width: usize, f: impl Fn((usize, &mut [T]
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::euroc_cam0;
     use crate::trajectory::Trajectory;
 
     #[test]
     fn culling_agrees_with_brute_force() {
         let world = World::indoor_room(4);
-        let cam = Camera::euroc_cam0();
+        let cam = euroc_cam0();
         let r = Renderer::new(&cam, 1);
         let traj = Trajectory::indoor_difficult(4);
         for k in 0..4 {
-            let t_wc = traj.state(k as f64 * 2.7).pose() * cam.t_bc;
+            let t_wc = traj.state(k as f64 * 2.7).t_wb() * cam.t_bc.to_isometry();
             let img = r.render(&world, &t_wc);
             for i in (0..img.depth.len()).step_by(997) {
                 let d = t_wc.rotation * direction(&r.rays[i]);
@@ -610,7 +618,7 @@ mod tests {
 
     #[test]
     fn edge_rows_agree_with_the_eight_neighbour_definition() {
-        let r = Renderer::new(&Camera::euroc_cam0(), 3);
+        let r = Renderer::new(&euroc_cam0(), 3);
         let (w, h) = r.size();
         // Blocky ids: a few regions with straight and diagonal borders.
         let ids: Vec<u32> = (0..w * h)
@@ -634,9 +642,9 @@ mod tests {
     #[test]
     fn depth_only_pass_agrees_with_the_full_render() {
         let world = World::outdoor(2);
-        let cam = Camera::euroc_cam0();
+        let cam = euroc_cam0();
         let r = Renderer::new(&cam, 3);
-        let t_wc = Trajectory::outdoor_loop(2).state(5.0).pose() * cam.t_bc;
+        let t_wc = Trajectory::outdoor_loop(2).state(5.0).t_wb() * cam.t_bc.to_isometry();
         let full = r.render(&world, &t_wc);
         assert_eq!(r.depth(&world, &t_wc), full.depth);
         assert!(full.depth.iter().filter(|&&z| z > 0.0).count() > full.depth.len() / 2);
@@ -644,23 +652,14 @@ mod tests {
 
     #[test]
     fn edge_pixels_average_their_coverage() {
-        use crate::camera::Intrinsics;
         use crate::texture::Texture;
         use crate::world::Quad;
         use nalgebra::Point3;
-        let cam = Camera {
-            intrinsics: Intrinsics {
-                fx: 400.0,
-                fy: 400.0,
-                cx: 80.0,
-                cy: 60.0,
-                distortion: [0.0; 4],
-            },
-            width: 160,
-            height: 120,
-            rate_hz: 20.0,
-            t_bc: Isometry3::identity(),
-        };
+        use slam_camera::{Camera, Pinhole, RadTan};
+        use slam_optim::lie::{LieGroup, Se3};
+        let pinhole = Pinhole::new(400.0, 400.0, 80.0, 60.0).unwrap();
+        let camera = Camera::RadTan(RadTan::new(pinhole, &[0.0; 4]).unwrap());
+        let cam = CameraCalibration::new(camera, (160, 120), Se3::identity(), 20.0).unwrap();
         // A uniform quad (radiance 1) at z = 2 whose right edge projects to u = 100.3, on a
         // black sky: pixel 100 spans [99.5, 100.5], so 80% of it is covered.
         let x_edge = (100.3 - 80.0) * 2.0 / 400.0;

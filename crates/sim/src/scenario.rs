@@ -1,12 +1,15 @@
 //! Scenarios: a world, a trajectory and a sensor suite, and the simulation that samples them.
 
 use nalgebra::Isometry3;
+use slam_camera::CameraCalibration;
+use slam_gnss::GnssFix;
+use slam_preint::{ImuBias, ImuSample};
 
-use crate::camera::{Camera, StereoRig};
+use crate::camera::{self, StereoRig};
 use crate::effects::{ImageEffects, Outage, OutageKind};
 use crate::error::{Error, Result, check_positive};
-use crate::gps::{self, GpsConfig, GpsFix};
-use crate::imu::{self, ImuConfig, ImuSample};
+use crate::gps::{self, GpsConfig, GpsTruth};
+use crate::imu::{self, ImuConfig};
 use crate::render::Renderer;
 use crate::trajectory::{State, Trajectory};
 use crate::world::World;
@@ -37,7 +40,7 @@ pub enum Imaging {
     /// A stereo pair, written in EuRoC's ASL layout.
     Stereo(StereoRig),
     /// An RGB-D camera, written in TUM's RGB-D layout (depth scale 5000 per metre).
-    Rgbd(Camera),
+    Rgbd(CameraCalibration),
 }
 
 impl Imaging {
@@ -50,7 +53,7 @@ impl Imaging {
     }
 
     /// The RGB-D camera, if this is one.
-    pub fn rgbd(&self) -> Option<&Camera> {
+    pub fn rgbd(&self) -> Option<&CameraCalibration> {
         match self {
             Imaging::Rgbd(cam) => Some(cam),
             Imaging::Stereo(_) => None,
@@ -58,7 +61,7 @@ impl Imaging {
     }
 
     /// The cameras (left, right or the single RGB-D one).
-    pub fn cameras(&self) -> Vec<&Camera> {
+    pub fn cameras(&self) -> Vec<&CameraCalibration> {
         match self {
             Imaging::Stereo(rig) => vec![&rig.left, &rig.right],
             Imaging::Rgbd(cam) => vec![cam],
@@ -176,7 +179,7 @@ impl Scenario {
                 ..base
             },
             "rgbd-easy" => Scenario {
-                imaging: Imaging::Rgbd(Camera::tum_rgbd()),
+                imaging: Imaging::Rgbd(camera::tum_rgbd()),
                 ..base
             },
             _ => return Err(Error::UnknownScenario(name.to_string())),
@@ -193,14 +196,15 @@ impl Scenario {
         }
         for cam in self.imaging.cameras() {
             check_positive("camera.rate_hz", cam.rate_hz)?;
-            let k = &cam.intrinsics;
+            let k = cam.camera.pinhole();
             for (what, v) in [("camera.fx", k.fx), ("camera.fy", k.fy)] {
                 check_positive(what, v)?;
             }
-            if cam.width == 0 || cam.height == 0 {
+            let (width, height) = cam.resolution;
+            if width == 0 || height == 0 {
                 return Err(Error::InvalidConfig {
                     what: "camera resolution",
-                    value: format!("{}x{}", cam.width, cam.height),
+                    value: format!("{width}x{height}"),
                 });
             }
         }
@@ -236,10 +240,14 @@ pub struct Simulation {
     pub camera_stamps: Vec<i64>,
     /// IMU timestamps, ns (also those of the ground truth).
     pub imu_stamps: Vec<i64>,
-    /// IMU samples with their true biases.
+    /// IMU samples, one per IMU timestamp.
     pub imu: Vec<ImuSample>,
-    /// GPS timestamps, ns, of the fixes in `gps` (dropouts removed).
-    pub gps: Vec<(i64, GpsFix)>,
+    /// The true biases of each IMU sample.
+    pub imu_biases: Vec<ImuBias>,
+    /// GPS fixes with their timestamps, ns (dropouts removed).
+    pub gps: Vec<(i64, GnssFix)>,
+    /// The truth of each fix of `gps`: the antenna position and the outlier flag.
+    pub gps_truth: Vec<GpsTruth>,
 }
 
 /// One rendered frame of every camera: 8-bit intensity and metric depth.
@@ -274,16 +282,16 @@ impl Simulation {
         let imu_stamps = timestamps(s.start_ns, s.imu.rate_hz, s.duration);
         let times: Vec<f64> = imu_stamps.iter().map(|&ns| s.seconds(ns)).collect();
         let imu = imu::synthesize(&s.trajectory, &s.imu, &times, s.seed);
-        let gps = match &s.gps {
+        let (gps, gps_truth) = match &s.gps {
             Some(g) => {
                 let stamps = timestamps(s.start_ns, g.rate_hz, s.duration);
                 let times: Vec<f64> = stamps.iter().map(|&ns| s.seconds(ns)).collect();
-                gps::synthesize(&s.trajectory, g, &times, s.seed)
+                gps::synthesize(&s.trajectory, g, &times, s.seed)?
                     .into_iter()
-                    .map(|f| (s.start_ns + (f.t * 1e9).round() as i64, f))
-                    .collect()
+                    .map(|(f, truth)| ((s.start_ns + (f.t * 1e9).round() as i64, f), truth))
+                    .unzip()
             }
-            None => Vec::new(),
+            None => (Vec::new(), Vec::new()),
         };
         Ok(Simulation {
             scenario: s.clone(),
@@ -291,8 +299,10 @@ impl Simulation {
             renderers,
             camera_stamps,
             imu_stamps,
-            imu,
+            imu: imu.samples,
+            imu_biases: imu.biases,
             gps,
+            gps_truth,
         })
     }
 
@@ -317,7 +327,8 @@ impl Simulation {
             .zip(&self.renderers)
             .enumerate()
         {
-            let pose = |t: f64| s.trajectory.state(t).pose() * cam.t_bc;
+            let t_bc = cam.t_bc.to_isometry();
+            let t_wc = |t: f64| s.trajectory.state(t).t_wb() * t_bc;
             // A black frame shows nothing of the scene: only its depth is rendered.
             let black = s.effects.outage_at(t) == Some(OutageKind::Black);
             let sub_times = if black {
@@ -325,10 +336,11 @@ impl Simulation {
             } else {
                 s.effects.exposure_times(t)
             };
-            let mut radiance = vec![0.0f32; cam.width * cam.height];
+            let width = cam.resolution.0 as usize;
+            let mut radiance = vec![0.0f32; width * cam.resolution.1 as usize];
             let mut depth = None;
             for &ts in &sub_times {
-                let r = renderer.render(&self.world, &pose(ts));
+                let r = renderer.render(&self.world, &t_wc(ts));
                 for (a, b) in radiance.iter_mut().zip(&r.radiance) {
                     *a += b / sub_times.len() as f32;
                 }
@@ -337,10 +349,10 @@ impl Simulation {
                 }
             }
             // Depth of the frame's own instant, so that it stays exact under motion blur.
-            let depth = depth.unwrap_or_else(|| renderer.depth(&self.world, &pose(t)));
+            let depth = depth.unwrap_or_else(|| renderer.depth(&self.world, &t_wc(t)));
             images.push(
                 s.effects
-                    .expose(&radiance, cam.width, t, s.seed, (index * 4 + c) as u64),
+                    .expose(&radiance, width, t, s.seed, (index * 4 + c) as u64),
             );
             depths.push(depth);
         }
@@ -354,7 +366,7 @@ impl Simulation {
     /// Camera pose `T_wc` of camera `camera` at a timestamp.
     pub fn camera_pose(&self, camera: usize, stamp_ns: i64) -> Option<Isometry3<f64>> {
         let cam = *self.scenario.imaging.cameras().get(camera)?;
-        Some(self.state(stamp_ns).pose() * cam.t_bc)
+        Some(self.state(stamp_ns).t_wb() * cam.t_bc.to_isometry())
     }
 }
 

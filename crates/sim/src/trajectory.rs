@@ -82,8 +82,8 @@ pub struct State {
 }
 
 impl State {
-    /// The pose `T_wb`.
-    pub fn pose(&self) -> Isometry3<f64> {
+    /// The body pose `T_wb`.
+    pub fn t_wb(&self) -> Isometry3<f64> {
         Isometry3::from_parts(Translation3::from(self.position), self.rotation)
     }
 }

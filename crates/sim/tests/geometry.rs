@@ -3,7 +3,8 @@
 //! world's surfaces.
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
-use slam_sim::{Camera, Renderer, Scenario, Simulation, StereoRig};
+use slam_camera::{CameraCalibration, CameraModel};
+use slam_sim::{Renderer, Scenario, Simulation, StereoRig, camera};
 
 /// Block-matching disparity of left pixel `(u, v)` along the same row of `right`: ZNCC of a
 /// 11x11 window over integer disparities, refined by a parabola. `None` if ambiguous or weak.
@@ -85,7 +86,7 @@ fn rectified_stereo_disparity_equals_ground_truth() {
     let sim =
         Simulation::new(&Scenario::preset("indoor-easy-rectified", 3.0, 11).unwrap()).unwrap();
     let rig = StereoRig::euroc_rectified();
-    let fb = rig.left.intrinsics.fx * rig.baseline();
+    let fb = rig.left.camera.pinhole().fx * rig.baseline();
     for index in [0, 25, 50] {
         let f = sim.frame(index).unwrap();
         let (median, n) = disparity_errors(&f.images[0], &f.images[1], &f.depths[0], 752, 480, fb);
@@ -113,16 +114,18 @@ fn bilinear(img: &[u8], w: usize, h: usize, x: f64, y: f64) -> Option<f64> {
 }
 
 /// Remaps a raw (distorted) image into the rectified camera `rect` with the raw calibration.
-fn rectify(img: &[u8], raw: &Camera, rect: &Camera) -> Vec<u8> {
-    let r_raw_rect = raw.t_bc.rotation.inverse() * rect.t_bc.rotation;
-    let k = &rect.intrinsics;
-    let mut out = vec![0u8; rect.width * rect.height];
-    for v in 0..rect.height {
-        for u in 0..rect.width {
+fn rectify(img: &[u8], raw: &CameraCalibration, rect: &CameraCalibration) -> Vec<u8> {
+    let r_raw_rect = raw.t_bc.to_isometry().rotation.inverse() * rect.t_bc.to_isometry().rotation;
+    let k = rect.camera.pinhole();
+    let (w, h) = (rect.resolution.0 as usize, rect.resolution.1 as usize);
+    let (raw_w, raw_h) = (raw.resolution.0 as usize, raw.resolution.1 as usize);
+    let mut out = vec![0u8; w * h];
+    for v in 0..h {
+        for u in 0..w {
             let ray = Vector3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
-            let px = raw.intrinsics.project(&(r_raw_rect * ray));
-            let value = px.and_then(|p| bilinear(img, raw.width, raw.height, p.x, p.y));
-            out[v * rect.width + u] = value.map_or(0, |g| g.round() as u8);
+            let px = raw.camera.project(&(r_raw_rect * ray));
+            let value = px.and_then(|p| bilinear(img, raw_w, raw_h, p.x, p.y));
+            out[v * w + u] = value.map_or(0, |g| g.round() as u8);
         }
     }
     out
@@ -133,13 +136,13 @@ fn raw_stereo_rectified_with_the_calibration_has_exact_disparity() {
     let scenario = Scenario::preset("indoor-easy", 3.0, 12).unwrap();
     let sim = Simulation::new(&scenario).unwrap();
     let (raw, rect) = (StereoRig::euroc(), StereoRig::euroc_rectified());
-    let fb = rect.left.intrinsics.fx * rect.baseline();
+    let fb = rect.left.camera.pinhole().fx * rect.baseline();
     let depth_renderer = Renderer::new(&rect.left, 1);
     for index in [10, 40] {
         let f = sim.frame(index).unwrap();
         let left = rectify(&f.images[0], &raw.left, &rect.left);
         let right = rectify(&f.images[1], &raw.right, &rect.right);
-        let t_wc = sim.state(f.stamp).pose() * rect.left.t_bc;
+        let t_wc = sim.state(f.stamp).t_wb() * rect.left.t_bc.to_isometry();
         let depth = depth_renderer.render(&sim.world, &t_wc).depth;
         let (median, n) = disparity_errors(&left, &right, &depth, 752, 480, fb);
         assert!(n > 300, "frame {index}: only {n} points");
@@ -154,14 +157,15 @@ fn raw_stereo_rectified_with_the_calibration_has_exact_disparity() {
 #[test]
 fn rgbd_depth_is_the_distance_to_the_surfaces() {
     let sim = Simulation::new(&Scenario::preset("rgbd-easy", 2.0, 13).unwrap()).unwrap();
-    let cam = Camera::tum_rgbd();
-    let k = cam.intrinsics;
+    let cam = camera::tum_rgbd();
+    let k = *cam.camera.pinhole();
+    let width = cam.resolution.0 as usize;
     for index in [0, 30] {
         let f = sim.frame(index).unwrap();
         let t_wc = sim.camera_pose(0, f.stamp).unwrap();
         let mut checked = 0;
         for (i, &z) in f.depths[0].iter().enumerate().step_by(101) {
-            let (u, v) = ((i % cam.width) as f64, (i / cam.width) as f64);
+            let (u, v) = ((i % width) as f64, (i / width) as f64);
             assert!(z > 0.0, "the room is closed");
             // Back-project, and check the point is on a quad of the world.
             let p_c = Vector3::new((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0) * z as f64;

@@ -127,7 +127,7 @@ fn orb_stereo_disparity_agrees_with_ground_truth_depth() {
     let sim =
         Simulation::new(&Scenario::preset("indoor-easy-rectified", 3.0, 22).unwrap()).unwrap();
     let rig = StereoRig::euroc_rectified();
-    let fb = rig.left.intrinsics.fx * rig.baseline();
+    let fb = rig.left.camera.pinhole().fx * rig.baseline();
     let orb = extractor();
     for index in [0, 30, 59] {
         let f = sim.frame(index).unwrap();

@@ -60,7 +60,7 @@ fn predict(traj: &Trajectory, t0: f64, rate: f64) -> Relative {
     let n = rate.round() as usize;
     let dt = 1.0 / rate;
     let times: Vec<f64> = (0..n).map(|k| t0 + k as f64 * dt).collect();
-    let samples = imu::synthesize(traj, &config, &times, 1);
+    let samples = imu::synthesize(traj, &config, &times, 1).samples;
     let params = PreintegrationParams::new(ImuNoise::euroc()).with_gravity(config.gravity);
     let mut pim = Preintegrated::new(params, ImuBias::zero());
     for s in &samples {

@@ -63,11 +63,8 @@ fn reads_what_slam_sim_writes_as_euroc() {
     }
     let noise = &sim.scenario.imu.noise;
     let cal = imu.calibration.as_ref().expect("imu sensor.yaml");
-    assert_eq!(cal.gyroscope_noise_density, noise.gyroscope_noise_density);
-    assert_eq!(
-        cal.accelerometer_random_walk,
-        noise.accelerometer_random_walk
-    );
+    assert_eq!(cal.gyroscope_noise_density, noise.gyro_noise_density);
+    assert_eq!(cal.accelerometer_random_walk, noise.accel_random_walk);
     let Imaging::Stereo(rig) = &sim.scenario.imaging else {
         panic!("stereo preset")
     };
@@ -76,23 +73,17 @@ fn reads_what_slam_sim_writes_as_euroc() {
         .as_ref()
         .and_then(|c| c.calibration.as_ref())
         .expect("cam0 yaml");
-    assert_eq!(cam0.t_bs, rig.left.t_bc.to_homogeneous());
-    assert_eq!(
-        cam0.intrinsics,
-        vec![
-            rig.left.intrinsics.fx,
-            rig.left.intrinsics.fy,
-            rig.left.intrinsics.cx,
-            rig.left.intrinsics.cy
-        ]
+    assert_eq!(cam0.t_bs, rig.left.t_bc.matrix());
+    let camera = slam_camera::Camera::from_kalibr(
+        &cam0.camera_model,
+        &cam0.intrinsics,
+        &cam0.distortion_model,
+        &cam0.distortion_coefficients,
     );
-    assert_eq!(
-        cam0.distortion_coefficients,
-        rig.left.intrinsics.distortion.to_vec()
-    );
+    assert_eq!(camera.ok(), Some(rig.left.camera));
     assert_eq!(
         cam0.resolution,
-        [rig.left.width as u32, rig.left.height as u32]
+        [rig.left.resolution.0, rig.left.resolution.1]
     );
 
     // Events: every frame and sample once, in time order, IMU first at equal stamps.

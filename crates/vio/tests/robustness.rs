@@ -44,14 +44,8 @@ fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
 
 #[test]
 fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
-    let cam = slam_camera::Camera::from_kalibr(
-        "pinhole",
-        &[525.0, 525.0, 319.5, 239.5],
-        "radial-tangential",
-        &[0.0; 4],
-    )
-    .unwrap();
-    let front = RgbdFrontEnd::new(cam, (640, 480), 40.0, &Default::default()).unwrap();
+    let cam = slam_sim::camera::tum_rgbd();
+    let front = RgbdFrontEnd::new(cam.camera, cam.resolution, 40.0, &Default::default()).unwrap();
     let textured = GrayImage::from_fn(640, 480, |x, y| {
         image::Luma([((x / 9 + y / 7) % 2 * 150 + (x * 7 + y * 13) % 50) as u8])
     });

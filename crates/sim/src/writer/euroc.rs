@@ -6,7 +6,8 @@ use std::path::Path;
 use super::{
     Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
 };
-use crate::camera::Camera;
+use slam_camera::{Camera, CameraCalibration};
+
 use crate::error::Result;
 use crate::scenario::Simulation;
 
@@ -48,16 +49,8 @@ pub fn write_euroc(
                     .join(name)
                     .join("data")
                     .join(format!("{}.png", frame.stamp));
-                pngs.push((
-                    png(
-                        cam.width,
-                        cam.height,
-                        img,
-                        image::ExtendedColorType::L8,
-                        &path,
-                    )?,
-                    path,
-                ));
+                let png = png(cam.resolution, img, image::ExtendedColorType::L8, &path)?;
+                pngs.push((png, path));
             }
             Ok((frame.stamp, pngs))
         },
@@ -104,27 +97,39 @@ fn rows_yaml(t: &[f64; 16]) -> String {
     )
 }
 
-fn camera_yaml(name: &str, cam: &Camera) -> String {
-    let k = &cam.intrinsics;
-    let d = k.distortion;
+/// Kalibr's name of a camera's distortion model and its coefficients.
+fn kalibr_distortion(camera: &Camera) -> (&'static str, Vec<f64>) {
+    match camera {
+        Camera::RadTan(c) => {
+            let mut d = vec![c.k1, c.k2, c.p1, c.p2];
+            if c.k3 != 0.0 {
+                d.push(c.k3);
+            }
+            ("radial-tangential", d)
+        }
+        Camera::KannalaBrandt(c) => ("equidistant", c.k.to_vec()),
+    }
+}
+
+fn camera_yaml(name: &str, cam: &CameraCalibration) -> String {
+    let k = cam.camera.pinhole();
+    let (model, d) = kalibr_distortion(&cam.camera);
+    let d: Vec<String> = d.iter().map(f64::to_string).collect();
     format!(
         "%YAML:1.0\n# General sensor definitions.\nsensor_type: camera\ncomment: slam-sim {name}\n\n\
          # Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n{}\n\
          # Camera specific definitions.\nrate_hz: {}\nresolution: [{}, {}]\ncamera_model: pinhole\n\
-         intrinsics: [{}, {}, {}, {}] #fu, fv, cu, cv\ndistortion_model: radial-tangential\n\
-         distortion_coefficients: [{}, {}, {}, {}]\n",
-        rows_yaml(&matrix_rows(&cam.t_bc)),
+         intrinsics: [{}, {}, {}, {}] #fu, fv, cu, cv\ndistortion_model: {model}\n\
+         distortion_coefficients: [{}]\n",
+        rows_yaml(&matrix_rows(&cam.t_bc.to_isometry())),
         cam.rate_hz,
-        cam.width,
-        cam.height,
+        cam.resolution.0,
+        cam.resolution.1,
         k.fx,
         k.fy,
         k.cx,
         k.cy,
-        d[0],
-        d[1],
-        d[2],
-        d[3]
+        d.join(", ")
     )
 }
 
@@ -157,10 +162,10 @@ fn write_imu(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> 
          accelerometer_random_walk: {}    # [ m / s^3 / sqrt(Hz) ].  ( accel bias diffusion )\n\
          gravity: [{}, {}, {}]\n",
         imu.rate_hz,
-        n.gyroscope_noise_density,
-        n.gyroscope_random_walk,
-        n.accelerometer_noise_density,
-        n.accelerometer_random_walk,
+        n.gyro_noise_density,
+        n.gyro_random_walk,
+        n.accel_noise_density,
+        n.accel_random_walk,
         imu.gravity.x,
         imu.gravity.y,
         imu.gravity.z
@@ -180,9 +185,9 @@ fn write_ground_truth(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Re
     let mut csv = String::from(
         "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n",
     );
-    for (&ns, imu) in sim.imu_stamps.iter().zip(&sim.imu) {
+    for (&ns, bias) in sim.imu_stamps.iter().zip(&sim.imu_biases) {
         let s = sim.state(ns);
-        let (p, v, bg, ba) = (s.position, s.velocity, imu.gyro_bias, imu.accel_bias);
+        let (p, v, bg, ba) = (s.position, s.velocity, bias.gyro, bias.accel);
         let [qw, qx, qy, qz] = canonical(&s.rotation);
         let _ = writeln!(
             csv,
@@ -208,21 +213,25 @@ fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()>
         "#timestamp [ns],latitude [deg],longitude [deg],altitude [m],sigma_horizontal [m],sigma_vertical [m]\n",
     );
     let mut truth = String::from("#timestamp [ns],east [m],north [m],up [m],outlier\n");
-    for (ns, f) in &sim.gps {
+    for ((ns, f), t) in sim.gps.iter().zip(&sim.gps_truth) {
         let p = &f.position;
         let _ = writeln!(
             data,
             "{ns},{},{},{},{},{}",
-            p.latitude, p.longitude, p.altitude, g.sigma_horizontal, g.sigma_vertical
+            p.latitude_deg(),
+            p.longitude_deg(),
+            p.altitude,
+            g.sigma_horizontal,
+            g.sigma_vertical
         );
-        let e = f.true_enu;
+        let e = t.antenna_enu;
         let _ = writeln!(
             truth,
             "{ns},{},{},{},{}",
             e.x,
             e.y,
             e.z,
-            u8::from(f.outlier)
+            u8::from(t.outlier)
         );
     }
     write_file(&dir.join("data.csv"), data.as_bytes(), summary)?;
@@ -233,8 +242,8 @@ fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()>
          # The world frame W in the local ENU frame O at the reference (p_O = T_OW p_W).\nT_OW:\n  cols: 4\n  rows: 4\n{}\
          antenna_in_body: [{}, {}, {}]\nsigma_horizontal: {}\nsigma_vertical: {}\n",
         g.rate_hz,
-        r.latitude,
-        r.longitude,
+        r.latitude_deg(),
+        r.longitude_deg(),
         r.altitude,
         rows_yaml(&matrix_rows(&g.t_ow)),
         g.antenna.x,

@@ -74,17 +74,17 @@ pub(crate) fn write_file(path: &Path, bytes: &[u8], summary: &mut Summary) -> Re
     Ok(())
 }
 
-/// A PNG in memory; `color` is L8, L16 (big-endian samples, as PNG stores them) or Rgb8.
+/// A PNG in memory of an image of `(width, height)`; `color` is L8, L16 (big-endian samples, as
+/// PNG stores them) or Rgb8.
 pub(crate) fn png(
-    width: usize,
-    height: usize,
+    (width, height): (u32, u32),
     data: &[u8],
     color: image::ExtendedColorType,
     path: &Path,
 ) -> Result<Vec<u8>> {
     let mut out = Vec::new();
     PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub)
-        .write_image(data, width as u32, height as u32, color)
+        .write_image(data, width, height, color)
         .map_err(|source| Error::Image {
             path: path.to_path_buf(),
             source,

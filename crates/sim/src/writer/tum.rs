@@ -62,7 +62,7 @@ pub fn write_tum(
             let stamp = tum_stamp(frame.stamp);
             let encode = |folder: &str, data: &[u8], color| -> Result<(Vec<u8>, PathBuf)> {
                 let path = dir.join(folder).join(format!("{stamp}.png"));
-                Ok((png(cam.width, cam.height, data, color, &path)?, path))
+                Ok((png(cam.resolution, data, color, &path)?, path))
             };
             let rgb: Vec<u8> = frame.images[0].iter().flat_map(|&g| [g, g, g]).collect();
             let depth: Vec<u8> = depth_to_u16(&frame.depths[0])
@@ -95,10 +95,11 @@ pub fn write_tum(
     let mut acc = String::from("# accelerometer data\n# file: 'slam-sim'\n# timestamp ax ay az\n");
     let mut imu =
         String::from("# imu data, body frame\n# file: 'slam-sim'\n# timestamp wx wy wz ax ay az\n");
-    let r_cb = cam.t_bc.rotation.inverse();
+    let t_bc = cam.t_bc.to_isometry();
+    let r_cb = t_bc.rotation.inverse();
     for (&ns, s) in sim.imu_stamps.iter().zip(&sim.imu) {
         let stamp = tum_stamp(ns);
-        let t_wc = sim.state(ns).pose() * cam.t_bc;
+        let t_wc = sim.state(ns).t_wb() * t_bc;
         let p = t_wc.translation.vector;
         let [qw, qx, qy, qz] = canonical(&t_wc.rotation);
         let _ = writeln!(gt, "{stamp} {} {} {} {qx} {qy} {qz} {qw}", p.x, p.y, p.z);
@@ -114,8 +115,8 @@ pub fn write_tum(
     write_file(&dir.join("groundtruth.txt"), gt.as_bytes(), &mut summary)?;
     write_file(&dir.join("accelerometer.txt"), acc.as_bytes(), &mut summary)?;
     write_file(&dir.join("imu.txt"), imu.as_bytes(), &mut summary)?;
-    let k = &cam.intrinsics;
-    let t = matrix_rows(&cam.t_bc)
+    let k = cam.camera.pinhole();
+    let t = matrix_rows(&t_bc)
         .iter()
         .map(|v| v.to_string())
         .collect::<Vec<_>>()
@@ -125,18 +126,18 @@ pub fn write_tum(
         "# slam-sim RGB-D calibration\nwidth: {}\nheight: {}\nrate_hz: {}\nfx: {}\nfy: {}\ncx: {}\ncy: {}\n\
          depth_scale: {DEPTH_SCALE}\n# camera in the body (IMU) frame, row major\nT_BS: [{t}]\nimu_rate_hz: {}\n\
          gyroscope_noise_density: {}\ngyroscope_random_walk: {}\naccelerometer_noise_density: {}\naccelerometer_random_walk: {}\n",
-        cam.width,
-        cam.height,
+        cam.resolution.0,
+        cam.resolution.1,
         cam.rate_hz,
         k.fx,
         k.fy,
         k.cx,
         k.cy,
         sim.scenario.imu.rate_hz,
-        n.gyroscope_noise_density,
-        n.gyroscope_random_walk,
-        n.accelerometer_noise_density,
-        n.accelerometer_random_walk
+        n.gyro_noise_density,
+        n.gyro_random_walk,
+        n.accel_noise_density,
+        n.accel_random_walk
     );
     write_file(
         &dir.join("calibration.yaml"),

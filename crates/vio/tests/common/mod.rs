@@ -4,22 +4,10 @@
 
 use image::GrayImage;
 use slam::{Trajectory, eval};
-use slam_camera::{Camera, StereoRectification};
+use slam_camera::StereoRectification;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
 use slam_vio::{RgbdFrontEnd, StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
-
-/// The tracker's camera model of a simulated camera.
-pub fn camera(c: &slam_sim::Camera) -> Camera {
-    let k = &c.intrinsics;
-    Camera::from_kalibr(
-        "pinhole",
-        &[k.fx, k.fy, k.cx, k.cy],
-        "radial-tangential",
-        &k.distortion,
-    )
-    .expect("simulated intrinsics are valid")
-}
 
 /// The stereo front end of a simulated rig (rectified with its own calibration) and the image
 /// size.
@@ -27,17 +15,11 @@ pub fn stereo_front_end(
     rig: &slam_sim::StereoRig,
     orb: &slam_orb::OrbConfig,
 ) -> (StereoFrontEnd, (u32, u32)) {
-    let (l, r) = (camera(&rig.left), camera(&rig.right));
-    let size = (rig.left.width as u32, rig.left.height as u32);
-    let rect = StereoRectification::from_body_poses(
-        &l,
-        &Se3::from_isometry(&rig.left.t_bc),
-        &r,
-        &Se3::from_isometry(&rig.right.t_bc),
-        size,
-        0.0,
-    )
-    .unwrap();
+    let (l, r) = (rig.left.camera, rig.right.camera);
+    let size = rig.left.resolution;
+    let rect =
+        StereoRectification::from_body_poses(&l, &rig.left.t_bc, &r, &rig.right.t_bc, size, 0.0)
+            .unwrap();
     (StereoFrontEnd::new(&rect, &l, &r, orb).unwrap(), size)
 }
 
@@ -67,9 +49,9 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
             Front::Stereo(Box::new(front), size)
         }
         Imaging::Rgbd(cam) => {
-            let size = (cam.width as u32, cam.height as u32);
+            let size = cam.resolution;
             Front::Rgbd(
-                Box::new(RgbdFrontEnd::new(camera(cam), size, 40.0, &orb).unwrap()),
+                Box::new(RgbdFrontEnd::new(cam.camera, size, 40.0, &orb).unwrap()),
                 size,
             )
         }
