@@ -63,8 +63,8 @@ fn reads_what_slam_sim_writes_as_euroc() {
     }
     let noise = &sim.scenario.imu.noise;
     let cal = imu.calibration.as_ref().expect("imu sensor.yaml");
-    assert_eq!(cal.noise.gyro_noise_density, noise.gyroscope_noise_density);
-    assert_eq!(cal.noise.accel_random_walk, noise.accelerometer_random_walk);
+    assert_eq!(cal.noise.gyro_noise_density, noise.gyro_noise_density);
+    assert_eq!(cal.noise.accel_random_walk, noise.accel_random_walk);
     let Imaging::Stereo(rig) = &sim.scenario.imaging else {
         panic!("stereo preset")
     };
@@ -74,21 +74,10 @@ fn reads_what_slam_sim_writes_as_euroc() {
         .and_then(|c| c.calibration.as_ref())
         .expect("cam0 yaml");
     let written = cam0.t_bc.matrix();
-    let truth = rig.left.t_bc.to_homogeneous();
+    let truth = rig.left.t_bc.matrix();
     assert!((written - truth).abs().max() < 1e-15, "{written} {truth}");
-    let k = &rig.left.intrinsics;
-    let expected = slam_camera::Camera::from_kalibr(
-        "pinhole",
-        &[k.fx, k.fy, k.cx, k.cy],
-        "radial-tangential",
-        &k.distortion,
-    )
-    .expect("simulated camera");
-    assert_eq!(cam0.camera, expected);
-    assert_eq!(
-        cam0.resolution,
-        (rig.left.width as u32, rig.left.height as u32)
-    );
+    assert_eq!(cam0.camera, rig.left.camera);
+    assert_eq!(cam0.resolution, rig.left.resolution);
 
     // Events: every frame and sample once, in time order, IMU first at equal stamps.
     let events: Vec<Event<'_>> = seq.events().collect();

@@ -300,7 +300,9 @@ impl Aligner {
         let c = &self.config;
         match c.model {
             AlignmentModel::Yaw4Dof => align_4dof(pairs, c.min_pairs, c.max_rotation_sigma),
-            AlignmentModel::Rigid6Dof => align_6dof_or_7dof(pairs, false, c.min_pairs, c.max_rotation_sigma),
+            AlignmentModel::Rigid6Dof => {
+                align_6dof_or_7dof(pairs, false, c.min_pairs, c.max_rotation_sigma)
+            }
             AlignmentModel::Similarity7Dof => {
                 align_6dof_or_7dof(pairs, true, c.min_pairs, c.max_rotation_sigma)
             }
@@ -377,7 +379,11 @@ mod tests {
                 }
             })
             .collect();
-        assert!(!align_6dof_or_7dof(&line, false, 10, 0.05).unwrap().observable);
+        assert!(
+            !align_6dof_or_7dof(&line, false, 10, 0.05)
+                .unwrap()
+                .observable
+        );
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Sensor rigs: the calibrated cameras (and IMU) of a dataset or a simulation, and the
 //! pipeline's front end built from them, so that no program writes this glue again.
 
-use slam_camera::{Camera, CameraCalibration, StereoRectification};
+use slam_camera::{CameraCalibration, StereoRectification};
 use slam_dataset::{Euroc, ImuCalibration, Kitti};
 use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::{LieGroup, Se3};
@@ -94,32 +94,26 @@ impl Rig {
     }
 
     /// The rig a simulation renders: its stereo pair or RGB-D camera, and its IMU.
-    pub fn from_simulation(sim: &Simulation, bf: f64) -> Result<Self> {
+    pub fn from_simulation(sim: &Simulation, bf: f64) -> Self {
         let cameras = match &sim.scenario.imaging {
             Imaging::Stereo(rig) => Cameras::Stereo {
-                left: sim_calibration(&rig.left)?,
-                right: sim_calibration(&rig.right)?,
+                left: rig.left,
+                right: rig.right,
             },
             Imaging::Rgbd(camera) => Cameras::Rgbd {
-                camera: sim_calibration(camera)?,
+                camera: *camera,
                 bf,
             },
         };
         let imu = &sim.scenario.imu;
-        let noise = slam_preint::ImuNoise::new(
-            imu.noise.gyroscope_noise_density,
-            imu.noise.accelerometer_noise_density,
-            imu.noise.gyroscope_random_walk,
-            imu.noise.accelerometer_random_walk,
-        )?;
-        Ok(Self {
+        Self {
             cameras,
             imu: Some(ImuCalibration {
                 t_bi: Se3::identity(),
                 rate_hz: imu.rate_hz,
-                noise,
+                noise: imu.noise,
             }),
-        })
+        }
     }
 
     /// The stereo front end: Bouguet rectification of a raw pair (as OpenCV's `stereoRectify`
@@ -175,21 +169,4 @@ impl Rig {
             _ => Err(Error::Rig("a stereo rig has no depth camera".into())),
         }
     }
-}
-
-/// A simulated camera (EuRoC-style pinhole + radial-tangential) as a calibration.
-fn sim_calibration(c: &slam_sim::Camera) -> Result<CameraCalibration> {
-    let k = &c.intrinsics;
-    let camera = Camera::from_kalibr(
-        "pinhole",
-        &[k.fx, k.fy, k.cx, k.cy],
-        "radial-tangential",
-        &k.distortion,
-    )?;
-    Ok(CameraCalibration::new(
-        camera,
-        (c.width as u32, c.height as u32),
-        Se3::from_isometry(&c.t_bc),
-        c.rate_hz,
-    )?)
 }

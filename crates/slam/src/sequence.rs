@@ -98,7 +98,7 @@ impl Sequence {
                     CameraCalibration::new(camera, size, Se3::identity(), TUM_RATE_HZ)?;
                 Ok(Rig::rgbd(calibration, bf))
             }
-            Self::Simulated(s) => Rig::from_simulation(s, rgbd.map_or(40.0, |(_, bf)| bf)),
+            Self::Simulated(s) => Ok(Rig::from_simulation(s, rgbd.map_or(40.0, |(_, bf)| bf))),
         }
     }
 
@@ -127,8 +127,8 @@ impl Sequence {
                 let f = s.frame(i).ok_or_else(out_of_range)?;
                 let cameras = s.scenario.imaging.cameras();
                 let image = |k: usize| {
-                    let c = &cameras[k];
-                    GrayImage::from_raw(c.width as u32, c.height as u32, f.images[k].clone())
+                    let (width, height) = cameras[k].resolution;
+                    GrayImage::from_raw(width, height, f.images[k].clone())
                         .ok_or_else(|| Error::Rig("a simulated image of the wrong size".into()))
                 };
                 let images = match &s.scenario.imaging {
@@ -154,7 +154,7 @@ impl Sequence {
                 let poses = stamps_ns
                     .iter()
                     .map(|&ns| match frame {
-                        TruthFrame::Body => Some(Se3::from_isometry(&sim.state(ns).pose())),
+                        TruthFrame::Body => Some(Se3::from_isometry(&sim.state(ns).t_wb())),
                         TruthFrame::Camera => {
                             sim.camera_pose(0, ns).map(|p| Se3::from_isometry(&p))
                         }
