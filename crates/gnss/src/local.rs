@@ -15,7 +15,6 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 use crate::trig::{SMALL, sin_cos, sin_cos_small};
 use crate::wgs84::{E2, Geodetic, prime_vertical_radius};
-use multiversion::multiversion;
 
 /// `(1 − e²)`.
 const E2M: f64 = 1.0 - E2;
@@ -163,7 +162,10 @@ impl LocalFrame {
         north: &mut [f64],
         up: &mut [f64],
     ) {
-        if !enu_kernel(self, lat, lon, alt, east, north, up) {
+        if !widest(
+            #[inline(always)]
+            || enu_kernel(self, lat, lon, alt, east, north, up),
+        ) {
             return;
         }
         for i in 0..lat.len() {
@@ -287,10 +289,58 @@ pub fn ecef_to_geodetic_batch(input: &[Vector3<f64>], out: &mut [Geodetic]) -> R
 /// Points per parallel task: large enough that scheduling costs nothing next to the trig.
 const CHUNK: usize = 8192;
 
-/// The vectorised loop of [`LocalFrame::enu_columns`], compiled also for AVX-512 and AVX2
-/// (selected once at run time); true if an angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by itself, so every
-/// version rounds the same way as the scalar path.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// V3 and AVX-512F/VL/DQ for [`enu_kernel`]. pulp names AVX-512 only under its `x86-v4` cargo
+/// feature, which would also switch faer's kernels (slam-optim's solver) to AVX-512, so this
+/// token adds the detection itself.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+struct Avx512Dq {
+    _private: (),
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512Dq {
+    /// The token, on a CPU with the features (std caches the detection).
+    fn try_new() -> Option<Self> {
+        let has = pulp::x86::V3::is_available()
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq");
+        has.then_some(Self { _private: () })
+    }
+
+    /// `f` compiled with the features: pulp's `vectorize` contract.
+    #[inline(always)]
+    fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+        fn imp<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: `try_new` checked the features.
+        unsafe { imp(f) }
+    }
+}
+
+/// `f` compiled also for AVX-512 and for AVX2 (pulp's tokens, detected once), run in the
+/// widest the CPU has: the vectorised loop of [`enu_kernel`] gets 8 or 4 lanes.
+#[inline(always)]
+fn widest<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if let Some(simd) = Avx512Dq::try_new() {
+            return simd.vectorize(f);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(f);
+        }
+    }
+    f()
+}
+
+/// The vectorised loop of [`LocalFrame::enu_columns`], run through [`widest`]; true if an
+/// angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by
+/// itself, so every version rounds the same way as the scalar path.
+#[inline(always)]
 fn enu_kernel(
     frame: &LocalFrame,
     lat: &[f64],

@@ -18,7 +18,6 @@
 //! The price is about 0.3–0.5 µs per conversion instead of 30 ns; the ENU paths of
 //! [`crate::LocalFrame`] (1e-6 m is their goal) do not go through it.
 
-use multiversion::multiversion;
 use nalgebra::Vector3;
 
 use crate::dd::{self, Dd};
@@ -100,9 +99,27 @@ impl Geodetic {
     }
 }
 
-/// [`Geodetic::to_ecef`], compiled also with FMA (selected at run time; the same bits).
-#[multiversion(targets("x86_64+avx2+fma"))]
+/// `f` compiled also with FMA, run so where the CPU has it (pulp's token, detected once): the
+/// double-double products are one instruction instead of a software `fma`; the same bits.
+#[inline(always)]
+fn with_fma<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return simd.vectorize(f);
+    }
+    f()
+}
+
+/// [`Geodetic::to_ecef`], with FMA where the CPU has it.
 fn geodetic_to_ecef(g: &Geodetic) -> Vector3<f64> {
+    with_fma(
+        #[inline(always)]
+        || geodetic_to_ecef_with(g),
+    )
+}
+
+#[inline(always)]
+fn geodetic_to_ecef_with(g: &Geodetic) -> Vector3<f64> {
     let (sphi, cphi) = dd::sin_cos(g.latitude);
     let (slam, clam) = dd::sin_cos(g.longitude);
     let (n, _) = radius_dd(sphi);
@@ -111,9 +128,16 @@ fn geodetic_to_ecef(g: &Geodetic) -> Vector3<f64> {
     Vector3::new((r * clam).to_f64(), (r * slam).to_f64(), z.to_f64())
 }
 
-/// [`Geodetic::from_ecef`], compiled also with FMA (selected at run time; the same bits).
-#[multiversion(targets("x86_64+avx2+fma"))]
+/// [`Geodetic::from_ecef`], with FMA where the CPU has it.
 fn ecef_to_geodetic(p: &Vector3<f64>) -> Geodetic {
+    with_fma(
+        #[inline(always)]
+        || ecef_to_geodetic_with(p),
+    )
+}
+
+#[inline(always)]
+fn ecef_to_geodetic_with(p: &Vector3<f64>) -> Geodetic {
     let (x, y, z) = (p.x, p.y, p.z);
     let r = x.hypot(y);
     let (sphi, cphi, h) = latitude_and_height(r, z);

@@ -57,14 +57,12 @@ pub(crate) fn gaussian_7x7(level: &Level) -> Vec<u8> {
 pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     {
-        use std::arch::is_x86_feature_detected as has;
-        if has!("fma") && has!("avx512f") && has!("avx512bw") {
-            // SAFETY: the CPU supports the features the function is compiled for.
-            return unsafe { blur_avx512(level, out) };
+        use crate::simd::{Avx512Bw, V3};
+        if let Some(simd) = Avx512Bw::try_new() {
+            return blur_avx512(simd, level, out);
         }
-        if has!("fma") && has!("avx2") {
-            // SAFETY: as above.
-            return unsafe { blur_fma(level, out) };
+        if let Some(simd) = V3::try_new() {
+            return blur_fma(simd, level, out);
         }
     }
     blur::<Emulated>(level, out)
@@ -72,16 +70,20 @@ pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
 
 /// The fused filter in 8 lanes.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "fma,avx2")]
-fn blur_fma(level: &Level, out: &mut Vec<u8>) {
-    blur::<Fused>(level, out)
+fn blur_fma(simd: crate::simd::V3, level: &Level, out: &mut Vec<u8>) {
+    simd.vectorize(
+        #[inline(always)]
+        || blur::<Fused>(level, out),
+    )
 }
 
 /// The fused filter in 16 lanes (the same operations per pixel, so the same bits).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "fma,avx2,avx512f,avx512bw")]
-fn blur_avx512(level: &Level, out: &mut Vec<u8>) {
-    blur::<Fused>(level, out)
+fn blur_avx512(simd: crate::simd::Avx512Bw, level: &Level, out: &mut Vec<u8>) {
+    simd.vectorize(
+        #[inline(always)]
+        || blur::<Fused>(level, out),
+    )
 }
 
 #[inline(always)]
@@ -168,15 +170,13 @@ mod tests {
         assert_eq!(a, b);
         #[cfg(target_arch = "x86_64")]
         {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("fma") && has!("avx2") {
-                // SAFETY: the CPU has the features.
-                unsafe { blur_fma(&levels[0], &mut b) };
+            use crate::simd::{Avx512Bw, V3};
+            if let Some(simd) = V3::try_new() {
+                blur_fma(simd, &levels[0], &mut b);
                 assert_eq!(a, b);
             }
-            if has!("fma") && has!("avx512f") && has!("avx512bw") {
-                // SAFETY: as above.
-                unsafe { blur_avx512(&levels[0], &mut b) };
+            if let Some(simd) = Avx512Bw::try_new() {
+                blur_avx512(simd, &levels[0], &mut b);
                 assert_eq!(a, b);
             }
         }

@@ -94,18 +94,19 @@ fn strength_row(buf: &[u8], centre: usize, offsets: &[isize; 16], floor: u8, out
     let width = out.len();
     #[cfg(target_arch = "x86_64")]
     if width >= 16 {
+        use crate::simd::{Avx512Bw, V3};
         // SAFETY: `strength_map` checked that the circles of all pixels of
         // `centre..centre + width` are inside `buf`; every kernel call covers a sub-range of
-        // them. AVX-512 and AVX2 are used only where the CPU has them (SSE2 is in the x86-64
+        // them. AVX-512 and AVX2 are used only under their token (SSE2 is in the x86-64
         // baseline).
         unsafe {
-            if width >= 64 && std::arch::is_x86_feature_detected!("avx512bw") {
+            if width >= 64 && Avx512Bw::try_new().is_some() {
                 let n = avx512_strengths(buf, centre, offsets, floor, out);
                 if n < width {
                     let last = width - 64;
                     avx512_strengths(buf, centre + last, offsets, floor, &mut out[last..]);
                 }
-            } else if width >= 32 && std::arch::is_x86_feature_detected!("avx2") {
+            } else if width >= 32 && V3::try_new().is_some() {
                 let n = avx2_strengths(buf, centre, offsets, floor, out);
                 if n < width {
                     let last = width - 32;
@@ -378,8 +379,8 @@ impl StrengthMap {
 #[cfg(target_arch = "x86_64")]
 fn maxima_simd(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
     let mut j = 1;
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2.
+    if crate::simd::V3::try_new().is_some() {
+        // SAFETY: the token proves the CPU has AVX2.
         j = unsafe { maxima_avx2(rows, t, bits_row, j) };
     }
     // SAFETY: SSE2 is in the x86-64 baseline.

@@ -37,21 +37,15 @@ pub struct Match {
 /// The two nearest train descriptors of `q`: `(best index, best distance, second distance)`
 /// (second is `u32::MAX` with a single train descriptor; the lowest index wins ties).
 pub fn two_nearest(q: &Descriptor, train: &[Descriptor]) -> Option<(usize, u32, u32)> {
+    // compiled also with the `popcnt` instruction (not in the x86-64 baseline, where
+    // `count_ones` is a dozen bit operations)
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("popcnt") {
-            // SAFETY: the CPU has the instruction the function is compiled for.
-            return unsafe { two_nearest_popcnt(q, train) };
-        }
+    if let Some(simd) = crate::simd::V2::try_new() {
+        return simd.vectorize(
+            #[inline(always)]
+            || two_nearest_portable(q, train),
+        );
     }
-    two_nearest_portable(q, train)
-}
-
-/// [`two_nearest_portable`] compiled with the `popcnt` instruction (not in the x86-64
-/// baseline, where `count_ones` is a dozen bit operations).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "popcnt")]
-fn two_nearest_popcnt(q: &Descriptor, train: &[Descriptor]) -> Option<(usize, u32, u32)> {
     two_nearest_portable(q, train)
 }
 

@@ -66,8 +66,9 @@ pub(crate) fn ic_angle(buf: &[u8], centre: usize, stride: usize, patch: &Patch) 
     {
         // the 32-byte windows of rows -15..=15 reach one pixel further right than the patch
         let fits = centre >= r * stride + r && centre + r * stride + 17 <= buf.len();
-        if fits && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 and every window is inside `buf` (checked above).
+        if fits && crate::simd::V3::try_new().is_some() {
+            // SAFETY: the token proves the CPU has AVX2; every window is inside `buf` (checked
+            // above).
             let (m01, m10) = unsafe { moments_avx2(buf, centre, stride, patch) };
             return fast_atan2(m01 as f32, m10 as f32);
         }

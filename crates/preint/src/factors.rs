@@ -129,7 +129,7 @@ fn sqrt_information<const N: usize>(
     SqrtInformation::from_information(&info, what).map_err(|_| Error::NotPositiveDefinite { what })
 }
 
-/// The preintegrated IMU factor on `(pose_i, vel_i, pose_j, vel_j, bias_i)` with the 9-dim
+/// The preintegrated IMU factor on `(t_wb_i, vel_i, t_wb_j, vel_j, bias_i)` (the body poses) with the 9-dim
 /// residual of the module docs, weighted by the preintegration's 9×9 covariance (GTSAM's
 /// `ImuFactor`).
 #[derive(Debug, Clone)]
@@ -143,18 +143,18 @@ impl ImuFactor {
     /// A factor from a preintegration between the two states. Errors if its covariance is not
     /// positive definite (nothing integrated, or zero noise).
     pub fn new(
-        pose_i: Key<Se3>,
+        t_wb_i: Key<Se3>,
         vel_i: Key<Vector3<f64>>,
-        pose_j: Key<Se3>,
+        t_wb_j: Key<Se3>,
         vel_j: Key<Vector3<f64>>,
         bias_i: Key<ImuBias>,
         preintegrated: &Preintegrated,
     ) -> Result<Self> {
         Ok(Self {
             keys: [
-                pose_i.id(),
+                t_wb_i.id(),
                 vel_i.id(),
-                pose_j.id(),
+                t_wb_j.id(),
                 vel_j.id(),
                 bias_i.id(),
             ],
@@ -199,7 +199,7 @@ impl Factor for ImuFactor {
 }
 
 /// GTSAM's `CombinedImuFactor`: the IMU residual and the bias drift `b_j − b_i` in one
-/// 15-dim residual on `(pose_i, vel_i, pose_j, vel_j, bias_i, bias_j)`, weighted by the
+/// 15-dim residual on `(t_wb_i, vel_i, t_wb_j, vel_j, bias_i, bias_j)`, weighted by the
 /// preintegration's 15×15 covariance (made with [`Preintegrated::new_combined`]).
 #[derive(Debug, Clone)]
 pub struct CombinedImuFactor {
@@ -212,9 +212,9 @@ impl CombinedImuFactor {
     /// A factor from a combined preintegration. Errors if it was not made with
     /// [`Preintegrated::new_combined`] or its covariance is not positive definite.
     pub fn new(
-        pose_i: Key<Se3>,
+        t_wb_i: Key<Se3>,
         vel_i: Key<Vector3<f64>>,
-        pose_j: Key<Se3>,
+        t_wb_j: Key<Se3>,
         vel_j: Key<Vector3<f64>>,
         bias_i: Key<ImuBias>,
         bias_j: Key<ImuBias>,
@@ -226,9 +226,9 @@ impl CombinedImuFactor {
             .ok_or(Error::NotPositiveDefinite { what })?;
         Ok(Self {
             keys: [
-                pose_i.id(),
+                t_wb_i.id(),
                 vel_i.id(),
-                pose_j.id(),
+                t_wb_j.id(),
                 vel_j.id(),
                 bias_i.id(),
                 bias_j.id(),

@@ -119,7 +119,7 @@ pub(crate) enum Backend {
     #[cfg(target_arch = "x86_64")]
     Avx2(pulp::x86::V3),
     #[cfg(target_arch = "x86_64")]
-    Avx512(pulp::x86::V3),
+    Avx512(pulp::x86::V3, crate::lanes::Avx512Vl),
 }
 
 impl Backend {
@@ -127,10 +127,9 @@ impl Backend {
     pub fn best() -> Self {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
-            return if is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512vl") {
-                Self::Avx512(simd)
-            } else {
-                Self::Avx2(simd)
+            return match crate::lanes::Avx512Vl::try_new() {
+                Some(wide) => Self::Avx512(simd, wide),
+                None => Self::Avx2(simd),
             };
         }
         Self::Portable
@@ -152,25 +151,14 @@ impl Backend {
                 #[inline(always)]
                 || propagate_with(simd, state, bias, noise, reading),
             ),
-            // SAFETY: `best` made this variant on a CPU with AVX-512F and AVX-512VL.
+            // the AVX2 step compiled with AVX-512VL's 32 vector registers
             #[cfg(target_arch = "x86_64")]
-            Self::Avx512(simd) => unsafe { propagate_avx512(simd, state, bias, noise, reading) },
+            Self::Avx512(simd, wide) => wide.vectorize(
+                #[inline(always)]
+                || propagate_with(simd, state, bias, noise, reading),
+            ),
         }
     }
-}
-
-/// The AVX2 step compiled with AVX-512VL's 32 vector registers. Not through pulp's `V4` token:
-/// its feature would switch faer's kernels to AVX-512 too.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-fn propagate_avx512(
-    simd: pulp::x86::V3,
-    state: &mut State,
-    bias: Option<&mut BiasState>,
-    noise: &ImuNoise,
-    reading: &Reading<'_>,
-) {
-    propagate_with(simd, state, bias, noise, reading)
 }
 
 /// Three columns in registers.
@@ -593,7 +581,9 @@ mod tests {
             #[cfg(target_arch = "x86_64")]
             Backend::Avx2(simd) => vec![Backend::Portable, Backend::Avx2(simd)],
             #[cfg(target_arch = "x86_64")]
-            best @ Backend::Avx512(simd) => vec![Backend::Portable, Backend::Avx2(simd), best],
+            best @ Backend::Avx512(simd, _) => {
+                vec![Backend::Portable, Backend::Avx2(simd), best]
+            }
         }
     }
 

@@ -129,8 +129,8 @@ impl NavState {
     }
 
     /// From a pose `T_wb` and a world-frame velocity.
-    pub fn from_pose(pose: &Se3, velocity: Vector3<f64>) -> Self {
-        Self::new(pose.rotation, pose.translation, velocity)
+    pub fn from_pose(t_wb: &Se3, velocity: Vector3<f64>) -> Self {
+        Self::new(t_wb.rotation, t_wb.translation, velocity)
     }
 
     /// The pose `T_wb`.

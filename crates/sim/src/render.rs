@@ -14,7 +14,6 @@
 //! and inside test are ratios of dot products with `d` (a plane-induced homography per quad), so
 //! a candidate costs three dot products and no division.
 
-use multiversion::multiversion;
 use nalgebra::{Isometry3, Vector2, Vector3};
 
 use crate::camera::Camera;
@@ -334,7 +333,10 @@ impl Renderer {
                 })
                 .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
-                edge_row(self, &view, &ids, &offsets, y, row);
+                widest(
+                    #[inline(always)]
+                    || edge_row(self, &view, &ids, &offsets, y, row),
+                );
             };
             for_rows(&mut radiance, w, row2);
         }
@@ -362,7 +364,10 @@ impl Renderer {
         let w = self.width;
         let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
         let row = |(y, row): (usize, &mut [(u32, f32, f32)])| {
-            centre_row(self, view, y, row, shade);
+            widest(
+                #[inline(always)]
+                || centre_row(self, view, y, row, shade),
+            );
         };
         for_rows(&mut first, w, row);
         first
@@ -449,12 +454,59 @@ fn direction(n: &Vector2<f64>) -> Vector3<f64> {
     homogeneous(n).normalize()
 }
 
+/// V3 and AVX-512F/VL/DQ for the row passes. pulp names AVX-512 only under its `x86-v4` cargo
+/// feature, which would also switch faer's kernels (slam-optim's solver) to AVX-512, so this
+/// token adds the detection itself.
+#[cfg(target_arch = "x86_64")]
+#[derive(Debug, Clone, Copy)]
+struct Avx512Dq {
+    _private: (),
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512Dq {
+    /// The token, on a CPU with the features (std caches the detection).
+    fn try_new() -> Option<Self> {
+        let has = pulp::x86::V3::is_available()
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512dq");
+        has.then_some(Self { _private: () })
+    }
+
+    /// `f` compiled with the features: pulp's `vectorize` contract.
+    #[inline(always)]
+    fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
+        fn imp<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        // SAFETY: `try_new` checked the features.
+        unsafe { imp(f) }
+    }
+}
+
+/// `f` (a row pass) compiled also for AVX-512 and for AVX2 (pulp's tokens, detected once), run
+/// in the widest the CPU has: the inlined intersection and texture arithmetic run on the wider
+/// register file with one-instruction conversions. Rust never contracts `a·b + c` into an FMA
+/// by itself, so every version rounds the same way and the images are bit-identical.
+#[inline(always)]
+fn widest<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if let Some(simd) = Avx512Dq::try_new() {
+            return simd.vectorize(f);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            return simd.vectorize(f);
+        }
+    }
+    f()
+}
+
 /// Pass 1 of row `y`: `(quad or SKY, radiance, depth)` of each pixel-centre ray, the radiance
-/// left 0 unless `shade`. Compiled also for AVX-512 and AVX2 (selected once at run time): the
-/// inlined intersection and texture arithmetic run on the wider register file with one-instruction
-/// conversions; Rust never contracts `a·b + c` into an FMA by itself, so every version rounds the
-/// same way and the images are bit-identical.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// left 0 unless `shade`; run through [`widest`].
+#[inline(always)]
 fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], shade: bool) {
     let w = r.width;
     let sky = view.world.sky as f32;
@@ -482,9 +534,9 @@ fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], 
 }
 
 /// Pass 2 of row `y`: the edge pixels' coverage samples (`offsets` from the pixel centre), each
-/// quad seen shaded once along the mean of its sub-rays and weighted by their count. Compiled for
-/// the same targets as [`centre_row`], with the same bit-identical results.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// quad seen shaded once along the mean of its sub-rays and weighted by their count; run
+/// through [`widest`].
+#[inline(always)]
 fn edge_row(
     r: &Renderer,
     view: &View,

@@ -386,20 +386,14 @@ impl Vocabulary {
 
     /// Pushes every descriptor to its leaf, recording the node reached at depth `level`.
     fn descend(&self, descriptors: &[Descriptor], level: usize, out: &mut Vec<Descent>) {
+        // compiled also with the `popcnt` instruction
         #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("popcnt") {
-                // SAFETY: the CPU has the instruction the function is compiled for.
-                return unsafe { self.descend_popcnt(descriptors, level, out) };
-            }
+        if let Some(simd) = crate::simd::V2::try_new() {
+            return simd.vectorize(
+                #[inline(always)]
+                || self.descend_portable(descriptors, level, out),
+            );
         }
-        self.descend_portable(descriptors, level, out)
-    }
-
-    /// [`Vocabulary::descend_portable`] compiled with the `popcnt` instruction.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "popcnt")]
-    fn descend_popcnt(&self, descriptors: &[Descriptor], level: usize, out: &mut Vec<Descent>) {
         self.descend_portable(descriptors, level, out)
     }
 
