@@ -162,7 +162,7 @@ impl LocalFrame {
         north: &mut [f64],
         up: &mut [f64],
     ) {
-        if !widest(
+        if !slam_simd::widest(
             #[inline(always)]
             || enu_kernel(self, lat, lon, alt, east, north, up),
         ) {
@@ -289,55 +289,7 @@ pub fn ecef_to_geodetic_batch(input: &[Vector3<f64>], out: &mut [Geodetic]) -> R
 /// Points per parallel task: large enough that scheduling costs nothing next to the trig.
 const CHUNK: usize = 8192;
 
-/// V3 and AVX-512F/VL/DQ for [`enu_kernel`]. pulp names AVX-512 only under its `x86-v4` cargo
-/// feature, which would also switch faer's kernels (slam-optim's solver) to AVX-512, so this
-/// token adds the detection itself.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy)]
-struct Avx512Dq {
-    _private: (),
-}
-
-#[cfg(target_arch = "x86_64")]
-impl Avx512Dq {
-    /// The token, on a CPU with the features (std caches the detection).
-    fn try_new() -> Option<Self> {
-        let has = pulp::x86::V3::is_available()
-            && std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("avx512dq");
-        has.then_some(Self { _private: () })
-    }
-
-    /// `f` compiled with the features: pulp's `vectorize` contract.
-    #[inline(always)]
-    fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-        fn imp<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        // SAFETY: `try_new` checked the features.
-        unsafe { imp(f) }
-    }
-}
-
-/// `f` compiled also for AVX-512 and for AVX2 (pulp's tokens, detected once), run in the
-/// widest the CPU has: the vectorised loop of [`enu_kernel`] gets 8 or 4 lanes.
-#[inline(always)]
-fn widest<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(simd) = Avx512Dq::try_new() {
-            return simd.vectorize(f);
-        }
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            return simd.vectorize(f);
-        }
-    }
-    f()
-}
-
-/// The vectorised loop of [`LocalFrame::enu_columns`], run through [`widest`]; true if an
+/// The vectorised loop of [`LocalFrame::enu_columns`], run through `slam_simd::widest`; true if an
 /// angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by
 /// itself, so every version rounds the same way as the scalar path.
 #[inline(always)]

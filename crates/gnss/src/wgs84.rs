@@ -99,20 +99,10 @@ impl Geodetic {
     }
 }
 
-/// `f` compiled also with FMA, run so where the CPU has it (pulp's token, detected once): the
+/// [`Geodetic::to_ecef`], compiled also with FMA and run so where the CPU has it: the
 /// double-double products are one instruction instead of a software `fma`; the same bits.
-#[inline(always)]
-fn with_fma<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = pulp::x86::V3::try_new() {
-        return simd.vectorize(f);
-    }
-    f()
-}
-
-/// [`Geodetic::to_ecef`], with FMA where the CPU has it.
 fn geodetic_to_ecef(g: &Geodetic) -> Vector3<f64> {
-    with_fma(
+    slam_simd::with_v3(
         #[inline(always)]
         || geodetic_to_ecef_with(g),
     )
@@ -128,9 +118,9 @@ fn geodetic_to_ecef_with(g: &Geodetic) -> Vector3<f64> {
     Vector3::new((r * clam).to_f64(), (r * slam).to_f64(), z.to_f64())
 }
 
-/// [`Geodetic::from_ecef`], with FMA where the CPU has it.
+/// [`Geodetic::from_ecef`], compiled also with FMA (as [`geodetic_to_ecef`]).
 fn ecef_to_geodetic(p: &Vector3<f64>) -> Geodetic {
-    with_fma(
+    slam_simd::with_v3(
         #[inline(always)]
         || ecef_to_geodetic_with(p),
     )

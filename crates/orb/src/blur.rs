@@ -57,7 +57,7 @@ pub(crate) fn gaussian_7x7(level: &Level) -> Vec<u8> {
 pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
     #[cfg(target_arch = "x86_64")]
     {
-        use crate::simd::{Avx512Bw, V3};
+        use slam_simd::{Avx512Bw, V3};
         if let Some(simd) = Avx512Bw::try_new() {
             return blur_avx512(simd, level, out);
         }
@@ -70,7 +70,7 @@ pub(crate) fn gaussian_7x7_into(level: &Level, out: &mut Vec<u8>) {
 
 /// The fused filter in 8 lanes.
 #[cfg(target_arch = "x86_64")]
-fn blur_fma(simd: crate::simd::V3, level: &Level, out: &mut Vec<u8>) {
+fn blur_fma(simd: slam_simd::V3, level: &Level, out: &mut Vec<u8>) {
     simd.vectorize(
         #[inline(always)]
         || blur::<Fused>(level, out),
@@ -79,7 +79,7 @@ fn blur_fma(simd: crate::simd::V3, level: &Level, out: &mut Vec<u8>) {
 
 /// The fused filter in 16 lanes (the same operations per pixel, so the same bits).
 #[cfg(target_arch = "x86_64")]
-fn blur_avx512(simd: crate::simd::Avx512Bw, level: &Level, out: &mut Vec<u8>) {
+fn blur_avx512(simd: slam_simd::Avx512Bw, level: &Level, out: &mut Vec<u8>) {
     simd.vectorize(
         #[inline(always)]
         || blur::<Fused>(level, out),
@@ -170,7 +170,7 @@ mod tests {
         assert_eq!(a, b);
         #[cfg(target_arch = "x86_64")]
         {
-            use crate::simd::{Avx512Bw, V3};
+            use slam_simd::{Avx512Bw, V3};
             if let Some(simd) = V3::try_new() {
                 blur_fma(simd, &levels[0], &mut b);
                 assert_eq!(a, b);

@@ -35,7 +35,7 @@ pub(crate) fn describe(buf: &[u8], centre: usize, stride: usize, angle_deg: f32)
         // the 4-byte gathers read 3 bytes past a point
         let reach = RADIUS * stride + RADIUS;
         let fits = centre >= reach && centre + reach + 4 <= buf.len();
-        if fits && crate::simd::V3::try_new().is_some() {
+        if fits && slam_simd::V3::try_new().is_some() {
             // SAFETY: the token proves the CPU has AVX2; every gathered word is inside `buf`.
             return unsafe { describe_avx2(buf, centre, stride, angle_deg) };
         }

@@ -94,7 +94,7 @@ fn strength_row(buf: &[u8], centre: usize, offsets: &[isize; 16], floor: u8, out
     let width = out.len();
     #[cfg(target_arch = "x86_64")]
     if width >= 16 {
-        use crate::simd::{Avx512Bw, V3};
+        use slam_simd::{Avx512Bw, V3};
         // SAFETY: `strength_map` checked that the circles of all pixels of
         // `centre..centre + width` are inside `buf`; every kernel call covers a sub-range of
         // them. AVX-512 and AVX2 are used only under their token (SSE2 is in the x86-64
@@ -379,7 +379,7 @@ impl StrengthMap {
 #[cfg(target_arch = "x86_64")]
 fn maxima_simd(rows: [&[u8]; 3], t: u8, bits_row: &mut [u64]) -> usize {
     let mut j = 1;
-    if crate::simd::V3::try_new().is_some() {
+    if slam_simd::V3::try_new().is_some() {
         // SAFETY: the token proves the CPU has AVX2.
         j = unsafe { maxima_avx2(rows, t, bits_row, j) };
     }

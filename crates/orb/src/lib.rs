@@ -14,8 +14,6 @@ mod orientation;
 mod pattern;
 mod pyramid;
 mod round;
-#[cfg(target_arch = "x86_64")]
-mod simd;
 mod view;
 
 pub use descriptor::Descriptor;

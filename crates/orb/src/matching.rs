@@ -40,7 +40,7 @@ pub fn two_nearest(q: &Descriptor, train: &[Descriptor]) -> Option<(usize, u32, 
     // compiled also with the `popcnt` instruction (not in the x86-64 baseline, where
     // `count_ones` is a dozen bit operations)
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = crate::simd::V2::try_new() {
+    if let Some(simd) = slam_simd::V2::try_new() {
         return simd.vectorize(
             #[inline(always)]
             || two_nearest_portable(q, train),

@@ -66,7 +66,7 @@ pub(crate) fn ic_angle(buf: &[u8], centre: usize, stride: usize, patch: &Patch) 
     {
         // the 32-byte windows of rows -15..=15 reach one pixel further right than the patch
         let fits = centre >= r * stride + r && centre + r * stride + 17 <= buf.len();
-        if fits && crate::simd::V3::try_new().is_some() {
+        if fits && slam_simd::V3::try_new().is_some() {
             // SAFETY: the token proves the CPU has AVX2; every window is inside `buf` (checked
             // above).
             let (m01, m10) = unsafe { moments_avx2(buf, centre, stride, patch) };

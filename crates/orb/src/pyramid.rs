@@ -192,7 +192,7 @@ fn resize_linear(src: &Level, dst: &mut Level) {
     // every tap reads pixels `s` and `s + 1 <= src.width` of a row extended by one pixel
     assert!(xs.iter().all(|&(s, _, _)| s < src.width));
     #[cfg(target_arch = "x86_64")]
-    let blocks = crate::simd::V2::try_new().map(|_| shuffle_blocks(&xs));
+    let blocks = slam_simd::V2::try_new().map(|_| shuffle_blocks(&xs));
     let horizontal = |y: usize, out: &mut [i16]| {
         // the row and the margin pixels after it: the last tap reads one with weight 0, the
         // 16-byte loads of the shuffled blocks up to 15

@@ -1,7 +1,7 @@
 //! Four `f64` lanes holding one 3-vector (the fourth lane stays zero): the unit of the
 //! per-sample step in [`crate::step`], which is written once over [`Lanes`]. Two backends: AVX2
-//! with FMA (pulp's `V3` token, detected at run time; also compiled with AVX-512VL under the
-//! [`Avx512Vl`] token) and a portable one for every other CPU.
+//! with FMA (pulp's `V3` token, detected at run time; also compiled with AVX-512VL under
+//! slam-simd's `Avx512Vl` token) and a portable one for every other CPU.
 
 /// A 3-vector padded to four lanes.
 pub(crate) type Col = [f64; 4];
@@ -80,37 +80,6 @@ impl Lanes for Portable {
             mul_add(-a[2], b[2], c[2]),
             mul_add(-a[3], b[3], c[3]),
         ]
-    }
-}
-
-/// V3 and AVX-512F/VL: the same four-lane step compiled with AVX-512VL's 32 vector registers.
-/// pulp names AVX-512 only under its `x86-v4` cargo feature, which would also switch faer's
-/// kernels (slam-optim's solver) to AVX-512, so this token adds the detection itself.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Avx512Vl {
-    _private: (),
-}
-
-#[cfg(target_arch = "x86_64")]
-impl Avx512Vl {
-    /// The token, on a CPU with the features (std caches the detection).
-    pub(crate) fn try_new() -> Option<Self> {
-        let has = pulp::x86::V3::is_available()
-            && std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl");
-        has.then_some(Self { _private: () })
-    }
-
-    /// `f` compiled with the features: pulp's `vectorize` contract.
-    #[inline(always)]
-    pub(crate) fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        fn imp<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        // SAFETY: `try_new` checked the features.
-        unsafe { imp(f) }
     }
 }
 

@@ -119,7 +119,7 @@ pub(crate) enum Backend {
     #[cfg(target_arch = "x86_64")]
     Avx2(pulp::x86::V3),
     #[cfg(target_arch = "x86_64")]
-    Avx512(pulp::x86::V3, crate::lanes::Avx512Vl),
+    Avx512(pulp::x86::V3, slam_simd::Avx512Vl),
 }
 
 impl Backend {
@@ -127,7 +127,7 @@ impl Backend {
     pub fn best() -> Self {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
-            return match crate::lanes::Avx512Vl::try_new() {
+            return match slam_simd::Avx512Vl::try_new() {
                 Some(wide) => Self::Avx512(simd, wide),
                 None => Self::Avx2(simd),
             };

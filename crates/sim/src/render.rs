@@ -333,7 +333,7 @@ impl Renderer {
                 })
                 .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
-                widest(
+                slam_simd::widest(
                     #[inline(always)]
                     || edge_row(self, &view, &ids, &offsets, y, row),
                 );
@@ -364,7 +364,7 @@ impl Renderer {
         let w = self.width;
         let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
         let row = |(y, row): (usize, &mut [(u32, f32, f32)])| {
-            widest(
+            slam_simd::widest(
                 #[inline(always)]
                 || centre_row(self, view, y, row, shade),
             );
@@ -454,58 +454,8 @@ fn direction(n: &Vector2<f64>) -> Vector3<f64> {
     homogeneous(n).normalize()
 }
 
-/// V3 and AVX-512F/VL/DQ for the row passes. pulp names AVX-512 only under its `x86-v4` cargo
-/// feature, which would also switch faer's kernels (slam-optim's solver) to AVX-512, so this
-/// token adds the detection itself.
-#[cfg(target_arch = "x86_64")]
-#[derive(Debug, Clone, Copy)]
-struct Avx512Dq {
-    _private: (),
-}
-
-#[cfg(target_arch = "x86_64")]
-impl Avx512Dq {
-    /// The token, on a CPU with the features (std caches the detection).
-    fn try_new() -> Option<Self> {
-        let has = pulp::x86::V3::is_available()
-            && std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("avx512dq");
-        has.then_some(Self { _private: () })
-    }
-
-    /// `f` compiled with the features: pulp's `vectorize` contract.
-    #[inline(always)]
-    fn vectorize<R>(self, f: impl FnOnce() -> R) -> R {
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl,avx512dq")]
-        fn imp<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        // SAFETY: `try_new` checked the features.
-        unsafe { imp(f) }
-    }
-}
-
-/// `f` (a row pass) compiled also for AVX-512 and for AVX2 (pulp's tokens, detected once), run
-/// in the widest the CPU has: the inlined intersection and texture arithmetic run on the wider
-/// register file with one-instruction conversions. Rust never contracts `a·b + c` into an FMA
-/// by itself, so every version rounds the same way and the images are bit-identical.
-#[inline(always)]
-fn widest<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(simd) = Avx512Dq::try_new() {
-            return simd.vectorize(f);
-        }
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            return simd.vectorize(f);
-        }
-    }
-    f()
-}
-
 /// Pass 1 of row `y`: `(quad or SKY, radiance, depth)` of each pixel-centre ray, the radiance
-/// left 0 unless `shade`; run through [`widest`].
+/// left 0 unless `shade`; run through `slam_simd::widest`.
 #[inline(always)]
 fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], shade: bool) {
     let w = r.width;

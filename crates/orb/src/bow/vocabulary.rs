@@ -388,7 +388,7 @@ impl Vocabulary {
     fn descend(&self, descriptors: &[Descriptor], level: usize, out: &mut Vec<Descent>) {
         // compiled also with the `popcnt` instruction
         #[cfg(target_arch = "x86_64")]
-        if let Some(simd) = crate::simd::V2::try_new() {
+        if let Some(simd) = slam_simd::V2::try_new() {
             return simd.vectorize(
                 #[inline(always)]
                 || self.descend_portable(descriptors, level, out),
