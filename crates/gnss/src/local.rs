@@ -15,7 +15,6 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::{Error, Result};
 use crate::trig::{SMALL, sin_cos, sin_cos_small};
 use crate::wgs84::{E2, Geodetic, prime_vertical_radius};
-use multiversion::multiversion;
 
 /// `(1 − e²)`.
 const E2M: f64 = 1.0 - E2;
@@ -163,7 +162,10 @@ impl LocalFrame {
         north: &mut [f64],
         up: &mut [f64],
     ) {
-        if !enu_kernel(self, lat, lon, alt, east, north, up) {
+        if !slam_simd::widest(
+            #[inline(always)]
+            || enu_kernel(self, lat, lon, alt, east, north, up),
+        ) {
             return;
         }
         for i in 0..lat.len() {
@@ -287,10 +289,10 @@ pub fn ecef_to_geodetic_batch(input: &[Vector3<f64>], out: &mut [Geodetic]) -> R
 /// Points per parallel task: large enough that scheduling costs nothing next to the trig.
 const CHUNK: usize = 8192;
 
-/// The vectorised loop of [`LocalFrame::enu_columns`], compiled also for AVX-512 and AVX2
-/// (selected once at run time); true if an angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by itself, so every
-/// version rounds the same way as the scalar path.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// The vectorised loop of [`LocalFrame::enu_columns`], run through `slam_simd::widest`; true if an
+/// angle was beyond the polynomial's range. Rust never contracts `a·b + c` into an FMA by
+/// itself, so every version rounds the same way as the scalar path.
+#[inline(always)]
 fn enu_kernel(
     frame: &LocalFrame,
     lat: &[f64],

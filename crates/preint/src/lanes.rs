@@ -1,6 +1,7 @@
 //! Four `f64` lanes holding one 3-vector (the fourth lane stays zero): the unit of the
 //! per-sample step in [`crate::step`], which is written once over [`Lanes`]. Two backends: AVX2
-//! with FMA (pulp's `V3` token, detected at run time) and a portable one for every other CPU.
+//! with FMA (pulp's `V3` token, detected at run time; also compiled with AVX-512VL under
+//! slam-simd's `Avx512Vl` token) and a portable one for every other CPU.
 
 /// A 3-vector padded to four lanes.
 pub(crate) type Col = [f64; 4];

@@ -15,7 +15,6 @@
 //! and inside test are ratios of dot products with `d` (a plane-induced homography per quad), so
 //! a candidate costs three dot products and no division.
 
-use multiversion::multiversion;
 use nalgebra::{Isometry3, Vector2, Vector3};
 use slam_camera::{CameraCalibration, CameraModel};
 
@@ -341,7 +340,10 @@ impl Renderer {
                 })
                 .collect();
             let row2 = |(y, row): (usize, &mut [f32])| {
-                edge_row(self, &view, &ids, &offsets, y, row);
+                slam_simd::widest(
+                    #[inline(always)]
+                    || edge_row(self, &view, &ids, &offsets, y, row),
+                );
             };
             for_rows(&mut radiance, w, row2);
         }
@@ -369,7 +371,10 @@ impl Renderer {
         let w = self.width;
         let mut first = vec![(SKY, 0.0f32, 0.0f32); w * self.height];
         let row = |(y, row): (usize, &mut [(u32, f32, f32)])| {
-            centre_row(self, view, y, row, shade);
+            slam_simd::widest(
+                #[inline(always)]
+                || centre_row(self, view, y, row, shade),
+            );
         };
         for_rows(&mut first, w, row);
         first
@@ -457,11 +462,8 @@ fn direction(n: &Vector2<f64>) -> Vector3<f64> {
 }
 
 /// Pass 1 of row `y`: `(quad or SKY, radiance, depth)` of each pixel-centre ray, the radiance
-/// left 0 unless `shade`. Compiled also for AVX-512 and AVX2 (selected once at run time): the
-/// inlined intersection and texture arithmetic run on the wider register file with one-instruction
-/// conversions; Rust never contracts `a·b + c` into an FMA by itself, so every version rounds the
-/// same way and the images are bit-identical.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// left 0 unless `shade`; run through `slam_simd::widest`.
+#[inline(always)]
 fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], shade: bool) {
     let w = r.width;
     let sky = view.world.sky as f32;
@@ -489,9 +491,9 @@ fn centre_row(r: &Renderer, view: &View, y: usize, row: &mut [(u32, f32, f32)], 
 }
 
 /// Pass 2 of row `y`: the edge pixels' coverage samples (`offsets` from the pixel centre), each
-/// quad seen shaded once along the mean of its sub-rays and weighted by their count. Compiled for
-/// the same targets as [`centre_row`], with the same bit-identical results.
-#[multiversion(targets("x86_64+avx512f+avx512vl+avx512dq+avx2+fma", "x86_64+avx2+fma"))]
+/// quad seen shaded once along the mean of its sub-rays and weighted by their count; run
+/// through [`widest`].
+#[inline(always)]
 fn edge_row(
     r: &Renderer,
     view: &View,
