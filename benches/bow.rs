@@ -80,7 +80,7 @@ fn full_tree(k: usize, levels: usize) -> Vocabulary {
 fn rendered_images(frames: usize) -> Vec<Vec<Descriptor>> {
     let scenario = slam_sim::Scenario::preset("indoor-easy", 30.0, 1).expect("preset");
     let sim = slam_sim::Simulation::new(&scenario).expect("simulation");
-    let cam = scenario.imaging.cameras()[0].clone();
+    let cam = *scenario.imaging.cameras()[0];
     let extractor = OrbExtractor::new(OrbConfig::default()).expect("valid config");
     let stride = sim.camera_stamps.len() / frames;
     let mut out = Vec::new();
