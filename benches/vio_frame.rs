@@ -7,7 +7,7 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use image::GrayImage;
 use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::Se3;
-use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
+use slam_vio::{StereoFrontEnd, TrackerConfig};
 
 /// The front end and two consecutive raw pairs.
 struct Input {
@@ -100,8 +100,9 @@ fn bench(c: &mut Criterion) {
     c.bench_function(&format!("vio_stereo_frame_tracked_{}", input.source), |b| {
         b.iter_batched(
             || {
-                let mut tracker = Tracker::new(TrackerConfig::default());
+                let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
                 tracker.track(front.frame(0, *t0, l0, r0).expect("frame 0"));
+                inserter.run();
                 tracker
             },
             |mut tracker| {

@@ -23,7 +23,7 @@ use slam::{Trajectory, TrajectoryFormat, eval};
 use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig};
+use slam_vio::{StereoFrontEnd, TrackerConfig};
 
 #[derive(Parser, Debug)]
 #[command(about = "Stereo visual odometry on a EuRoC sequence (or a simulated one)")]
@@ -154,7 +154,7 @@ fn run(args: &Args) -> Result<(), Failure> {
     let rect = StereoRectification::from_body_poses(&c0, &t_b0, &c1, &t_b1, size, 0.0)?;
     let front = StereoFrontEnd::new(&rect, &c0, &c1, &slam_orb::OrbConfig::default())?;
     let t_cb = rect.rectified_left_pose(&t_b0).inverse();
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
 
     let n = source.len();
     let bar = progress(n, args.run.json);
@@ -166,8 +166,9 @@ fn run(args: &Args) -> Result<(), Failure> {
         let start = Instant::now();
         let frame = front.frame(i as u64, t, &left, &right)?;
         let result = tracker.track(frame);
+        inserter.run();
         stats.record(result.state, start.elapsed().as_secs_f64() * 1e3);
-        if let Some(t_cw) = result.pose {
+        if let Some(t_cw) = result.t_cw {
             let t_wc = t_cw.inverse();
             stamps.push(t);
             cameras.push(t_wc);

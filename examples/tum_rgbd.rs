@@ -23,7 +23,7 @@ use slam::{Trajectory, TrajectoryFormat, eval};
 use slam_camera::Camera;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
+use slam_vio::{RgbdFrontEnd, TrackerConfig, TrackingState};
 
 #[derive(Parser, Debug)]
 #[command(about = "RGB-D visual odometry on a TUM RGB-D sequence (or a simulated one)")]
@@ -161,7 +161,7 @@ fn run(args: &Args) -> Result<(), Failure> {
         }
     };
     let front = RgbdFrontEnd::new(camera, size, args.bf, &slam_orb::OrbConfig::default())?;
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
     let n = source.len();
     let bar = progress(n, args.run.json);
     let (mut stamps, mut poses) = (Vec::new(), Vec::new());
@@ -173,9 +173,10 @@ fn run(args: &Args) -> Result<(), Failure> {
         let result = front
             .frame(i as u64, t, &gray, &depth)
             .map(|f| tracker.track(f));
+        inserter.run();
         let state = result.as_ref().map_or(TrackingState::Lost, |r| r.state);
         stats.record(state, start.elapsed().as_secs_f64() * 1e3);
-        if let Some(t_cw) = result.as_ref().ok().and_then(|r| r.pose) {
+        if let Some(t_cw) = result.as_ref().ok().and_then(|r| r.t_cw) {
             stamps.push(t);
             poses.push(t_cw.inverse());
         }

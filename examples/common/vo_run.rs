@@ -82,7 +82,7 @@ impl RunStats {
         self.times_ms.sort_by(f64::total_cmp);
         let median = self.times_ms.get(frames / 2).copied().unwrap_or(f64::NAN);
         let (keyframes, points) = {
-            let map = slam_vio::map::read(tracker.map());
+            let map = tracker.map().read();
             (map.keyframe_count(), map.point_count())
         };
         let (tracked, lost) = (self.tracked, self.lost);

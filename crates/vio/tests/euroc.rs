@@ -9,7 +9,7 @@ use slam::dataset::Euroc;
 use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
-use slam_vio::{StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
+use slam_vio::{StereoFrontEnd, TrackerConfig, TrackingState};
 
 fn sequence() -> Euroc {
     let dir = std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR");
@@ -56,8 +56,8 @@ fn rectification_from_sensor_yaml_matches_orbslam2() {
 fn stereo_matches_tracking_and_gyroscope() {
     let seq = sequence();
     let (_, front, t_b_rect) = front_end(&seq);
-    let mut tracker = Tracker::new(TrackerConfig::default());
-    let mut poses = Vec::new();
+    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+    let mut stamped_t_cw = Vec::new();
     let mut min_good = usize::MAX;
     for (i, f) in seq.stereo.iter().enumerate() {
         let (l, r) = f.load().unwrap();
@@ -71,8 +71,9 @@ fn stereo_matches_tracking_and_gyroscope() {
         );
         min_good = min_good.min(row_consistent_matches(&front, &frame, &l, &r));
         let result = tracker.track(frame);
+        inserter.run();
         assert_eq!(result.state, TrackingState::Ok, "frame {i} lost");
-        poses.push((f.stamp_ns, result.pose.unwrap()));
+        stamped_t_cw.push((f.stamp_ns, result.t_cw.unwrap()));
     }
     eprintln!("fewest row-consistent stereo matches in a frame: {min_good}");
 
@@ -80,7 +81,7 @@ fn stereo_matches_tracking_and_gyroscope() {
     let imu = seq.imu.as_ref().unwrap();
     let t_bi = imu.calibration.as_ref().unwrap().t_bi();
     let t_ic = t_bi.inverse().compose(&t_b_rect);
-    let t0 = poses[0].0;
+    let t0 = stamped_t_cw[0].0;
     let samples: Vec<ImuSample> = imu
         .samples
         .iter()
@@ -88,7 +89,7 @@ fn stereo_matches_tracking_and_gyroscope() {
         .collect();
     let secs = |ns: i64| (ns - t0) as f64 * 1e-9;
     // Vision's rotation over each interval: R_ck,ck+1 = R_cw(k) R_cw(k+1)^T, into the IMU frame.
-    let vision: Vec<So3> = poses
+    let vision: Vec<So3> = stamped_t_cw
         .windows(2)
         .map(|w| {
             let r = w[0].1.rotation.compose(&w[1].1.rotation.inverse());
@@ -96,7 +97,7 @@ fn stereo_matches_tracking_and_gyroscope() {
         })
         .collect();
     let integrate = |bias: &Vector3<f64>| -> Vec<Preintegrated> {
-        poses
+        stamped_t_cw
             .windows(2)
             .map(|w| {
                 let mut p = Preintegrated::new(

@@ -5,7 +5,7 @@ mod common;
 
 use image::GrayImage;
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{RgbdFrontEnd, Tracker, TrackerConfig, TrackingState};
+use slam_vio::{RgbdFrontEnd, TrackerConfig, TrackingState};
 
 #[test]
 fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
@@ -15,25 +15,30 @@ fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
         unreachable!()
     };
     let (front, size) = common::stereo_front_end(rig, &Default::default());
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+    let mut track = |frame| {
+        let state = tracker.track(frame).state;
+        inserter.run();
+        state
+    };
     let black = GrayImage::new(size.0, size.1);
     let gray = GrayImage::from_pixel(size.0, size.1, image::Luma([128]));
     // Before any map: black frames leave the tracker uninitialised.
     let f = front.frame(0, 0.0, &black, &black).unwrap();
     assert!(f.is_empty());
-    assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
+    assert_eq!(track(f), TrackingState::NotInitialized);
     let img = |i: usize, k: usize| {
         GrayImage::from_raw(size.0, size.1, sim.frame(i).unwrap().images[k].clone()).unwrap()
     };
     let first = front.frame(1, 0.05, &img(0, 0), &img(0, 1)).unwrap();
-    assert_eq!(tracker.track(first).state, TrackingState::Ok);
+    assert_eq!(track(first), TrackingState::Ok);
     for (id, bad) in [(2, &black), (3, &gray)] {
         let f = front.frame(id, 0.05 * id as f64, bad, bad).unwrap();
-        assert_eq!(tracker.track(f).state, TrackingState::Lost);
+        assert_eq!(track(f), TrackingState::Lost);
     }
     // The next real frame is found again from the last tracked pose.
     let again = front.frame(4, 0.2, &img(1, 0), &img(1, 1)).unwrap();
-    assert_eq!(tracker.track(again).state, TrackingState::Ok);
+    assert_eq!(track(again), TrackingState::Ok);
     // Wrong sizes are errors.
     assert!(
         front
@@ -64,6 +69,6 @@ fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
     let mut one = zeros.clone();
     one[1000] = 1.5;
     let f = front.frame(0, 0.0, &textured, &one).unwrap();
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let (mut tracker, _inserter) = slam_vio::sequential(TrackerConfig::default());
     assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
 }

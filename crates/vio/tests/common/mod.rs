@@ -7,7 +7,7 @@ use slam::{Trajectory, eval};
 use slam_camera::{Camera, StereoRectification};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Imaging, Scenario, Simulation};
-use slam_vio::{RgbdFrontEnd, StereoFrontEnd, Tracker, TrackerConfig, TrackingState};
+use slam_vio::{RgbdFrontEnd, StereoFrontEnd, TrackerConfig, TrackingState};
 
 /// The tracker's camera model of a simulated camera.
 pub fn camera(c: &slam_sim::Camera) -> Camera {
@@ -74,7 +74,7 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
             )
         }
     };
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
     let mut states = Vec::new();
     let (mut stamps, mut est, mut gt) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..sim.camera_stamps.len() {
@@ -89,17 +89,18 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
         }
         .unwrap();
         let r = tracker.track(frame);
+        inserter.run();
         states.push(r.state);
-        if let Some(pose) = r.pose {
+        if let Some(t_cw) = r.t_cw {
             stamps.push(t);
-            est.push(pose.inverse());
+            est.push(t_cw.inverse());
             gt.push(Se3::from_isometry(&sim.camera_pose(0, f.stamp).unwrap()));
         }
     }
     let reference = Trajectory::stamped(stamps.clone(), gt).unwrap();
     let estimate = Trajectory::stamped(stamps, est).unwrap();
     let ev = eval::evaluate(&reference, &estimate, &eval::EvalSettings::default()).unwrap();
-    let keyframes = slam_vio::map::read(tracker.map()).keyframe_count();
+    let keyframes = tracker.map().read().keyframe_count();
     Run {
         frames: states.len(),
         states,

@@ -35,7 +35,7 @@ pub struct Projection {
 /// its scale-invariance distances and seen within 60° of its mean viewing direction
 /// (ORB-SLAM2's `isInFrustum` with `viewingCosLimit` 0.5).
 pub fn in_frustum(frame: &Frame, t_cw: &Se3, p: &MapPoint) -> Option<Projection> {
-    let pc = t_cw.act(&p.position);
+    let pc = t_cw.act(p.position());
     if pc.z.is_nan() || pc.z <= 0.0 {
         return None;
     }
@@ -46,17 +46,17 @@ pub fn in_frustum(frame: &Frame, t_cw: &Se3, p: &MapPoint) -> Option<Projection>
         return None;
     }
     let centre = t_cw.inverse_act(&Vector3::zeros());
-    let po = p.position - centre;
+    let po = p.position() - centre;
     let distance = po.norm();
-    if distance < 0.8 * p.min_distance || distance > 1.2 * p.max_distance {
+    if distance < 0.8 * p.min_distance() || distance > 1.2 * p.max_distance() {
         return None;
     }
-    let view_cos = po.dot(&p.normal) / distance;
+    let view_cos = po.dot(p.normal()) / distance;
     if view_cos < 0.5 {
         return None;
     }
     Some(Projection {
-        point: p.id,
+        point: p.id(),
         u,
         v,
         u_right: u - c.bf / pc.z,
@@ -65,12 +65,12 @@ pub fn in_frustum(frame: &Frame, t_cw: &Se3, p: &MapPoint) -> Option<Projection>
     })
 }
 
-/// Matches the map points of `last` into `current` (whose `pose` is the prediction), searching
+/// Matches the map points of `last` into `current` (whose `t_cw` is the prediction), searching
 /// `th · scale` pixels around each projection on levels consistent with the camera moving
 /// forwards or backwards, keeping only matches of the dominant rotations. Returns the number of
 /// new matches.
 pub fn search_from_last_frame(current: &mut Frame, last: &Frame, map: &Map, th: f32) -> usize {
-    let (Some(t_cw), Some(t_lw)) = (current.pose, last.pose) else {
+    let (Some(t_cw), Some(t_lw)) = (current.t_cw, last.t_cw) else {
         return 0;
     };
     let centre = t_cw.inverse_act(&Vector3::zeros());
@@ -87,7 +87,7 @@ pub fn search_from_last_frame(current: &mut Frame, last: &Frame, map: &Map, th: 
             continue;
         }
         let Some(point) = map.point(id) else { continue };
-        let pc = t_cw.act(&point.position);
+        let pc = t_cw.act(point.position());
         if pc.z.is_nan() || pc.z <= 0.0 {
             continue;
         }
@@ -127,7 +127,7 @@ pub fn search_from_last_frame(current: &mut Frame, last: &Frame, map: &Map, th: 
             {
                 continue;
             }
-            let d = hamming(&point.descriptor, &current.descriptors[j]);
+            let d = hamming(point.descriptor(), &current.descriptors[j]);
             if d < best.0 {
                 best = (d, j);
             }
@@ -199,7 +199,7 @@ pub fn search_local_points(
             {
                 continue;
             }
-            let d = hamming(&point.descriptor, &frame.descriptors[j]);
+            let d = hamming(point.descriptor(), &frame.descriptors[j]);
             let level = frame.keypoints[j].octave;
             if d < best.0 {
                 second = (best.0, best.2);

@@ -1,0 +1,124 @@
+//! The RGB-D front end.
+
+use image::GrayImage;
+use nalgebra::Vector2;
+use slam_camera::{Camera, CameraModel};
+use slam_optim::camera::StereoPinhole;
+use slam_orb::{OrbConfig, OrbExtractor};
+
+use super::check_size;
+use crate::error::{Error, Result, check_positive};
+use crate::frame::Frame;
+
+/// Builds RGB-D frames: extracts ORB features, undistorts the keypoints, reads their depth from
+/// the registered depth image and gives each a virtual right column `u − bf / z`.
+#[derive(Debug, Clone)]
+pub struct RgbdFrontEnd {
+    extractor: OrbExtractor,
+    camera: Camera,
+    stereo: StereoPinhole,
+    size: (u32, u32),
+    bounds: [f32; 4],
+}
+
+impl RgbdFrontEnd {
+    /// For images of `size` from `camera`, with ORB-SLAM2's virtual `bf` (`fx` times a virtual
+    /// baseline, e.g. 40 for TUM's Kinect).
+    pub fn new(camera: Camera, size: (u32, u32), bf: f64, orb: &OrbConfig) -> Result<Self> {
+        check_positive("bf", bf)?;
+        let k = *camera.pinhole();
+        let (w, h) = (f64::from(size.0), f64::from(size.1));
+        // The undistorted image's extent: the undistorted corners (as ORB-SLAM2).
+        let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)];
+        let mut bounds = [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for (u, v) in corners {
+            let p = camera
+                .undistort(&Vector2::new(u, v), &k)
+                .ok_or_else(|| Error::Degenerate {
+                    what: "RGB-D image bounds",
+                    reason: format!("cannot undistort corner ({u}, {v})"),
+                })?;
+            bounds = [
+                bounds[0].min(p.x as f32),
+                bounds[1].max(p.x as f32),
+                bounds[2].min(p.y as f32),
+                bounds[3].max(p.y as f32),
+            ];
+        }
+        Ok(Self {
+            extractor: OrbExtractor::new(orb.clone())?,
+            stereo: StereoPinhole {
+                fx: k.fx,
+                fy: k.fy,
+                cx: k.cx,
+                cy: k.cy,
+                bf,
+            },
+            camera,
+            size,
+            bounds,
+        })
+    }
+
+    /// The undistorted camera and virtual `bf`.
+    pub fn camera(&self) -> &StereoPinhole {
+        &self.stereo
+    }
+
+    /// The frame of a gray image and its depth image (metres, row major, 0 or non-finite
+    /// where unknown). A depth image without any valid pixel is an error (a failed sensor).
+    pub fn frame(&self, id: u64, stamp: f64, image: &GrayImage, depth: &[f32]) -> Result<Frame> {
+        check_size("RGB-D image", image, self.size)?;
+        let (w, h) = (self.size.0 as usize, self.size.1 as usize);
+        if depth.len() != w * h {
+            return Err(Error::SizeMismatch {
+                what: "depth image",
+                expected: format!("{} values", w * h),
+                got: depth.len().to_string(),
+            });
+        }
+        if !depth.iter().any(|z| z.is_finite() && *z > 0.0) {
+            return Err(Error::Degenerate {
+                what: "depth image",
+                reason: "no pixel has a finite positive depth".into(),
+            });
+        }
+        let mut features = self.extractor.extract(image);
+        let k = *self.camera.pinhole();
+        let mut u_right = Vec::with_capacity(features.len());
+        let mut depths = Vec::with_capacity(features.len());
+        for kp in &mut features.keypoints {
+            // Depth at the raw keypoint (the depth image is registered to the raw image).
+            let (x, y) = (kp.x.round() as usize, kp.y.round() as usize);
+            let z = depth
+                .get(y.min(h - 1) * w + x.min(w - 1))
+                .copied()
+                .filter(|z| z.is_finite() && *z > 0.0);
+            let und = self
+                .camera
+                .undistort(&Vector2::new(f64::from(kp.x), f64::from(kp.y)), &k);
+            if let Some(p) = und {
+                kp.x = p.x as f32;
+                kp.y = p.y as f32;
+            }
+            let z = z.filter(|_| und.is_some());
+            depths.push(z);
+            u_right.push(z.map(|z| kp.x - (self.stereo.bf / f64::from(z)) as f32));
+        }
+        Ok(Frame::assemble(
+            id,
+            stamp,
+            self.stereo,
+            features,
+            u_right,
+            depths,
+            self.bounds,
+            self.extractor.scale_factors().to_vec(),
+        ))
+    }
+}

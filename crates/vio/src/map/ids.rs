@@ -1,0 +1,12 @@
+//! Ids of keyframes and map points: the map is an arena addressed by them (no reference cycles,
+//! no `Rc`), and a frame refers to its matched points by id.
+
+/// Id of a keyframe (never reused).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct KeyFrameId(pub u64);
+
+/// Id of a map point (never reused).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MapPointId(pub u64);

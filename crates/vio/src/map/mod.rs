@@ -1,0 +1,21 @@
+//! The map: keyframes and map points in an arena addressed by ids, with ORB-SLAM2's
+//! bookkeeping (observations in both directions, each point's medoid descriptor, mean viewing
+//! direction and scale-invariance distances, the covisibility graph and its spanning tree), and
+//! [`MapStore`], its one owner, which the pipeline's threads share.
+//!
+//! The map depends on [`Frame`](crate::Frame) (a keyframe is made from one); a frame refers to
+//! map points only by [`MapPointId`].
+
+mod covisibility;
+pub mod ids;
+mod keyframe;
+mod map_point;
+mod store;
+#[cfg(test)]
+mod tests;
+
+pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
+pub use ids::{KeyFrameId, MapPointId};
+pub use keyframe::KeyFrame;
+pub use map_point::MapPoint;
+pub use store::{Map, MapStore, MapWriteGuard};

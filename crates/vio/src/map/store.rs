@@ -1,0 +1,336 @@
+//! [`Map`], the arena of keyframes and points with the methods that change it, and
+//! [`MapStore`], the one owner of the map that the pipeline's threads share.
+//!
+//! Every change goes through a method of [`Map`] that leaves it consistent: a keyframe's
+//! keypoint refers to a point exactly when the point lists that keyframe and keypoint among its
+//! observations; each point's descriptor, viewing direction and distances are those of its
+//! observations; the covisibility graph keeps the properties its module states.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::ops::{Deref, DerefMut};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
+
+use nalgebra::Vector3;
+
+use super::covisibility::CovisibilityGraph;
+use super::ids::{KeyFrameId, MapPointId};
+use super::keyframe::KeyFrame;
+use super::map_point::MapPoint;
+use crate::frame::Frame;
+
+/// The map: keyframes and map points addressed by ids, and their covisibility graph.
+#[derive(Debug, Clone, Default)]
+pub struct Map {
+    // Visible to the map's tests, which recompute the points' statistics from it.
+    pub(super) keyframes: BTreeMap<KeyFrameId, KeyFrame>,
+    points: BTreeMap<MapPointId, MapPoint>,
+    covisibility: CovisibilityGraph,
+    next_keyframe: u64,
+    next_point: u64,
+}
+
+impl Map {
+    /// An empty map.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of keyframes.
+    pub fn keyframe_count(&self) -> usize {
+        self.keyframes.len()
+    }
+
+    /// Number of map points.
+    pub fn point_count(&self) -> usize {
+        self.points.len()
+    }
+
+    /// A keyframe.
+    pub fn keyframe(&self, id: KeyFrameId) -> Option<&KeyFrame> {
+        self.keyframes.get(&id)
+    }
+
+    /// A map point.
+    pub fn point(&self, id: MapPointId) -> Option<&MapPoint> {
+        self.points.get(&id)
+    }
+
+    /// All keyframes in id order.
+    pub fn keyframes(&self) -> impl Iterator<Item = &KeyFrame> {
+        self.keyframes.values()
+    }
+
+    /// The keyframe inserted last.
+    pub fn latest_keyframe(&self) -> Option<&KeyFrame> {
+        self.keyframes.values().next_back()
+    }
+
+    /// All map points in id order.
+    pub fn points(&self) -> impl Iterator<Item = &MapPoint> {
+        self.points.values()
+    }
+
+    /// The covisibility graph and spanning tree.
+    pub fn covisibility(&self) -> &CovisibilityGraph {
+        &self.covisibility
+    }
+
+    /// Counts a frame that predicted point `id` in its view (for culling by local mapping).
+    /// Tracking counts under a read guard: statistics, not a change of the map.
+    pub fn mark_visible(&self, id: MapPointId) {
+        if let Some(p) = self.points.get(&id) {
+            p.add_visible(1);
+        }
+    }
+
+    /// Counts a frame that matched point `id`.
+    pub fn mark_found(&self, id: MapPointId) {
+        if let Some(p) = self.points.get(&id) {
+            p.add_found(1);
+        }
+    }
+
+    /// Adds a keyframe made from a tracked `frame` (its pose must be set): the frame's matched
+    /// points (not its outliers) become observations of the keyframe, and the keyframe is
+    /// connected in the covisibility graph (its best neighbour becomes its parent). `None`
+    /// without a pose.
+    pub fn add_keyframe(&mut self, frame: &Frame) -> Option<KeyFrameId> {
+        let t_cw = frame.t_cw?;
+        let id = KeyFrameId(self.next_keyframe);
+        self.next_keyframe += 1;
+        self.keyframes.insert(id, KeyFrame::new(id, frame, t_cw));
+        for (i, mp) in frame.map_points.iter().enumerate() {
+            if let Some(mp) = mp
+                && !frame.outliers[i]
+                && self.attach(*mp, id, i)
+            {
+                self.refresh_point(*mp);
+            }
+        }
+        let shared = self.shared_points(id);
+        self.covisibility.connect(id, &shared, true);
+        Some(id)
+    }
+
+    /// Creates a map point at `position` observed by keypoint `index` of keyframe `reference`,
+    /// with its descriptor, normal and distances. `None` if the keyframe or keypoint is missing
+    /// or the keypoint has a point already.
+    pub fn add_point(
+        &mut self,
+        position: Vector3<f64>,
+        reference: KeyFrameId,
+        index: usize,
+    ) -> Option<MapPointId> {
+        let kf = self.keyframes.get(&reference)?;
+        let descriptor = *kf.descriptors().get(index)?;
+        if kf.map_point(index).is_some() {
+            return None;
+        }
+        let id = MapPointId(self.next_point);
+        self.next_point += 1;
+        self.points
+            .insert(id, MapPoint::new(id, position, reference, descriptor));
+        self.attach(id, reference, index);
+        self.refresh_point(id);
+        Some(id)
+    }
+
+    /// Records that keypoint `index` of keyframe `kf` sees point `mp`. `false` (and no change)
+    /// if either is missing, the keypoint has another point or `kf` sees `mp` already.
+    pub fn add_observation(&mut self, mp: MapPointId, kf: KeyFrameId, index: usize) -> bool {
+        let free = self
+            .keyframes
+            .get(&kf)
+            .is_some_and(|k| index < k.keypoints().len() && k.map_point(index).is_none());
+        if !free || !self.attach(mp, kf, index) {
+            return false;
+        }
+        self.refresh_point(mp);
+        self.reconnect([kf]);
+        true
+    }
+
+    /// Removes the observation of `mp` by `kf`; a point left without observations is erased.
+    pub fn erase_observation(&mut self, mp: MapPointId, kf: KeyFrameId) {
+        if self.detach(mp, kf).is_none() {
+            return;
+        }
+        let others = self.observers(mp);
+        if others.is_empty() {
+            self.points.remove(&mp);
+        } else {
+            self.refresh_point(mp);
+        }
+        self.reconnect(others.into_iter().chain([kf]));
+    }
+
+    /// Erases a point and all its observations.
+    pub fn erase_point(&mut self, mp: MapPointId) {
+        let observers = self.observers(mp);
+        for kf in &observers {
+            self.detach(mp, *kf);
+        }
+        if self.points.remove(&mp).is_some() {
+            self.reconnect(observers);
+        }
+    }
+
+    /// Replaces point `old` by `new` (e.g. when fusion finds them the same): each keyframe that
+    /// saw `old` sees `new` at the same keypoint, unless it sees `new` already; `new` takes
+    /// `old`'s visible / found counts and `old` is erased. `false` (and no change) if either is
+    /// missing or they are the same.
+    pub fn replace_point(&mut self, old: MapPointId, new: MapPointId) -> bool {
+        if old == new || !self.points.contains_key(&new) {
+            return false;
+        }
+        let Some(point) = self.points.get(&old) else {
+            return false;
+        };
+        let (visible, found) = (point.visible(), point.found());
+        let observations: Vec<(KeyFrameId, usize)> =
+            point.observations().iter().map(|(k, i)| (*k, *i)).collect();
+        for &(kf, index) in &observations {
+            self.detach(old, kf);
+            self.attach(new, kf, index);
+        }
+        self.points.remove(&old);
+        if let Some(p) = self.points.get(&new) {
+            p.add_visible(visible);
+            p.add_found(found);
+        }
+        self.refresh_point(new);
+        let affected = self.observers(new);
+        self.reconnect(affected.into_iter().chain(observations.iter().map(|o| o.0)));
+        true
+    }
+
+    /// Both directions of an observation, without refreshing the point or the graph; `false`
+    /// if either is missing, the keypoint does not exist or `kf` sees `mp` already.
+    fn attach(&mut self, mp: MapPointId, kf: KeyFrameId, index: usize) -> bool {
+        let (Some(point), Some(frame)) = (self.points.get_mut(&mp), self.keyframes.get_mut(&kf))
+        else {
+            return false;
+        };
+        if index >= frame.keypoints().len()
+            || !point.attach(kf, index, frame.observation_weight(index))
+        {
+            return false;
+        }
+        frame.set_map_point(index, Some(mp))
+    }
+
+    /// Removes both directions of an observation, returning its keypoint index.
+    fn detach(&mut self, mp: MapPointId, kf: KeyFrameId) -> Option<usize> {
+        let frame = self.keyframes.get_mut(&kf)?;
+        let index = self
+            .points
+            .get_mut(&mp)?
+            .detach(kf, |i| frame.observation_weight(i))?;
+        frame.set_map_point(index, None);
+        Some(index)
+    }
+
+    /// The keyframes that observe `mp`.
+    fn observers(&self, mp: MapPointId) -> Vec<KeyFrameId> {
+        self.points
+            .get(&mp)
+            .map(|p| p.observations().keys().copied().collect())
+            .unwrap_or_default()
+    }
+
+    fn refresh_point(&mut self, mp: MapPointId) {
+        if let Some(p) = self.points.get_mut(&mp) {
+            p.refresh(&self.keyframes);
+        }
+    }
+
+    /// Points `kf` shares with each other keyframe.
+    fn shared_points(&self, kf: KeyFrameId) -> BTreeMap<KeyFrameId, usize> {
+        let mut shared: BTreeMap<KeyFrameId, usize> = BTreeMap::new();
+        let Some(frame) = self.keyframes.get(&kf) else {
+            return shared;
+        };
+        for mp in frame.map_points().iter().flatten() {
+            if let Some(p) = self.points.get(mp) {
+                for other in p.observations().keys().filter(|o| **o != kf) {
+                    *shared.entry(*other).or_default() += 1;
+                }
+            }
+        }
+        shared
+    }
+
+    /// Recomputes the edges of the keyframes whose shared points changed.
+    fn reconnect(&mut self, keyframes: impl IntoIterator<Item = KeyFrameId>) {
+        let keyframes: BTreeSet<KeyFrameId> = keyframes.into_iter().collect();
+        for kf in keyframes {
+            if self.keyframes.contains_key(&kf) {
+                let shared = self.shared_points(kf);
+                self.covisibility.connect(kf, &shared, false);
+            }
+        }
+    }
+}
+
+/// The one owner of the map, shared by the pipeline's threads (`Arc<MapStore>`): a
+/// readers-writer lock around the [`Map`] and a version that increases with every write, so
+/// that a thread that worked on a copy (local BA) can tell whether the map changed meanwhile.
+#[derive(Debug, Default)]
+pub struct MapStore {
+    map: RwLock<Map>,
+    version: AtomicU64,
+}
+
+impl MapStore {
+    /// A store holding an empty map.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Read access (a panicked writer leaves the data usable: it is plain data).
+    pub fn read(&self) -> RwLockReadGuard<'_, Map> {
+        self.map.read().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Write access; the version increases when the guard is dropped.
+    pub fn write(&self) -> MapWriteGuard<'_> {
+        MapWriteGuard {
+            map: self.map.write().unwrap_or_else(PoisonError::into_inner),
+            version: &self.version,
+        }
+    }
+
+    /// The number of writes so far.
+    pub fn version(&self) -> u64 {
+        self.version.load(Ordering::Acquire)
+    }
+}
+
+/// Write access to the map of a [`MapStore`]; dropping it counts the write.
+#[derive(Debug)]
+pub struct MapWriteGuard<'a> {
+    map: RwLockWriteGuard<'a, Map>,
+    version: &'a AtomicU64,
+}
+
+impl Deref for MapWriteGuard<'_> {
+    type Target = Map;
+
+    fn deref(&self) -> &Map {
+        &self.map
+    }
+}
+
+impl DerefMut for MapWriteGuard<'_> {
+    fn deref_mut(&mut self) -> &mut Map {
+        &mut self.map
+    }
+}
+
+impl Drop for MapWriteGuard<'_> {
+    fn drop(&mut self) {
+        // Still under the lock: a reader that sees the new version sees the new map.
+        self.version.fetch_add(1, Ordering::Release);
+    }
+}

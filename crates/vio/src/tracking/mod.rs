@@ -1,0 +1,442 @@
+//! Stereo / RGB-D visual odometry: ORB-SLAM2's tracking thread without relocalisation by bag of
+//! words. The first frame with enough depth starts the map; every later frame goes through three
+//! stages, each under one read guard of the map: the motion model (predicted by constant
+//! velocity, matched to the previous frame's points by projection, rotation consistent,
+//! pose-optimised), the local map (matched to the points of the keyframes that share its points
+//! and their covisible neighbours, optimised again) and the keyframe decision (ORB-SLAM2's, with
+//! whether the other end accepts keyframes as an input). Tracking never changes the map: a
+//! keyframe is a [`KeyFrameRequest`] sent on a channel, and the frame after it finds the
+//! keyframe (and its new points) in the map.
+//!
+//! When a frame cannot be tracked the state is `Lost`; the following frames are searched from
+//! the last tracked pose with wide windows against the local map of the last keyframe (a
+//! stand-in for ORB-SLAM2's relocalisation, which needs a vocabulary), and tracking resumes when
+//! that succeeds.
+
+mod keyframe_request;
+mod local_map;
+
+pub use keyframe_request::{KeyFrameQueue, KeyFrameRequest, KeyFrameSink, keyframe_channel};
+
+use std::sync::Arc;
+
+use nalgebra::{Vector2, Vector3};
+use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::pose_only::{Measurement, PoseObservation, PoseOnlyOptions, optimize_pose};
+
+use crate::frame::Frame;
+use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
+use crate::matcher::{search_from_last_frame, search_local_points};
+use local_map::{keyframes_of, local_points, project};
+
+/// Where tracking stands after a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum TrackingState {
+    /// No map yet (the frames so far lacked keypoints or depth).
+    NotInitialized,
+    /// The frame was tracked.
+    Ok,
+    /// The frame could not be tracked.
+    Lost,
+}
+
+/// Settings of the tracker (ORB-SLAM2's values by default).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TrackerConfig {
+    /// Points closer than this many baselines are "close" (reliable depth; ORB-SLAM2's `ThDepth`).
+    pub close_depth_baselines: f64,
+    /// Keypoints a frame needs to start the map.
+    pub min_init_keypoints: usize,
+    /// Keypoints with depth a frame needs to start the map.
+    pub min_init_depths: usize,
+    /// Search radius (pixels at level 0) of the motion-model search.
+    pub motion_window: f32,
+    /// Search radius factor of the local-map search.
+    pub local_window: f32,
+    /// Search radius factor when recovering from a lost frame.
+    pub recovery_window: f32,
+    /// Matches the motion-model search needs before its pose optimisation.
+    pub min_motion_matches: usize,
+    /// Inliers a frame needs after the local-map optimisation to count as tracked.
+    pub min_inliers: usize,
+    /// Whether a keyframe makes map points of all its keypoints with depth, not only the close
+    /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`. ORB-SLAM2's local
+    /// mapping later triangulates the far keypoints between keyframes; without local mapping the
+    /// far points are missing, and in a room seen across (walls beyond the close depth) the
+    /// tracked points then thin out to a strip of the image and the pose drifts. On by default.
+    pub far_points: bool,
+    /// Keyframes at most this many frames apart (ORB-SLAM2: the frame rate).
+    pub max_frames_between_keyframes: u64,
+    /// Covisible neighbours taken per local keyframe.
+    pub covisible_per_keyframe: usize,
+    /// Largest local map, keyframes.
+    pub max_local_keyframes: usize,
+    /// Schedule of each pose optimisation.
+    pub pose: PoseOnlyOptions,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        Self {
+            close_depth_baselines: 35.0,
+            min_init_keypoints: 500,
+            min_init_depths: 100,
+            motion_window: 7.0,
+            local_window: 1.0,
+            recovery_window: 5.0,
+            min_motion_matches: 20,
+            min_inliers: 30,
+            far_points: true,
+            max_frames_between_keyframes: 20,
+            covisible_per_keyframe: 10,
+            max_local_keyframes: 80,
+            pose: PoseOnlyOptions::default(),
+        }
+    }
+}
+
+/// What happened to one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackingResult {
+    /// The state after the frame.
+    pub state: TrackingState,
+    /// `T_cw` of the frame when tracked (or the first frame's).
+    pub t_cw: Option<Se3>,
+    /// Map points matched after the local-map search (the first frame: the points it makes).
+    pub matches: usize,
+    /// Of those, inliers of the final pose optimisation.
+    pub inliers: usize,
+    /// Whether a keyframe of this frame was requested.
+    pub keyframe_requested: bool,
+}
+
+impl TrackingResult {
+    fn untracked(state: TrackingState) -> Self {
+        Self {
+            state,
+            t_cw: None,
+            matches: 0,
+            inliers: 0,
+            keyframe_requested: false,
+        }
+    }
+}
+
+/// The tracker: owns the previous frame and motion model, reads the shared map, requests
+/// keyframes.
+#[derive(Debug)]
+pub struct Tracker {
+    config: TrackerConfig,
+    map: Arc<MapStore>,
+    keyframes: KeyFrameSink,
+    state: TrackingState,
+    last: Option<Frame>,
+    /// The motion model `T_cl = T_cw(k) · T_cw(k−1)⁻¹` of the last two tracked frames.
+    t_cl: Option<Se3>,
+    reference: Option<KeyFrameId>,
+    last_keyframe_frame: u64,
+    /// The frame id of the keyframe requested last, until it is found in the map.
+    requested: Option<u64>,
+    initial_t_cw: Se3,
+}
+
+impl Tracker {
+    /// A tracker that reads `map` and sends its keyframe requests to `keyframes`; the first
+    /// frame gets pose `T_cw` = identity.
+    pub fn new(config: TrackerConfig, map: Arc<MapStore>, keyframes: KeyFrameSink) -> Self {
+        Self {
+            config,
+            map,
+            keyframes,
+            state: TrackingState::NotInitialized,
+            last: None,
+            t_cl: None,
+            reference: None,
+            last_keyframe_frame: 0,
+            requested: None,
+            initial_t_cw: Se3::identity(),
+        }
+    }
+
+    /// Sets the pose `T_cw` given to the first frame (e.g. from ground truth, to compare).
+    pub fn set_initial_pose(&mut self, t_cw: Se3) {
+        self.initial_t_cw = t_cw;
+    }
+
+    /// The map.
+    pub fn map(&self) -> &Arc<MapStore> {
+        &self.map
+    }
+
+    /// The current state.
+    pub fn state(&self) -> TrackingState {
+        self.state
+    }
+
+    /// The last tracked frame (with its matches), if any.
+    pub fn last_frame(&self) -> Option<&Frame> {
+        self.last.as_ref()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// Tracks one frame.
+    pub fn track(&mut self, mut frame: Frame) -> TrackingResult {
+        if self.state == TrackingState::NotInitialized {
+            return self.initialize(frame);
+        }
+        let tracked = if self.track_motion_model(&mut frame) {
+            let (matches, inliers) = self.track_local_map(&mut frame);
+            (inliers >= self.config.min_inliers).then_some((matches, inliers))
+        } else {
+            None
+        };
+        let Some((matches, inliers)) = tracked else {
+            self.t_cl = None;
+            // Keep the last tracked frame as the anchor of the recovery search.
+            self.state = TrackingState::Lost;
+            return TrackingResult::untracked(TrackingState::Lost);
+        };
+        let last = self.last.as_ref().and_then(|l| l.t_cw);
+        // After a lost stretch the last tracked frame is older: no motion model from it.
+        self.t_cl = match (frame.t_cw, last, self.state) {
+            (Some(t_cw), Some(t_lw), TrackingState::Ok) => Some(t_cw.compose(&t_lw.inverse())),
+            _ => None,
+        };
+        let keyframe_requested =
+            self.need_keyframe(&frame, inliers) && self.request_keyframe(&frame, false);
+        let result = TrackingResult {
+            state: TrackingState::Ok,
+            t_cw: frame.t_cw,
+            matches,
+            inliers,
+            keyframe_requested,
+        };
+        self.state = TrackingState::Ok;
+        self.last = Some(frame);
+        result
+    }
+
+    /// Starts the map from the first frame with enough keypoints and depth: its keyframe
+    /// makes a point of every keypoint with depth.
+    fn initialize(&mut self, mut frame: Frame) -> TrackingResult {
+        if frame.len() < self.config.min_init_keypoints
+            || frame.stereo_count() < self.config.min_init_depths
+        {
+            return TrackingResult::untracked(TrackingState::NotInitialized);
+        }
+        frame.t_cw = Some(self.initial_t_cw);
+        let points = (0..frame.len())
+            .filter(|&i| frame.point_in_world(i).is_some())
+            .count();
+        let keyframe_requested = self.request_keyframe(&frame, true);
+        self.state = TrackingState::Ok;
+        let t_cw = frame.t_cw;
+        self.last = Some(frame);
+        TrackingResult {
+            state: TrackingState::Ok,
+            t_cw,
+            matches: points,
+            inliers: points,
+            keyframe_requested,
+        }
+    }
+
+    /// Sends a keyframe request for `frame`; whether it went.
+    fn request_keyframe(&mut self, frame: &Frame, first: bool) -> bool {
+        let request = KeyFrameRequest {
+            frame: frame.clone(),
+            first,
+        };
+        let sent = self.keyframes.send(request);
+        if sent {
+            self.requested = Some(frame.id);
+            self.last_keyframe_frame = frame.id;
+        }
+        sent
+    }
+
+    /// Once the keyframe requested last is in the map, it becomes the reference keyframe and
+    /// the last frame takes its points (those it matched and those the keyframe made).
+    fn adopt_requested_keyframe(&mut self, map: &Map) {
+        let Some(frame_id) = self.requested else {
+            return;
+        };
+        let Some(kf) = map.latest_keyframe().filter(|k| k.frame_id() == frame_id) else {
+            return;
+        };
+        self.reference = Some(kf.id());
+        if let Some(last) = self.last.as_mut().filter(|l| l.id == frame_id) {
+            last.map_points.copy_from_slice(kf.map_points());
+        }
+        self.requested = None;
+    }
+
+    /// Stage 1: the motion model (or, after a loss or when it fails, a wide search of the
+    /// reference keyframe's local map around the last pose), then a pose optimisation.
+    /// Whether enough matches and inliers remain.
+    fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
+        let store = Arc::clone(&self.map);
+        let map = store.read();
+        self.adopt_requested_keyframe(&map);
+        let Some(last) = self.last.as_ref() else {
+            return false;
+        };
+        let Some(t_lw) = last.t_cw else { return false };
+        let lost = self.state == TrackingState::Lost;
+        frame.t_cw = Some(match (&self.t_cl, lost) {
+            (Some(t_cl), false) => t_cl.compose(&t_lw),
+            _ => t_lw,
+        });
+        let window = self.config.motion_window;
+        let mut matched = 0;
+        if !lost {
+            matched = search_from_last_frame(frame, last, &map, window);
+            if matched < self.config.min_motion_matches {
+                frame.map_points.fill(None);
+                matched = search_from_last_frame(frame, last, &map, 2.0 * window);
+            }
+        }
+        if matched < self.config.min_motion_matches {
+            // The motion model failed (or tracking was lost): search the last keyframe's local
+            // map around the last pose with wide windows.
+            frame.map_points.fill(None);
+            frame.t_cw = Some(t_lw);
+            let seeds: Vec<KeyFrameId> = self.reference.into_iter().collect();
+            let points = self.local_map_points(&map, &seeds);
+            let projections = project(&map, frame, &points);
+            matched = search_local_points(frame, &projections, &map, self.config.recovery_window);
+        }
+        matched >= self.config.min_motion_matches
+            && optimize(frame, &map, &self.config.pose) >= self.config.pose.min_inliers
+    }
+
+    /// Stage 2: matches the local map's points and optimises the pose again; counts the
+    /// points' visible / found statistics. `(matches, inliers)`.
+    fn track_local_map(&mut self, frame: &mut Frame) -> (usize, usize) {
+        let store = Arc::clone(&self.map);
+        let map = store.read();
+        let seeds = keyframes_of(frame, &map);
+        let points = self.local_map_points(&map, &seeds);
+        // The reference keyframe: the one sharing most points with the frame.
+        if let Some(best) = seeds.first() {
+            self.reference = Some(*best);
+        }
+        let projections = project(&map, frame, &points);
+        search_local_points(frame, &projections, &map, self.config.local_window);
+        let matches = frame.map_points.iter().flatten().count();
+        let inliers = optimize(frame, &map, &self.config.pose);
+        for p in &projections {
+            map.mark_visible(p.point);
+        }
+        for (i, mp) in frame.map_points.iter().enumerate() {
+            if let Some(id) = mp
+                && !frame.outliers[i]
+            {
+                map.mark_found(*id);
+            }
+        }
+        (matches, inliers)
+    }
+
+    /// The points of the local map around `seeds`.
+    fn local_map_points(&self, map: &Map, seeds: &[KeyFrameId]) -> Vec<MapPointId> {
+        local_points(
+            map,
+            seeds,
+            self.config.covisible_per_keyframe,
+            self.config.max_local_keyframes,
+        )
+    }
+
+    /// Stage 3: ORB-SLAM2's `NeedNewKeyFrame` for stereo / RGB-D. The reference keyframe's
+    /// established points are those with ORB-SLAM2's minimum of observations or matched by a
+    /// later frame: without local mapping (which fuses a new keyframe's points into its
+    /// neighbours at once) a point made by the latest keyframe would have one observation
+    /// until the next keyframe, the reference count would hold only the points it re-observed,
+    /// and the frame could track its new points until they covered a thin strip of the image
+    /// before a keyframe came.
+    fn need_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
+        let map = self.map.read();
+        let keyframes = map.keyframe_count();
+        let min_obs = if keyframes <= 2 { 2 } else { 3 };
+        let reference_matches = self
+            .reference
+            .and_then(|r| map.keyframe(r))
+            .map_or(0, |kf| {
+                kf.map_points()
+                    .iter()
+                    .flatten()
+                    .filter(|id| {
+                        map.point(**id)
+                            .is_some_and(|p| p.observation_weight() >= min_obs || p.found() >= 2)
+                    })
+                    .count()
+            });
+        drop(map);
+        let close = self.config.close_depth_baselines * frame.baseline();
+        let (mut tracked_close, mut untracked_close) = (0, 0);
+        for i in 0..frame.len() {
+            if let Some(z) = frame.depth[i]
+                && f64::from(z) < close
+            {
+                if frame.map_points[i].is_some() && !frame.outliers[i] {
+                    tracked_close += 1;
+                } else {
+                    untracked_close += 1;
+                }
+            }
+        }
+        let need_close = tracked_close < 100 && untracked_close > 70;
+        let ratio = if keyframes < 2 { 0.4 } else { 0.75 };
+        let timeout =
+            frame.id >= self.last_keyframe_frame + self.config.max_frames_between_keyframes;
+        let weak = (inliers as f64) < reference_matches as f64 * 0.25 || need_close;
+        let idle = self.keyframes.accepts();
+        let c2 =
+            ((inliers as f64) < reference_matches as f64 * ratio || need_close) && inliers > 15;
+        (timeout || idle || weak) && c2
+    }
+}
+
+/// Pose optimisation of `frame` on its matches; the outliers' matches are dropped (as ORB-SLAM2
+/// does after the motion-model and, for stereo, the local-map optimisation). Returns the
+/// inliers.
+fn optimize(frame: &mut Frame, map: &Map, options: &PoseOnlyOptions) -> usize {
+    let mut index = Vec::new();
+    let mut observations = Vec::new();
+    for (i, mp) in frame.map_points.iter().enumerate() {
+        let Some(point) = mp.and_then(|id| map.point(id)) else {
+            continue;
+        };
+        let k = &frame.keypoints[i];
+        let measurement = match frame.u_right[i] {
+            Some(ur) => {
+                Measurement::Stereo(Vector3::new(f64::from(k.x), f64::from(k.y), f64::from(ur)))
+            }
+            None => Measurement::Mono(Vector2::new(f64::from(k.x), f64::from(k.y))),
+        };
+        let s = f64::from(frame.scale_factors[k.octave as usize]);
+        index.push(i);
+        observations.push(PoseObservation {
+            point: *point.position(),
+            measurement,
+            information: 1.0 / (s * s),
+        });
+    }
+    let Some(initial) = frame.t_cw else { return 0 };
+    let result = optimize_pose(&frame.camera, &initial, &observations, options);
+    frame.t_cw = Some(result.pose);
+    for (&i, &inlier) in index.iter().zip(&result.inliers) {
+        if !inlier {
+            frame.map_points[i] = None;
+        }
+        frame.outliers[i] = false;
+    }
+    result.num_inliers
+}
