@@ -7,7 +7,7 @@ use slam_dataset::Trajectory;
 use slam_eval::{Alignment, EvalSettings, evaluate};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
-use slam_vio::{Tracker, TrackerConfig, TrackingResult, TrackingState};
+use slam_vio::{TrackerConfig, TrackingResult, TrackingState};
 
 use crate::config::Cameras;
 use crate::error::Result;
@@ -45,7 +45,7 @@ pub fn run(
     mut on_frame: impl FnMut(usize, Option<&TrackingResult>),
 ) -> Result<Run> {
     let rig = sequence.rig(settings.rgbd)?;
-    let mut tracker = Tracker::new(settings.tracker.clone());
+    let (mut tracker, mut inserter) = slam_vio::sequential(settings.tracker.clone());
     let (stereo, rgbd, t_bc, timed) = match rig.cameras {
         Cameras::Rgbd { .. } => (
             None,
@@ -74,14 +74,18 @@ pub fn run(
             (Images::Rgbd(g, d), _, Some(front)) => front.frame(i as u64, t, g, d),
             _ => return Err(crate::Error::Rig("images do not fit the rig".into())),
         };
-        let result = frame.ok().map(|frame| tracker.track(frame));
+        let result = frame.ok().map(|frame| {
+            let result = tracker.track(frame);
+            inserter.run();
+            result
+        });
         frame_ms.push(start.elapsed().as_secs_f64() * 1e3);
         match result.as_ref().map_or(TrackingState::Lost, |r| r.state) {
             TrackingState::Ok => tracked += 1,
             TrackingState::Lost => lost += 1,
             TrackingState::NotInitialized => {}
         }
-        if let Some(t_cw) = result.as_ref().and_then(|r| r.pose) {
+        if let Some(t_cw) = result.as_ref().and_then(|r| r.t_cw) {
             stamps.push(t);
             t_wc.push(t_cw.inverse());
         }
@@ -91,7 +95,7 @@ pub fn run(
         .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
     let map_size = {
-        let map = slam_vio::map::read(tracker.map());
+        let map = tracker.map().read();
         (map.keyframe_count(), map.point_count())
     };
     let report = RunReport::new(
