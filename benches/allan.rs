@@ -3,13 +3,11 @@
 //! axis alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use slam_allan::{
-    AnalysisConfig, Axis, ImuNoiseModel, TauSpec, allan_deviation, analyze, simulate,
-};
+use slam_allan::{AnalysisConfig, Axis, SimulatedImu, TauSpec, allan_deviation, analyze, simulate};
 use std::hint::black_box;
 
 fn allan(c: &mut Criterion) {
-    let record = simulate(&ImuNoiseModel::adis16448(), 7200.0, 200.0, 1);
+    let record = simulate(&SimulatedImu::adis16448(), 7200.0, 200.0, 1);
     let config = AnalysisConfig::default();
     let mut group = c.benchmark_group("allan_2h_200hz_octave");
     group.sample_size(20);

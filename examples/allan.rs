@@ -16,11 +16,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::{Value, json};
-use slam_allan::{
-    AnalysisConfig, ImuAnalysis, ImuNoiseModel, ImuRecord, NoiseParameters, Sensor, SensorNoise,
-    TauSpec, TimeUnit,
-};
+use slam_allan::{AnalysisConfig, ImuRecord, SimulatedImu, Summary, TauSpec, TimeUnit};
 
 #[derive(Parser)]
 #[command(
@@ -74,12 +70,10 @@ fn run(args: &Args) -> Result<(), String> {
             None,
         ),
         None => {
-            let model = ImuNoiseModel::adis16448();
+            let model = SimulatedImu::adis16448();
             let rate = args.rate.unwrap_or(200.0);
-            (
-                slam_allan::simulate(&model, args.seconds, rate, args.seed),
-                Some(model),
-            )
+            let record = slam_allan::simulate(&model, args.seconds, rate, args.seed);
+            (record, Some(model))
         }
     };
     let config = AnalysisConfig {
@@ -101,10 +95,32 @@ fn run(args: &Args) -> Result<(), String> {
     if let Some(path) = &args.plot {
         slam_allan::write_plot(&analysis, path).map_err(|e| e.to_string())?;
     }
+    let mut summary = Summary::new(&analysis);
+    if let Some(model) = &truth {
+        summary = summary.with_truth(model);
+    }
     if args.json {
-        println!("{}", to_json(&analysis, seconds, truth.as_ref()));
-    } else {
-        print_summary(&analysis, seconds, truth.as_ref(), args);
+        let mut json = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+        json["seconds"] = seconds.into();
+        println!("{json}");
+        return Ok(());
+    }
+    match &args.imu_file {
+        Some(path) => println!("{}", path.display()),
+        None => println!(
+            "simulated ADIS16448-like record (EuRoC noise values), seed {}",
+            args.seed
+        ),
+    }
+    println!("analysed in {:.1} ms\n{summary}", seconds * 1e3);
+    for (what, path) in [
+        ("Kalibr imu.yaml", &args.yaml),
+        ("imu_utils yaml", &args.imu_utils),
+        ("plot", &args.plot),
+    ] {
+        if let Some(p) = path {
+            println!("{what}: {}", p.display());
+        }
     }
     Ok(())
 }
@@ -135,143 +151,15 @@ fn read(path: &Path, topic: Option<&str>) -> slam_allan::Result<ImuRecord> {
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         )
     };
-    let record = if is_mcap {
+    let samples = if is_mcap {
         slam_allan::read_mcap_with(path, topic, |n, _| bar.set_position(n))
     } else {
         slam_allan::read_csv_with(path, TimeUnit::Auto, |done, _| bar.set_position(done))
     };
     bar.finish_and_clear();
-    record
+    ImuRecord::from_samples(&samples?)
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
-}
-
-fn parameters_json(p: &NoiseParameters) -> Value {
-    json!({
-        "white_noise": p.white_noise,
-        "bias_instability": p.bias_instability,
-        "bias_instability_tau": p.minimum_tau,
-        "random_walk": p.random_walk,
-    })
-}
-
-fn truth_json(s: &SensorNoise) -> Value {
-    json!({"white_noise": s.white_noise, "bias_instability": s.bias_instability, "random_walk": s.random_walk})
-}
-
-fn to_json(analysis: &ImuAnalysis, seconds: f64, truth: Option<&ImuNoiseModel>) -> Value {
-    let axes: Vec<Value> = analysis
-        .axes
-        .iter()
-        .map(|a| {
-            let mut v = parameters_json(&a.noise);
-            v["name"] = json!(a.axis.name());
-            v["taus"] = json!(a.adev.taus());
-            v["adev"] = json!(a.adev.adevs());
-            v["lower"] = json!(a.adev.points.iter().map(|p| p.lower).collect::<Vec<_>>());
-            v["upper"] = json!(a.adev.points.iter().map(|p| p.upper).collect::<Vec<_>>());
-            v
-        })
-        .collect();
-    let mut out = json!({
-        "samples": analysis.samples,
-        "rate": analysis.rate,
-        "seconds": seconds,
-        "duration": analysis.timing.duration,
-        "gaps": analysis.timing.gaps.len(),
-        "missing_samples": analysis.timing.missing_samples(),
-        "duplicates": analysis.timing.duplicates,
-        "axes": axes,
-        "gyroscope": parameters_json(&analysis.sensor(Sensor::Gyroscope)),
-        "accelerometer": parameters_json(&analysis.sensor(Sensor::Accelerometer)),
-    });
-    if let Some(model) = truth {
-        out["truth"] = json!({
-            "gyroscope": truth_json(&model.gyroscope),
-            "accelerometer": truth_json(&model.accelerometer),
-        });
-    }
-    out
-}
-
-fn print_summary(analysis: &ImuAnalysis, seconds: f64, truth: Option<&ImuNoiseModel>, args: &Args) {
-    let timing = &analysis.timing;
-    match &args.imu_file {
-        Some(path) => println!("{}", path.display()),
-        None => println!(
-            "simulated ADIS16448-like record (EuRoC noise values), seed {}",
-            args.seed
-        ),
-    }
-    println!(
-        "{} samples at {:.3} Hz over {:.1} s; {} gaps ({} samples missing), {} duplicated stamps dropped",
-        analysis.samples,
-        analysis.rate,
-        timing.duration,
-        timing.gaps.len(),
-        timing.missing_samples(),
-        timing.duplicates
-    );
-    println!(
-        "{} averaging times per axis, computed in {:.1} ms",
-        analysis.axes[0].adev.points.len(),
-        seconds * 1e3
-    );
-    println!();
-    println!(
-        "{:<10} {:>14} {:>14} {:>9} {:>14}",
-        "axis", "N (/√Hz)", "B", "τ_B (s)", "K (/s/√Hz)"
-    );
-    let row = |name: &str, p: &NoiseParameters| {
-        println!(
-            "{:<10} {:>14.4e} {:>14.4e} {:>9.2} {:>14.4e}",
-            name, p.white_noise, p.bias_instability, p.minimum_tau, p.random_walk
-        );
-    };
-    for a in &analysis.axes {
-        row(a.axis.name(), &a.noise);
-    }
-    for (sensor, name) in [
-        (Sensor::Gyroscope, "gyr avg"),
-        (Sensor::Accelerometer, "acc avg"),
-    ] {
-        row(name, &analysis.sensor(sensor));
-    }
-    if let Some(model) = truth {
-        println!();
-        println!("recovered / true:");
-        for (sensor, noise, name) in [
-            (Sensor::Gyroscope, model.gyroscope, "gyroscope"),
-            (Sensor::Accelerometer, model.accelerometer, "accelerometer"),
-        ] {
-            let p = analysis.sensor(sensor);
-            println!(
-                "  {name:<14} N {:.4e} / {:.4e} ({:+.1} %)   B {:.4e} / {:.4e} ({:+.1} %)   K {:.4e} / {:.4e} ({:+.1} %)",
-                p.white_noise,
-                noise.white_noise,
-                100.0 * (p.white_noise / noise.white_noise - 1.0),
-                p.bias_instability,
-                noise.bias_instability,
-                100.0 * (p.bias_instability / noise.bias_instability - 1.0),
-                p.random_walk,
-                noise.random_walk,
-                100.0 * (p.random_walk / noise.random_walk - 1.0),
-            );
-        }
-    }
-    println!();
-    println!(
-        "units: gyroscope rad/s/√Hz, rad/s, rad/s²/√Hz; accelerometer m/s²/√Hz, m/s², m/s³/√Hz"
-    );
-    for (what, path) in [
-        ("Kalibr imu.yaml", &args.yaml),
-        ("imu_utils yaml", &args.imu_utils),
-        ("plot", &args.plot),
-    ] {
-        if let Some(p) = path {
-            println!("{what}: {}", p.display());
-        }
-    }
 }

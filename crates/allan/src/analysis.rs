@@ -40,8 +40,11 @@ impl Default for AnalysisConfig {
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct AxisAnalysis {
+    /// The axis.
     pub axis: Axis,
+    /// Its Allan deviation curve.
     pub adev: AllanDeviation,
+    /// The noise parameters fitted to the curve.
     pub noise: NoiseParameters,
 }
 

@@ -1,12 +1,17 @@
 //! IMU csv files: EuRoC/ASL `imu0/data.csv` (timestamp in ns, gyro xyz, accel xyz) and plain
 //! files of seconds and the same six columns.
+//!
+//! A reader of outside files: it gives the file's samples as plain [`ImuSample`]s and uses
+//! nothing of this crate but its error type (build a record with [`crate::ImuRecord::from_samples`]).
 
 use std::fs::File;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 
+use nalgebra::Vector3;
+use slam_preint::ImuSample;
+
 use crate::error::{Error, Result};
-use crate::record::ImuRecord;
 
 /// The unit of the first column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -23,21 +28,21 @@ pub enum TimeUnit {
 }
 
 /// Reads an IMU csv with [`TimeUnit::Auto`].
-pub fn read_csv(path: impl AsRef<Path>) -> Result<ImuRecord> {
+pub fn read_csv(path: impl AsRef<Path>) -> Result<Vec<ImuSample>> {
     read_csv_with(path, TimeUnit::Auto, |_, _| {})
 }
 
 /// Reads an IMU csv: columns `stamp, gx, gy, gz, ax, ay, az` (rad/s, m/s²) separated by commas
 /// or white space; lines starting with `#`, blank lines and a non-numeric first line (a header)
 /// are skipped; further columns are ignored. `progress(bytes_read, file_size)` is called about
-/// every mebibyte, for a progress bar. Duplicated stamps are dropped and counted in the record;
-/// a stamp earlier than its predecessor, a missing column or an unparsable number is an error
-/// naming the line.
+/// every mebibyte, for a progress bar. The samples come in file order, repeated stamps
+/// included; a stamp earlier than its predecessor or not finite, a missing column or an
+/// unparsable number is an error naming the line.
 pub fn read_csv_with(
     path: impl AsRef<Path>,
     unit: TimeUnit,
     mut progress: impl FnMut(u64, u64),
-) -> Result<ImuRecord> {
+) -> Result<Vec<ImuSample>> {
     let path = path.as_ref();
     let io_error = |source| Error::Io {
         path: path.to_path_buf(),
@@ -46,7 +51,7 @@ pub fn read_csv_with(
     let file = File::open(path).map_err(io_error)?;
     let size = file.metadata().map_err(io_error)?.len();
     let mut reader = BufReader::with_capacity(1 << 16, file);
-    let mut record = ImuRecord::new();
+    let mut samples: Vec<ImuSample> = Vec::new();
     let mut unit = unit;
     let mut line = String::new();
     let (mut line_number, mut bytes, mut reported) = (0_usize, 0_u64, 0_u64);
@@ -78,8 +83,7 @@ pub fn read_csv_with(
             .split(|c: char| c == ',' || c.is_whitespace())
             .filter(|f| !f.is_empty());
         let stamp_text = fields.next().unwrap_or_default();
-        if record.is_empty() && record.duplicates().is_empty() && stamp_text.parse::<f64>().is_err()
-        {
+        if samples.is_empty() && stamp_text.parse::<f64>().is_err() {
             if unit == TimeUnit::Auto && text.contains("[ns]") {
                 unit = TimeUnit::Nanoseconds;
             }
@@ -105,8 +109,14 @@ pub fn read_csv_with(
                 .parse::<f64>()
                 .map_err(|e| parse_error(format!("timestamp {stamp_text:?}: {e}")))?,
         };
-        let mut sample = [0.0; 6];
-        for (k, value) in sample.iter_mut().enumerate() {
+        let previous = samples.last().map_or(f64::NEG_INFINITY, |s| s.t);
+        if !(stamp.is_finite() && stamp >= previous) {
+            return Err(parse_error(format!(
+                "timestamp {stamp} s is before the previous one ({previous} s) or not finite"
+            )));
+        }
+        let mut values = [0.0; 6];
+        for (k, value) in values.iter_mut().enumerate() {
             let field = fields.next().ok_or_else(|| {
                 parse_error(format!(
                     "{} columns, 7 expected (stamp, gyro xyz, accel xyz)",
@@ -117,23 +127,20 @@ pub fn read_csv_with(
                 .parse()
                 .map_err(|e| parse_error(format!("column {}: {field:?}: {e}", k + 2)))?;
         }
-        record.push(stamp, sample).map_err(|e| match e {
-            Error::OutOfOrder {
-                stamp, previous, ..
-            } => parse_error(format!(
-                "timestamp {stamp} s is not after the previous one ({previous} s)"
-            )),
-            other => other,
-        })?;
+        let [gx, gy, gz, ax, ay, az] = values;
+        samples.push(ImuSample::new(
+            stamp,
+            Vector3::new(gx, gy, gz),
+            Vector3::new(ax, ay, az),
+        ));
     }
     progress(bytes, size);
-    Ok(record)
+    Ok(samples)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::Axis;
 
     fn write(name: &str, text: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir();
@@ -150,18 +157,19 @@ mod tests {
              1403715273262142976,-0.099134701513277898,0.14730578886832138,0.02722713633111154,8.1476917083333333,-0.37592158333333331,-2.4026292499999999\n\
              1403715273267142912,-0.099832822963663,0.14032447436449506,0.0286233832318843,8.033280791666666,-0.40861041666666664,-2.4026292499999999\n",
         );
-        let record = read_csv(&euroc).unwrap();
-        assert_eq!(record.len(), 2);
-        assert!((record.stamps()[1] - record.stamps()[0] - 0.004_999_936).abs() < 1e-6);
-        assert_eq!(record.axis(Axis::AccX)[0], 8.147_691_708_333_333);
+        let samples = read_csv(&euroc).unwrap();
+        assert_eq!(samples.len(), 2);
+        assert!((samples[1].t - samples[0].t - 0.004_999_936).abs() < 1e-6);
+        assert_eq!(samples[0].accel.x, 8.147_691_708_333_333);
         let plain = write(
             "plain.csv",
             "t gx gy gz ax ay az\n0.0 1 2 3 4 5 6\n0.005 1 2 3 4 5 6.5\n0.005 9 9 9 9 9 9\n",
         );
-        let record = read_csv(&plain).unwrap();
-        assert_eq!(record.len(), 2);
-        assert_eq!(record.duplicates(), &[0.005]);
-        assert_eq!(record.axis(Axis::AccZ), &[6.0, 6.5]);
+        let samples = read_csv(&plain).unwrap();
+        let stamps: Vec<f64> = samples.iter().map(|s| s.t).collect();
+        assert_eq!(stamps, [0.0, 0.005, 0.005]); // the repeated stamp is kept as read
+        let accel_z: Vec<f64> = samples.iter().map(|s| s.accel.z).collect();
+        assert_eq!(accel_z, [6.0, 6.5, 9.0]);
         std::fs::remove_file(euroc).unwrap();
         std::fs::remove_file(plain).unwrap();
     }
@@ -187,9 +195,11 @@ mod tests {
             read_csv("/nonexistent/imu.csv"),
             Err(Error::Io { .. })
         ));
+        let nan = write("nan.csv", "0.0,1,2,3,4,5,6\nnan,1,2,3,4,5,6\n");
+        assert!(matches!(read_csv(&nan), Err(Error::Parse { line: 2, .. })));
         let empty = write("empty.csv", "");
         assert!(read_csv(&empty).unwrap().is_empty());
-        for path in [short, bad, backwards, empty] {
+        for path in [short, bad, backwards, nan, empty] {
             std::fs::remove_file(path).unwrap();
         }
     }

@@ -9,29 +9,40 @@ pub enum Error {
     /// Reading or writing a file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
     /// A line of a csv file could not be parsed.
     #[error("{path}:{line}: {message}")]
     Parse {
+        /// The file.
         path: PathBuf,
+        /// One-based line number.
         line: usize,
+        /// What is wrong, with the offending text.
         message: String,
     },
     /// A timestamp is earlier than the one before it.
     #[error("sample {index}: timestamp {stamp} s is before the previous one ({previous} s)")]
     OutOfOrder {
+        /// Index of the sample.
         index: usize,
+        /// Its stamp, s.
         stamp: f64,
+        /// The previous stamp, s.
         previous: f64,
     },
     /// A sample is NaN or infinite.
     #[error("{axis}: sample {index} is not finite ({value})")]
     NonFinite {
+        /// The axis (`gyr_x` … `acc_z`), empty for a lone series.
         axis: String,
+        /// Index of the sample.
         index: usize,
+        /// The value.
         value: f64,
     },
     /// The sampling rate is not a positive finite number.
@@ -39,27 +50,49 @@ pub enum Error {
     InvalidRate(f64),
     /// Too few samples for the requested computation.
     #[error("{needed} samples needed, {got} given")]
-    TooShort { needed: usize, got: usize },
+    TooShort {
+        /// Samples needed.
+        needed: usize,
+        /// Samples given.
+        got: usize,
+    },
     /// The record's timestamps leave too much of it uncovered to treat it as uniformly sampled.
     #[error(
         "non-uniform sampling: gaps cover {missing_fraction:.4} of the record \
          (allowed {allowed:.4}); first gap of {first_gap_seconds} s at {first_gap_at} s"
     )]
     NonUniform {
+        /// Fraction of the nominal samples missing in gaps.
         missing_fraction: f64,
+        /// The fraction allowed.
         allowed: f64,
+        /// Stamp of the last sample before the first gap, s.
         first_gap_at: f64,
+        /// Length of the first gap, s.
         first_gap_seconds: f64,
     },
     /// No averaging time of the requested set fits the record.
     #[error("no averaging time fits a record of {samples} samples")]
-    NoValidTau { samples: usize },
+    NoValidTau {
+        /// Samples in the record.
+        samples: usize,
+    },
     /// Drawing a plot failed.
     #[error("plot {path}: {message}")]
-    Plot { path: PathBuf, message: String },
+    Plot {
+        /// The output file.
+        path: PathBuf,
+        /// The drawing backend's message.
+        message: String,
+    },
     /// An MCAP recording could not be read.
     #[error("{path}: {message}")]
-    Mcap { path: PathBuf, message: String },
+    Mcap {
+        /// The recording.
+        path: PathBuf,
+        /// What is wrong, naming the topic and message.
+        message: String,
+    },
 }
 
 /// Shorthand for results of this crate.

@@ -1,24 +1,5 @@
-//! Allan-variance calibration of IMU noise.
-//!
-//! Record an IMU at rest for hours, compute the overlapping Allan deviation of each axis and
-//! read the white noise density N, bias instability B and random walk K off the curves, in
-//! Kalibr's units; write Kalibr's `imu.yaml`, imu_utils' yaml, or a log-log plot.
-//!
-//! ```
-//! use slam_allan::{analyze, kalibr_yaml, simulate, AnalysisConfig, ImuNoiseModel, Sensor};
-//!
-//! // 10 minutes at 200 Hz; a real record comes from `read_csv("imu0/data.csv")`.
-//! let record = simulate(&ImuNoiseModel::adis16448(), 600.0, 200.0, 7);
-//! let analysis = analyze(&record, &AnalysisConfig::default())?;
-//! let gyro = analysis.sensor(Sensor::Gyroscope);
-//! assert!((gyro.white_noise / 1.6968e-4 - 1.0).abs() < 0.05);
-//! let yaml = kalibr_yaml(&analysis, "/imu0");
-//! assert!(yaml.contains("gyroscope_noise_density"));
-//! # Ok::<(), slam_allan::Error>(())
-//! ```
-//!
-//! Features: `parallel` (default; axes and τ on rayon, identical results), `plot` (default;
-//! PNG/SVG with plotters), `serde`, `mcap` (sensor_msgs/Imu from MCAP recordings).
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
 
 mod analysis;
 mod confidence;
@@ -33,6 +14,7 @@ mod output;
 mod plot;
 mod record;
 mod simulate;
+mod summary;
 
 pub use analysis::{AnalysisConfig, AxisAnalysis, ImuAnalysis, analyze};
 pub use confidence::{Confidence, NoiseType, bounds, chi2_quantile, edf_simple};
@@ -46,4 +28,5 @@ pub use output::{imu_utils_yaml, kalibr_yaml};
 #[cfg(feature = "plot")]
 pub use plot::write_plot;
 pub use record::{Axis, Gap, ImuRecord, Sensor, Timing};
-pub use simulate::{ImuNoiseModel, SensorNoise, simulate};
+pub use simulate::{SimulatedImu, simulate};
+pub use summary::{AxisSummary, PerSensor, Reading, Summary};

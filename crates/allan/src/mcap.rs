@@ -5,26 +5,32 @@
 //! old compression crates with few releases, while `mcap` is maintained by Foxglove.
 //!
 //! Stamps are the messages' header stamps (the sensor's clock), not the recorder's log times.
+//!
+//! A reader of outside files: it gives the messages as plain [`ImuSample`]s and uses nothing of
+//! this crate but its error type (build a record with [`crate::ImuRecord::from_samples`]).
 
 use std::path::Path;
 
+use nalgebra::Vector3;
+use slam_preint::ImuSample;
+
 use crate::error::{Error, Result};
-use crate::record::ImuRecord;
 
 /// Reads the only `sensor_msgs/Imu` topic of an MCAP file. See [`read_mcap_with`].
-pub fn read_mcap(path: impl AsRef<Path>) -> Result<ImuRecord> {
+pub fn read_mcap(path: impl AsRef<Path>) -> Result<Vec<ImuSample>> {
     read_mcap_with(path, None, |_, _| {})
 }
 
 /// Reads the IMU messages of `topic` (or of the only topic whose schema is `sensor_msgs/Imu` /
 /// `sensor_msgs/msg/Imu` when `None`) from an MCAP file, with `progress(messages, 0)` called
-/// every 10 000 messages. Errors name the file and the message: no or several IMU topics, an
-/// unknown encoding, a truncated message, a stamp earlier than the previous one.
+/// every 10 000 messages. The samples come in message order, repeated stamps included. Errors
+/// name the file and the message: no or several IMU topics, an unknown encoding, a truncated
+/// message, a stamp earlier than the previous one or not finite.
 pub fn read_mcap_with(
     path: impl AsRef<Path>,
     topic: Option<&str>,
     mut progress: impl FnMut(u64, u64),
-) -> Result<ImuRecord> {
+) -> Result<Vec<ImuSample>> {
     let path = path.as_ref();
     let error = |message: String| Error::Mcap {
         path: path.to_path_buf(),
@@ -57,7 +63,7 @@ pub fn read_mcap_with(
             }
         }
     };
-    let mut record = ImuRecord::new();
+    let mut samples: Vec<ImuSample> = Vec::new();
     let mut count = 0_u64;
     for message in mcap::MessageStream::new(&bytes).map_err(|e| error(e.to_string()))? {
         let message = message.map_err(|e| error(e.to_string()))?;
@@ -65,15 +71,20 @@ pub fn read_mcap_with(
             continue;
         }
         let context = |m: String| error(format!("message {count} on {topic}: {m}"));
-        let (stamp, sample) = match message.channel.message_encoding.as_str() {
+        let sample = match message.channel.message_encoding.as_str() {
             "ros1" => decode(&message.data, Layout::Ros1),
             "cdr" => decode(&message.data, Layout::Cdr),
             other => Err(format!("unsupported message encoding {other:?}")),
         }
         .map_err(context)?;
-        record
-            .push(stamp, sample)
-            .map_err(|e| context(e.to_string()))?;
+        let previous = samples.last().map_or(f64::NEG_INFINITY, |s| s.t);
+        if !(sample.t.is_finite() && sample.t >= previous) {
+            return Err(context(format!(
+                "stamp {} s is before the previous one ({previous} s) or not finite",
+                sample.t
+            )));
+        }
+        samples.push(sample);
         count += 1;
         if count.is_multiple_of(10_000) {
             progress(count, 0);
@@ -83,7 +94,7 @@ pub fn read_mcap_with(
         return Err(error(format!("no message on {topic}")));
     }
     progress(count, 0);
-    Ok(record)
+    Ok(samples)
 }
 
 #[derive(Clone, Copy)]
@@ -94,8 +105,8 @@ enum Layout {
     Cdr,
 }
 
-/// Decodes `sensor_msgs/Imu` to (header stamp in s, [gyro xyz, accel xyz]).
-fn decode(data: &[u8], layout: Layout) -> std::result::Result<(f64, [f64; 6]), String> {
+/// Decodes `sensor_msgs/Imu` to a sample at its header stamp.
+fn decode(data: &[u8], layout: Layout) -> std::result::Result<ImuSample, String> {
     let mut reader = Reader {
         data,
         pos: 0,
@@ -122,20 +133,17 @@ fn decode(data: &[u8], layout: Layout) -> std::result::Result<(f64, [f64; 6]), S
     for _ in 0..13 {
         reader.f64()?;
     }
-    let gyro = [reader.f64()?, reader.f64()?, reader.f64()?];
+    let gyro = Vector3::new(reader.f64()?, reader.f64()?, reader.f64()?);
     for _ in 0..9 {
         reader.f64()?;
     }
-    let accel = [reader.f64()?, reader.f64()?, reader.f64()?];
+    let accel = Vector3::new(reader.f64()?, reader.f64()?, reader.f64()?);
     // ROS 2's stamp seconds are signed; ROS 1's unsigned.
     let seconds = match layout {
         Layout::Ros1 => sec as f64,
         Layout::Cdr => sec as i32 as f64,
     };
-    Ok((
-        seconds + nsec as f64 * 1e-9,
-        [gyro[0], gyro[1], gyro[2], accel[0], accel[1], accel[2]],
-    ))
+    Ok(ImuSample::new(seconds + nsec as f64 * 1e-9, gyro, accel))
 }
 
 struct Reader<'a> {
@@ -192,7 +200,6 @@ impl Reader<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::Axis;
     use std::collections::BTreeMap;
 
     /// A `sensor_msgs/Imu` serialized by hand the way each encoding lays it out.
@@ -264,11 +271,12 @@ mod tests {
         for (encoding, layout) in [("ros1", Layout::Ros1), ("cdr", Layout::Cdr)] {
             let path = dir.join(format!("{encoding}.mcap"));
             write_mcap(&path, encoding, layout, &["/mavros/imu/data"]);
-            let record = read_mcap(&path).unwrap();
-            assert_eq!(record.len(), 50);
-            assert!((record.stamps()[3] - 100.015).abs() < 1e-9);
-            assert_eq!(record.axis(Axis::GyrX)[7], 7.0);
-            assert_eq!(record.axis(Axis::AccZ)[2], 11.81);
+            let samples = read_mcap(&path).unwrap();
+            assert_eq!(samples.len(), 50);
+            assert!((samples[3].t - 100.015).abs() < 1e-9);
+            assert_eq!(samples[7].gyro.x, 7.0);
+            assert_eq!(samples[2].accel.z, 11.81);
+            let record = crate::ImuRecord::from_samples(&samples).unwrap();
             assert!((record.timing().unwrap().rate - 200.0).abs() < 1e-3);
         }
         let two = dir.join("two.mcap");

@@ -1,16 +1,25 @@
 //! A six-axis IMU record and the check of its timestamps.
 
+use nalgebra::Vector3;
+use slam_preint::ImuSample;
+
 use crate::error::{Error, Result};
 
 /// The six axes, in the order of EuRoC's csv: gyroscope x y z, then accelerometer x y z.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Axis {
+    /// Gyroscope x, rad/s.
     GyrX,
+    /// Gyroscope y, rad/s.
     GyrY,
+    /// Gyroscope z, rad/s.
     GyrZ,
+    /// Accelerometer x, m/s².
     AccX,
+    /// Accelerometer y, m/s².
     AccY,
+    /// Accelerometer z, m/s².
     AccZ,
 }
 
@@ -18,7 +27,9 @@ pub enum Axis {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Sensor {
+    /// Angular rate, rad/s.
     Gyroscope,
+    /// Specific force, m/s².
     Accelerometer,
 }
 
@@ -80,10 +91,26 @@ impl ImuRecord {
         }
     }
 
-    /// Appends a sample `[gx, gy, gz, ax, ay, az]` at `stamp` seconds. A stamp equal to the
-    /// previous one is a duplicate: the sample is dropped and the stamp remembered (see
-    /// [`ImuRecord::duplicates`]). An earlier or non-finite stamp is an error.
-    pub fn push(&mut self, stamp: f64, sample: [f64; 6]) -> Result<()> {
+    /// A record of `samples` in time order, each pushed as by [`ImuRecord::push`]: repeated
+    /// stamps are dropped and remembered, an earlier or non-finite stamp is an error naming the
+    /// sample's index.
+    pub fn from_samples(samples: &[ImuSample]) -> Result<Self> {
+        let mut record = Self::default();
+        record.stamps.reserve(samples.len());
+        for column in &mut record.axes {
+            column.reserve(samples.len());
+        }
+        for sample in samples {
+            record.push(sample)?;
+        }
+        Ok(record)
+    }
+
+    /// Appends a sample. A stamp equal to the previous one is a duplicate: the sample is
+    /// dropped and the stamp remembered (see [`ImuRecord::duplicates`]). An earlier or
+    /// non-finite stamp is an error.
+    pub fn push(&mut self, sample: &ImuSample) -> Result<()> {
+        let stamp = sample.t;
         if let Some(&previous) = self.stamps.last() {
             if stamp == previous {
                 self.duplicates.push(stamp);
@@ -104,10 +131,22 @@ impl ImuRecord {
             });
         }
         self.stamps.push(stamp);
-        for (column, value) in self.axes.iter_mut().zip(sample) {
+        let values = sample.gyro.iter().chain(sample.accel.iter());
+        for (column, &value) in self.axes.iter_mut().zip(values) {
             column.push(value);
         }
         Ok(())
+    }
+
+    /// The sample at `index` (in `0..len()`); `None` beyond the end.
+    pub fn sample(&self, index: usize) -> Option<ImuSample> {
+        let t = *self.stamps.get(index)?;
+        let value = |axis: Axis| self.axes[axis.index()][index];
+        Some(ImuSample::new(
+            t,
+            Vector3::new(value(Axis::GyrX), value(Axis::GyrY), value(Axis::GyrZ)),
+            Vector3::new(value(Axis::AccX), value(Axis::AccY), value(Axis::AccZ)),
+        ))
     }
 
     /// Number of samples kept.
@@ -223,14 +262,18 @@ impl Timing {
 mod tests {
     use super::*;
 
+    fn sample(t: f64, value: f64) -> ImuSample {
+        ImuSample::new(t, Vector3::repeat(value), Vector3::repeat(value))
+    }
+
     #[test]
     fn gaps_and_duplicates_are_found() {
         let mut record = ImuRecord::new();
         let mut t = 0.0;
         for k in 0..100 {
-            record.push(t, [k as f64; 6]).unwrap();
+            record.push(&sample(t, k as f64)).unwrap();
             if k == 10 {
-                record.push(t, [-1.0; 6]).unwrap(); // duplicate
+                record.push(&sample(t, -1.0)).unwrap(); // duplicate
             }
             t += if k == 50 { 0.05 } else { 0.005 }; // 9 samples missing after k = 50
         }
@@ -249,16 +292,43 @@ mod tests {
     #[test]
     fn out_of_order_and_nan_stamps_are_errors() {
         let mut record = ImuRecord::new();
-        record.push(1.0, [0.0; 6]).unwrap();
+        record.push(&sample(1.0, 0.0)).unwrap();
         assert!(matches!(
-            record.push(0.5, [0.0; 6]),
+            record.push(&sample(0.5, 0.0)),
             Err(Error::OutOfOrder { index: 1, .. })
         ));
         assert!(matches!(
-            record.push(f64::NAN, [0.0; 6]),
+            record.push(&sample(f64::NAN, 0.0)),
             Err(Error::OutOfOrder { .. })
         ));
-        assert!(ImuRecord::new().push(f64::NAN, [0.0; 6]).is_err());
+        assert!(ImuRecord::new().push(&sample(f64::NAN, 0.0)).is_err());
         assert!(record.timing().is_none());
+        let backwards = [sample(0.0, 0.0), sample(0.005, 0.0), sample(0.001, 0.0)];
+        assert!(matches!(
+            ImuRecord::from_samples(&backwards),
+            Err(Error::OutOfOrder { index: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn samples_go_in_and_come_out_unchanged() {
+        let samples: Vec<ImuSample> = (0..5)
+            .map(|k| {
+                let t = k as f64 * 0.005;
+                ImuSample::new(
+                    t,
+                    Vector3::new(t, 2.0, 3.0),
+                    Vector3::new(4.0, 5.0, 6.0 + t),
+                )
+            })
+            .collect();
+        let mut with_repeat = samples.clone();
+        with_repeat.insert(3, sample(samples[2].t, 9.0));
+        let record = ImuRecord::from_samples(&with_repeat).unwrap();
+        assert_eq!(record.duplicates(), &[samples[2].t]);
+        let back: Vec<ImuSample> = (0..record.len()).filter_map(|k| record.sample(k)).collect();
+        assert_eq!(back, samples);
+        assert_eq!(record.axis(Axis::AccZ)[4], 6.02);
+        assert!(record.sample(5).is_none());
     }
 }

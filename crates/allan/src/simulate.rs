@@ -17,56 +17,61 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use slam_preint::ImuNoise;
 
-use crate::record::{Axis, ImuRecord};
+use crate::record::{Axis, ImuRecord, Sensor};
 
-/// The noise of one sensor (all three axes alike).
+/// A six-axis IMU at rest as [`simulate`] draws it: slam-preint's [`ImuNoise`] (the white noise
+/// densities and bias random walks, in Kalibr units), plus what only the Allan deviation sees,
+/// each sensor's bias instability, and the constant reading of each axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct SensorNoise {
-    /// White noise density N (rad/s/√Hz or m/s²/√Hz).
-    pub white_noise: f64,
-    /// Bias instability B (rad/s or m/s²).
-    pub bias_instability: f64,
-    /// Random walk K (rad/s²/√Hz or m/s³/√Hz).
-    pub random_walk: f64,
-}
-
-/// The noise of a six-axis IMU and its constant readings at rest.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct ImuNoiseModel {
-    pub gyroscope: SensorNoise,
-    pub accelerometer: SensorNoise,
-    /// Constant reading of each axis (a gyro bias, gravity on the accelerometer).
+pub struct SimulatedImu {
+    /// White noise densities N and bias random walks K of both sensors.
+    pub noise: ImuNoise,
+    /// Gyroscope bias instability B, rad/s.
+    pub gyro_bias_instability: f64,
+    /// Accelerometer bias instability B, m/s².
+    pub accel_bias_instability: f64,
+    /// Constant reading of each axis in [`Axis::ALL`] order (a gyro bias, gravity on the
+    /// accelerometer).
     pub offsets: [f64; 6],
 }
 
-impl ImuNoiseModel {
+impl SimulatedImu {
     /// An ADIS16448 as in EuRoC: the noise densities and random walks of EuRoC's
-    /// `imu0/sensor.yaml`, the bias instabilities of the ADIS16448 data sheet (gyro 14.5 °/h,
-    /// accelerometer 0.25 mg), a small gyro bias and gravity on z.
+    /// `imu0/sensor.yaml` ([`ImuNoise::euroc`]), the bias instabilities of the ADIS16448 data
+    /// sheet (gyro 14.5 °/h, accelerometer 0.25 mg), a small gyro bias and gravity on z.
     pub fn adis16448() -> Self {
         Self {
-            gyroscope: SensorNoise {
-                white_noise: 1.6968e-4,
-                bias_instability: 14.5_f64.to_radians() / 3600.0,
-                random_walk: 1.9393e-5,
-            },
-            accelerometer: SensorNoise {
-                white_noise: 2.0e-3,
-                bias_instability: 0.25e-3 * 9.80665,
-                random_walk: 3.0e-3,
-            },
+            noise: ImuNoise::euroc(),
+            gyro_bias_instability: 14.5_f64.to_radians() / 3600.0,
+            accel_bias_instability: 0.25e-3 * 9.80665,
             offsets: [2e-3, -1e-3, 5e-4, 0.05, -0.03, 9.81],
         }
     }
 
-    /// The noise of the sensor of `axis`.
-    pub fn noise(&self, axis: Axis) -> SensorNoise {
-        match axis.sensor() {
-            crate::record::Sensor::Gyroscope => self.gyroscope,
-            crate::record::Sensor::Accelerometer => self.accelerometer,
+    /// The white noise density N of `sensor`.
+    pub fn white_noise(&self, sensor: Sensor) -> f64 {
+        match sensor {
+            Sensor::Gyroscope => self.noise.gyro_noise_density,
+            Sensor::Accelerometer => self.noise.accel_noise_density,
+        }
+    }
+
+    /// The bias instability B of `sensor`.
+    pub fn bias_instability(&self, sensor: Sensor) -> f64 {
+        match sensor {
+            Sensor::Gyroscope => self.gyro_bias_instability,
+            Sensor::Accelerometer => self.accel_bias_instability,
+        }
+    }
+
+    /// The random walk K of `sensor`.
+    pub fn random_walk(&self, sensor: Sensor) -> f64 {
+        match sensor {
+            Sensor::Gyroscope => self.noise.gyro_random_walk,
+            Sensor::Accelerometer => self.noise.accel_random_walk,
         }
     }
 }
@@ -77,18 +82,12 @@ const FLICKER_TIME_CONSTANTS: (f64, f64) = (0.01, 2000.0);
 const FLICKER_PER_DECADE: f64 = 3.0;
 
 /// `seconds` of samples at `rate` Hz from `model`, stamped from 0, reproducible from `seed`.
-pub fn simulate(model: &ImuNoiseModel, seconds: f64, rate: f64, seed: u64) -> ImuRecord {
+pub fn simulate(model: &SimulatedImu, seconds: f64, rate: f64, seed: u64) -> ImuRecord {
     let samples = (seconds * rate).max(0.0) as usize;
     let simulate_axis = |axis: &Axis| -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(axis.index() as u64 + 1);
-        axis_samples(
-            model.noise(*axis),
-            model.offsets[axis.index()],
-            samples,
-            rate,
-            &mut rng,
-        )
+        axis_samples(model, *axis, samples, rate, &mut rng)
     };
     #[cfg(feature = "parallel")]
     let columns: Vec<Vec<f64>> = {
@@ -104,19 +103,21 @@ pub fn simulate(model: &ImuNoiseModel, seconds: f64, rate: f64, seed: u64) -> Im
 }
 
 fn axis_samples(
-    noise: SensorNoise,
-    offset: f64,
+    model: &SimulatedImu,
+    axis: Axis,
     samples: usize,
     rate: f64,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
+    let (sensor, offset) = (axis.sensor(), model.offsets[axis.index()]);
+    let bias_instability = model.bias_instability(sensor);
     let dt = 1.0 / rate;
     let mut gauss = move || -> f64 { StandardNormal.sample(rng) };
-    let white_sigma = noise.white_noise * rate.sqrt();
-    let walk_sigma = noise.random_walk * dt.sqrt();
+    let white_sigma = model.white_noise(sensor) * rate.sqrt();
+    let walk_sigma = model.random_walk(sensor) * dt.sqrt();
     // The flicker bank: (φ, innovation σ, state) per time constant.
     let spacing = std::f64::consts::LN_10 / FLICKER_PER_DECADE;
-    let variance = spacing * noise.bias_instability.powi(2) / std::f64::consts::PI;
+    let variance = spacing * bias_instability.powi(2) / std::f64::consts::PI;
     let (t_min, t_max) = FLICKER_TIME_CONSTANTS;
     let count = ((t_max / t_min).log10() * FLICKER_PER_DECADE).round() as usize + 1;
     let mut bank: Vec<(f64, f64, f64)> = (0..count)
@@ -126,7 +127,7 @@ fn axis_samples(
             (phi, (variance * (1.0 - phi * phi)).sqrt(), 0.0)
         })
         .collect();
-    if noise.bias_instability > 0.0 {
+    if bias_instability > 0.0 {
         for process in &mut bank {
             process.2 = variance.sqrt() * gauss(); // start in the stationary distribution
         }

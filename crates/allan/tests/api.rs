@@ -1,24 +1,27 @@
 //! The record-level API: bad input, serial/parallel agreement, the output files.
 
+use nalgebra::Vector3;
+use slam_preint::ImuSample;
+
 use slam_allan::{
-    AnalysisConfig, Axis, Error, ImuNoiseModel, ImuRecord, Sensor, TauSpec, allan_deviation,
+    AnalysisConfig, Axis, Error, ImuRecord, Sensor, SimulatedImu, TauSpec, allan_deviation,
     analyze, imu_utils_yaml, kalibr_yaml, simulate,
 };
 
 fn short_record() -> ImuRecord {
-    simulate(&ImuNoiseModel::adis16448(), 120.0, 200.0, 11)
+    simulate(&SimulatedImu::adis16448(), 120.0, 200.0, 11)
 }
 
 #[test]
 fn nan_samples_name_their_axis_and_index() {
     let good = short_record();
     let mut bad = ImuRecord::new();
-    for (k, &t) in good.stamps().iter().enumerate() {
-        let mut sample: [f64; 6] = std::array::from_fn(|a| good.axis(Axis::ALL[a])[k]);
+    for k in 0..good.len() {
+        let mut sample = good.sample(k).unwrap();
         if k == 1234 {
-            sample[4] = f64::NAN;
+            sample.accel.y = f64::NAN;
         }
-        bad.push(t, sample).unwrap();
+        bad.push(&sample).unwrap();
     }
     match analyze(&bad, &AnalysisConfig::default()) {
         Err(Error::NonFinite { axis, index, .. }) => {
@@ -32,12 +35,10 @@ fn nan_samples_name_their_axis_and_index() {
 fn records_with_long_gaps_or_too_few_samples_are_refused() {
     let good = short_record();
     let mut holey = ImuRecord::new();
-    for (k, &t) in good.stamps().iter().enumerate() {
+    for k in 0..good.len() {
         // Drop 5 % of the samples in one hole.
         if !(10_000..11_200).contains(&k) {
-            holey
-                .push(t, std::array::from_fn(|a| good.axis(Axis::ALL[a])[k]))
-                .unwrap();
+            holey.push(&good.sample(k).unwrap()).unwrap();
         }
     }
     let timing = holey.timing().unwrap();
@@ -56,13 +57,14 @@ fn records_with_long_gaps_or_too_few_samples_are_refused() {
     };
     assert!(analyze(&holey, &lenient).is_ok());
 
+    let at_rest = |t: f64| ImuSample::new(t, Vector3::zeros(), Vector3::zeros());
     let mut tiny = ImuRecord::new();
-    tiny.push(0.0, [0.0; 6]).unwrap();
+    tiny.push(&at_rest(0.0)).unwrap();
     assert!(matches!(
         analyze(&tiny, &AnalysisConfig::default()),
         Err(Error::TooShort { .. })
     ));
-    tiny.push(0.005, [0.0; 6]).unwrap();
+    tiny.push(&at_rest(0.005)).unwrap();
     assert!(matches!(
         analyze(&tiny, &AnalysisConfig::default()),
         Err(Error::TooShort { .. })
@@ -88,7 +90,7 @@ fn averaging_times_longer_than_the_record_are_omitted() {
 /// and one at a time gives the same bits.
 #[test]
 fn all_taus_at_once_equal_each_tau_alone() {
-    let record = simulate(&ImuNoiseModel::adis16448(), 600.0, 200.0, 3);
+    let record = simulate(&SimulatedImu::adis16448(), 600.0, 200.0, 3);
     let y = record.axis(Axis::GyrZ);
     let together = allan_deviation(y, 200.0, &TauSpec::PerDecade(10)).unwrap();
     for p in &together.points {
@@ -102,7 +104,7 @@ fn all_taus_at_once_equal_each_tau_alone() {
         );
     }
     // And the simulation itself does not depend on the thread count: axes use their own streams.
-    let again = simulate(&ImuNoiseModel::adis16448(), 600.0, 200.0, 3);
+    let again = simulate(&SimulatedImu::adis16448(), 600.0, 200.0, 3);
     assert_eq!(record, again);
     assert_ne!(record.axis(Axis::GyrX), record.axis(Axis::GyrY));
 }

@@ -1,7 +1,7 @@
 //! The real EuRoC IMU files of `SLAM_DATA_DIR` (the MAV is moving in them, so only reading,
 //! timing and the absence of failures are checked, not the noise values).
 
-use slam_allan::{AnalysisConfig, Axis, analyze, kalibr_yaml, read_csv};
+use slam_allan::{AnalysisConfig, Axis, ImuRecord, analyze, kalibr_yaml, read_csv};
 use std::path::PathBuf;
 
 fn imu_csv(sequence: &str) -> PathBuf {
@@ -16,7 +16,7 @@ fn imu_csv(sequence: &str) -> PathBuf {
 #[ignore = "needs SLAM_DATA_DIR"]
 fn euroc_imu_files_read_and_analyse() {
     for (sequence, lines) in [("V1_01_easy_head", 29_120), ("V1_02_medium_imu_gt", 7_999)] {
-        let record = read_csv(imu_csv(sequence)).unwrap();
+        let record = ImuRecord::from_samples(&read_csv(imu_csv(sequence)).unwrap()).unwrap();
         assert_eq!(
             record.len() + record.duplicates().len(),
             lines,
