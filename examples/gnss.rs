@@ -22,14 +22,11 @@ use std::time::Instant;
 
 use clap::Parser;
 use nalgebra::{UnitQuaternion, Vector3};
-use serde_json::json;
-use slam_gnss::align::{Aligner, AlignmentConfig, AlignmentPair};
+use serde_json::{Value, json};
 use slam_gnss::csv::read_fix_csv;
 use slam_gnss::export::{write_geojson, write_kml};
-use slam_gnss::{
-    Accuracy, FallbackFilter, FilterConfig, FixStatus, Geodetic, GnssFix, GpsFallback, GpsOutcome,
-    InitialSigmas, LocalFrame, ValidationConfig, Validator,
-};
+use slam_gnss::outage::{self, OutageConfig, OutageReport, Sequence};
+use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix, LocalFrame};
 use slam_optim::lie::{LieGroup, So3};
 use slam_preint::{ImuBias, ImuSample, NavState};
 use slam_sim::{Scenario, Simulation};
@@ -65,22 +62,43 @@ struct Args {
     json: bool,
 }
 
-/// Ground truth at one IMU instant.
-struct Truth {
-    position: Vector3<f64>,
-    rotation: UnitQuaternion<f64>,
-    velocity: Vector3<f64>,
-    bias: ImuBias,
-}
-
-/// What the run needs, from the simulator or from files; times in seconds.
-struct Sequence {
-    imu: Vec<ImuSample>,
-    /// Per IMU sample.
-    truth: Vec<Truth>,
-    fixes: Vec<GnssFix>,
-    antenna: Vector3<f64>,
-    gravity: Vector3<f64>,
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let sequence = match &args.mav0 {
+        Some(dir) => from_files(dir)?,
+        None => simulated(args.seconds, args.seed)?,
+    };
+    let config = OutageConfig {
+        start: args.outage_start,
+        length: args.outage,
+        ..Default::default()
+    };
+    let report = outage::evaluate(&sequence, &config)?;
+    if let Some(p) = &args.geojson {
+        write_geojson(p, &report.frame, &report.enu_track, "GPS fallback")?;
+    }
+    if let Some(p) = &args.kml {
+        write_kml(p, &report.frame, &report.enu_track, "GPS fallback")?;
+    }
+    let timing = match args.points {
+        0 => None,
+        points => Some(time_geodetic_to_enu(points)?),
+    };
+    if args.json {
+        let source = args
+            .mav0
+            .as_ref()
+            .map_or("simulated outdoor-gps".to_string(), |p| {
+                p.display().to_string()
+            });
+        println!(
+            "{}",
+            to_json(&report, &source, args.points, timing.as_ref())
+        );
+    } else {
+        print_summary(&report, args.points, timing.as_ref());
+    }
+    Ok(())
 }
 
 fn simulated(seconds: f64, seed: u64) -> Result<Sequence, Box<dyn std::error::Error>> {
@@ -92,13 +110,13 @@ fn simulated(seconds: f64, seed: u64) -> Result<Sequence, Box<dyn std::error::Er
         .iter()
         .map(|s| {
             let st = scenario.trajectory.state(s.t);
-            Truth {
-                position: st.position,
-                rotation: st.rotation,
-                velocity: st.velocity,
-                bias: ImuBias::new(s.gyro_bias, s.accel_bias),
-            }
+            NavState::new(So3::from_quaternion(st.rotation), st.position, st.velocity)
         })
+        .collect();
+    let true_biases = sim
+        .imu
+        .iter()
+        .map(|s| ImuBias::new(s.gyro_bias, s.accel_bias))
         .collect();
     let fixes = sim
         .gps
@@ -124,6 +142,7 @@ fn simulated(seconds: f64, seed: u64) -> Result<Sequence, Box<dyn std::error::Er
             .map(|s| ImuSample::new(s.t, s.gyro, s.accel))
             .collect(),
         truth,
+        true_biases,
         fixes,
         antenna: g.antenna,
         gravity: scenario.imu.gravity,
@@ -168,24 +187,33 @@ fn from_files(mav0: &Path) -> Result<Sequence, Box<dyn std::error::Error>> {
         })
         .collect();
     // The ground truth nearest to each IMU stamp.
-    let truth = imu_rows
+    let nearest: Vec<&Vec<f64>> = imu_rows
         .iter()
         .map(|(ns, _)| {
             let k = gt_rows
                 .partition_point(|(g, _)| g < ns)
                 .min(gt_rows.len() - 1);
-            let v = &gt_rows[k].1;
-            Truth {
-                position: Vector3::new(v[0], v[1], v[2]),
-                rotation: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    v[3], v[4], v[5], v[6],
-                )),
-                velocity: Vector3::new(v[7], v[8], v[9]),
-                bias: ImuBias::new(
-                    Vector3::new(v[10], v[11], v[12]),
-                    Vector3::new(v[13], v[14], v[15]),
-                ),
-            }
+            &gt_rows[k].1
+        })
+        .collect();
+    let truth = nearest
+        .iter()
+        .map(|v| {
+            let q = nalgebra::Quaternion::new(v[3], v[4], v[5], v[6]);
+            NavState::new(
+                So3::from_quaternion(UnitQuaternion::from_quaternion(q)),
+                Vector3::new(v[0], v[1], v[2]),
+                Vector3::new(v[7], v[8], v[9]),
+            )
+        })
+        .collect();
+    let true_biases = nearest
+        .iter()
+        .map(|v| {
+            ImuBias::new(
+                Vector3::new(v[10], v[11], v[12]),
+                Vector3::new(v[13], v[14], v[15]),
+            )
         })
         .collect();
     let mut fixes = read_fix_csv(mav0.join("gnss0/data.csv"))?;
@@ -196,6 +224,7 @@ fn from_files(mav0: &Path) -> Result<Sequence, Box<dyn std::error::Error>> {
     Ok(Sequence {
         imu,
         truth,
+        true_biases,
         fixes,
         // slam-sim's lever arm (gnss0/sensor.yaml: antenna_in_body).
         antenna: Vector3::new(0.0, 0.0, 0.1),
@@ -203,10 +232,14 @@ fn from_files(mav0: &Path) -> Result<Sequence, Box<dyn std::error::Error>> {
     })
 }
 
-/// Heading error about world z, rad.
-fn heading_error(estimate: &So3, truth: &UnitQuaternion<f64>) -> f64 {
-    let e = estimate.matrix() * truth.to_rotation_matrix().matrix().transpose();
-    e[(1, 0)].atan2(e[(0, 0)])
+/// Best-of-5 wall-clock times of geodetic -> ENU, seconds.
+struct EnuTiming {
+    /// `geodetic_to_enu_batch` on rayon's pool.
+    batch: f64,
+    /// A single-point loop.
+    serial: f64,
+    /// `geodetic_to_enu_columns` on rayon's pool.
+    columns: f64,
 }
 
 /// Best of 5 wall-clock times of `f`, seconds.
@@ -220,217 +253,119 @@ fn best_of_5(mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args = Args::parse();
-    let seq = match &args.mav0 {
-        Some(dir) => from_files(dir)?,
-        None => simulated(args.seconds, args.seed)?,
-    };
-    let (t_start, t_end) = (args.outage_start, args.outage_start + args.outage);
-
-    // Tracking: reference from agreeing fixes, T_wo from the pairs of the last 20 s.
-    let mut validator = Validator::new(ValidationConfig::default());
-    let mut aligner = Aligner::new(AlignmentConfig {
-        window: 20.0,
-        ..Default::default()
+/// Geodetic -> ENU over `points` points on the grid of tools/fixtures/gnss/time_pymap3d.py.
+fn time_geodetic_to_enu(points: usize) -> Result<EnuTiming, slam_gnss::Error> {
+    let o = Geodetic::from_degrees(47.376887, 8.547657, 490.0)?;
+    let zurich = LocalFrame::new(o)?;
+    let pts: Vec<Geodetic> = (0..points)
+        .map(|i| Geodetic {
+            latitude: (o.latitude_deg() + ((i * 7919) % 1000) as f64 / 1000.0 * 0.018 - 0.009)
+                .to_radians(),
+            longitude: (o.longitude_deg() + ((i * 104_729) % 1000) as f64 / 1000.0 * 0.027
+                - 0.0135)
+                .to_radians(),
+            altitude: o.altitude + (i % 500) as f64,
+        })
+        .collect();
+    let mut out = vec![Vector3::zeros(); pts.len()];
+    let batch = best_of_5(|| {
+        zurich
+            .geodetic_to_enu_batch(&pts, &mut out)
+            .expect("equal lengths");
     });
-    let mut rejected_before = 0;
-    for f in seq.fixes.iter().filter(|f| f.t < t_start) {
-        let Some(k) = seq.imu.iter().position(|s| s.t >= f.t) else {
-            break;
-        };
-        let tr = &seq.truth[k];
-        match validator.check(f, None) {
-            Ok(v) => aligner.push(AlignmentPair {
-                t: f.t,
-                slam: tr.position + tr.rotation * seq.antenna,
-                enu: v.enu,
-                weight: 1.0 / v.covariance[(0, 0)],
-            })?,
-            Err(_) => rejected_before += 1,
+    let serial = best_of_5(|| {
+        for (o, p) in out.iter_mut().zip(&pts) {
+            *o = zurich.geodetic_to_enu(std::hint::black_box(p));
         }
-    }
-    let alignment = aligner.estimate()?;
-    let frame: LocalFrame = *validator
-        .frame()
-        .ok_or("no GPS reference before the outage")?;
+    });
+    let lat: Vec<f64> = pts.iter().map(|p| p.latitude).collect();
+    let lon: Vec<f64> = pts.iter().map(|p| p.longitude).collect();
+    let alt: Vec<f64> = pts.iter().map(|p| p.altitude).collect();
+    let [mut e, mut n, mut u] = [vec![0.0; points], vec![0.0; points], vec![0.0; points]];
+    let columns = best_of_5(|| {
+        zurich
+            .geodetic_to_enu_columns(&lat, &lon, &alt, &mut e, &mut n, &mut u)
+            .expect("equal lengths");
+    });
+    Ok(EnuTiming {
+        batch,
+        serial,
+        columns,
+    })
+}
 
-    // The last tracked state, with VIO-sized errors.
-    let k0 = seq
-        .imu
-        .iter()
-        .position(|s| s.t >= t_start)
-        .ok_or("the outage starts after the data")?;
-    let tr = &seq.truth[k0];
-    let state = NavState::new(
-        So3::from_quaternion(tr.rotation).compose(&So3::exp(&Vector3::new(0.003, -0.003, 0.005))),
-        tr.position + Vector3::new(0.05, -0.05, 0.03),
-        tr.velocity + Vector3::new(0.03, -0.02, 0.01),
-    );
-    let bias = ImuBias::new(
-        tr.bias.gyro + Vector3::new(2e-4, -2e-4, 3e-4),
-        tr.bias.accel + Vector3::new(0.02, -0.02, 0.03),
-    );
-    let config = FilterConfig {
-        lever_arm: seq.antenna,
-        gravity: seq.gravity,
-        ..FilterConfig::new(alignment.t_wo)
-    };
-    let t0 = seq.imu[k0].t;
-    let cov = InitialSigmas::default().covariance();
-    let filter = FallbackFilter::new(config, t0, state, bias, cov)?;
-    let mut blind = filter.clone();
-    let mut fallback = GpsFallback::new(
-        Validator::with_reference(ValidationConfig::default(), frame),
-        filter,
-    )?;
-
-    let mut fixes = seq
-        .fixes
-        .iter()
-        .filter(|f| f.t > t0 && f.t <= t_end)
-        .peekable();
-    let (mut sum2, mut n, mut worst_heading, mut blind_err) = (0.0, 0usize, 0.0f64, 0.0);
-    let mut enu_track = Vec::new();
-    let mut rejections = std::collections::BTreeMap::<String, usize>::new();
-    for (s, tr) in seq.imu.iter().zip(&seq.truth).skip(k0) {
-        if s.t > t_end {
-            break;
-        }
-        while let Some(f) = fixes.next_if(|f| f.t <= s.t) {
-            if let GpsOutcome::Rejected(r) = fallback.gps(f)? {
-                let kind = format!("{r:?}");
-                let kind = kind.split([' ', '(', '{']).next().unwrap_or("").to_string();
-                *rejections.entry(kind).or_default() += 1;
-            }
-        }
-        fallback.imu(s)?;
-        blind.propagate(s)?;
-        let est = fallback.estimate();
-        sum2 += (est.pose.translation - tr.position).norm_squared();
-        n += 1;
-        worst_heading = worst_heading.max(heading_error(&est.pose.rotation, &tr.rotation).abs());
-        blind_err = (blind.estimate().pose.translation - tr.position).norm();
-        enu_track.push(alignment.t_wo.inverse_act(&est.pose.translation));
-    }
-    if n == 0 {
-        return Err("no IMU samples in the outage".into());
-    }
-    let rms = (sum2 / n as f64).sqrt();
-    let sigma = |e: &slam_gnss::PoseEstimate| e.covariance.fixed_view::<3, 3>(3, 3).trace().sqrt();
-    let (used, rejected) = fallback.counts();
-    if let Some(p) = &args.geojson {
-        write_geojson(p, &frame, &enu_track, "GPS fallback")?;
-    }
-    if let Some(p) = &args.kml {
-        write_kml(p, &frame, &enu_track, "GPS fallback")?;
-    }
-
-    // Geodetic -> ENU speed on the grid of tools/fixtures/gnss/time_pymap3d.py.
-    let (batch_s, serial_s, columns_s) = if args.points > 0 {
-        let o = Geodetic::from_degrees(47.376887, 8.547657, 490.0)?;
-        let zurich = LocalFrame::new(o)?;
-        let pts: Vec<Geodetic> = (0..args.points)
-            .map(|i| Geodetic {
-                latitude: (o.latitude_deg() + ((i * 7919) % 1000) as f64 / 1000.0 * 0.018 - 0.009)
-                    .to_radians(),
-                longitude: (o.longitude_deg() + ((i * 104_729) % 1000) as f64 / 1000.0 * 0.027
-                    - 0.0135)
-                    .to_radians(),
-                altitude: o.altitude + (i % 500) as f64,
-            })
-            .collect();
-        let mut out = vec![Vector3::zeros(); pts.len()];
-        let batch = best_of_5(|| {
-            zurich
-                .geodetic_to_enu_batch(&pts, &mut out)
-                .expect("equal lengths");
-        });
-        let serial = best_of_5(|| {
-            for (o, p) in out.iter_mut().zip(&pts) {
-                *o = zurich.geodetic_to_enu(std::hint::black_box(p));
-            }
-        });
-        let lat: Vec<f64> = pts.iter().map(|p| p.latitude).collect();
-        let lon: Vec<f64> = pts.iter().map(|p| p.longitude).collect();
-        let alt: Vec<f64> = pts.iter().map(|p| p.altitude).collect();
-        let mut enu = [
-            vec![0.0; pts.len()],
-            vec![0.0; pts.len()],
-            vec![0.0; pts.len()],
-        ];
-        let columns = best_of_5(|| {
-            let [e, n, u] = &mut enu;
-            zurich
-                .geodetic_to_enu_columns(&lat, &lon, &alt, e, n, u)
-                .expect("equal lengths");
-        });
-        (Some(batch), Some(serial), Some(columns))
-    } else {
-        (None, None, None)
-    };
-
-    let report = json!({
-        "source": args.mav0.as_ref().map_or("simulated outdoor-gps".to_string(), |p| p.display().to_string()),
-        "outage_s": [t0, t_end],
+fn to_json(
+    report: &OutageReport,
+    source: &str,
+    points: usize,
+    timing: Option<&EnuTiming>,
+) -> Value {
+    let (alignment, with, without) = (&report.alignment, &report.with_gps, &report.without_gps);
+    json!({
+        "source": source,
+        "outage_s": [report.t_start, report.t_end],
         "alignment": {
             "yaw_deg": alignment.t_wo.rotation.log()[2].to_degrees(),
             "yaw_sigma_deg": alignment.rotation_sigma.to_degrees(),
             "rms_m": alignment.rms,
             "pairs": alignment.pairs,
             "observable": alignment.observable,
-            "fixes_rejected_while_tracking": rejected_before,
+            "fixes_rejected_while_tracking": report.rejected_while_tracking,
         },
         "with_gps": {
-            "position_rms_m": rms,
-            "max_heading_error_deg": worst_heading.to_degrees(),
-            "final_position_sigma_m": sigma(&fallback.estimate()),
-            "fixes_used": used,
-            "fixes_rejected": rejected,
-            "rejections": rejections,
+            "position_rms_m": with.position_rms,
+            "max_heading_error_deg": with.max_heading_error.to_degrees(),
+            "final_position_sigma_m": with.final_position_sigma,
+            "fixes_used": with.fixes_used,
+            "fixes_rejected": with.fixes_rejected,
+            "rejections": with.rejections,
         },
         "without_gps": {
-            "final_position_error_m": blind_err,
-            "final_position_sigma_m": sigma(&blind.estimate()),
+            "final_position_error_m": without.final_position_error,
+            "final_position_sigma_m": without.final_position_sigma,
         },
         "geodetic_to_enu": {
-            "points": args.points,
-            "batch_s": batch_s,
-            "serial_s": serial_s,
-            "columns_s": columns_s,
+            "points": points,
+            "batch_s": timing.map(|t| t.batch),
+            "serial_s": timing.map(|t| t.serial),
+            "columns_s": timing.map(|t| t.columns),
             "threads": rayon::current_num_threads(),
         },
-    });
-    if args.json {
-        println!("{report}");
-    } else {
+    })
+}
+
+fn print_summary(report: &OutageReport, points: usize, timing: Option<&EnuTiming>) {
+    let (alignment, with, without) = (&report.alignment, &report.with_gps, &report.without_gps);
+    println!(
+        "T_wo: yaw {:.3} deg (sigma {:.4} deg, {} pairs, observable: {}), residual {:.2} m",
+        alignment.t_wo.rotation.log()[2].to_degrees(),
+        alignment.rotation_sigma.to_degrees(),
+        alignment.pairs,
+        alignment.observable,
+        alignment.rms
+    );
+    println!(
+        "outage {:.2}-{:.2} s with GPS: position RMS {:.3} m, max heading error {:.3} deg, final sigma {:.2} m, fixes used {}, rejected {} {:?}",
+        report.t_start,
+        report.t_end,
+        with.position_rms,
+        with.max_heading_error.to_degrees(),
+        with.final_position_sigma,
+        with.fixes_used,
+        with.fixes_rejected,
+        with.rejections
+    );
+    println!(
+        "without GPS: final error {:.2} m, final sigma {:.2} m",
+        without.final_position_error, without.final_position_sigma
+    );
+    if let Some(t) = timing {
         println!(
-            "T_wo: yaw {:.3} deg (sigma {:.4} deg, {} pairs, observable: {}), residual {:.2} m",
-            alignment.t_wo.rotation.log()[2].to_degrees(),
-            alignment.rotation_sigma.to_degrees(),
-            alignment.pairs,
-            alignment.observable,
-            alignment.rms
+            "geodetic -> ENU over {points} points: columns {:.2} ms and batch {:.2} ms ({} threads), serial {:.2} ms",
+            t.columns * 1e3,
+            t.batch * 1e3,
+            rayon::current_num_threads(),
+            t.serial * 1e3
         );
-        println!(
-            "outage {t0:.2}-{t_end:.2} s with GPS: position RMS {rms:.3} m, max heading error {:.3} deg, final sigma {:.2} m, fixes used {used}, rejected {rejected} {rejections:?}",
-            worst_heading.to_degrees(),
-            sigma(&fallback.estimate())
-        );
-        println!(
-            "without GPS: final error {blind_err:.2} m, final sigma {:.2} m",
-            sigma(&blind.estimate())
-        );
-        if let (Some(b), Some(s), Some(c)) = (batch_s, serial_s, columns_s) {
-            println!(
-                "geodetic -> ENU over {} points: columns {:.2} ms and batch {:.2} ms ({} threads), serial {:.2} ms",
-                args.points,
-                c * 1e3,
-                b * 1e3,
-                rayon::current_num_threads(),
-                s * 1e3
-            );
-        }
     }
-    Ok(())
 }

@@ -126,10 +126,17 @@ impl Default for InitialSigmas {
 pub struct PoseEstimate {
     /// Time, s.
     pub t: f64,
-    /// `T_wb` in the SLAM world.
-    pub pose: Se3,
+    /// `T_wb`: the body in the SLAM world.
+    pub t_wb: Se3,
     /// `[δθ, δp]` covariance.
     pub covariance: Covariance6,
+}
+
+impl PoseEstimate {
+    /// The position's standard deviation, m: the root of the trace of its covariance.
+    pub fn position_sigma(&self) -> f64 {
+        self.covariance.fixed_view::<3, 3>(3, 3).trace().sqrt()
+    }
 }
 
 /// The error-state Kalman filter (see the module docs).
@@ -218,14 +225,14 @@ impl FallbackFilter {
     pub fn estimate(&self) -> PoseEstimate {
         PoseEstimate {
             t: self.t,
-            pose: self.state.pose(),
+            t_wb: self.state.pose(),
             covariance: self.covariance.fixed_view::<6, 6>(0, 0).into_owned(),
         }
     }
 
     /// The camera pose `T_wc = T_wb · T_bc` (with `T_wb = T_wo · T_ob`, i.e. the thesis's
     /// `T_wo · T_oi · T_ic`).
-    pub fn camera_pose(&self, t_bc: &Se3) -> Se3 {
+    pub fn t_wc(&self, t_bc: &Se3) -> Se3 {
         self.state.pose().compose(t_bc)
     }
 

@@ -85,8 +85,8 @@ impl GpsFallback {
     }
 
     /// The camera pose `T_wc = T_wb · T_bc`.
-    pub fn camera_pose(&self, t_bc: &Se3) -> Se3 {
-        self.filter.camera_pose(t_bc)
+    pub fn t_wc(&self, t_bc: &Se3) -> Se3 {
+        self.filter.t_wc(t_bc)
     }
 
     /// GPS health at the filter's time.

@@ -135,6 +135,23 @@ pub enum Rejection {
     },
 }
 
+impl Rejection {
+    /// The name of the reason (the variant's name: `Innovation`, `Status`, …), to count
+    /// rejections by kind.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Rejection::Invalid(_) => "Invalid",
+            Rejection::NotIncreasing { .. } => "NotIncreasing",
+            Rejection::Status { .. } => "Status",
+            Rejection::Satellites { .. } => "Satellites",
+            Rejection::Accuracy { .. } => "Accuracy",
+            Rejection::ReferencePending { .. } => "ReferencePending",
+            Rejection::Disagrees { .. } => "Disagrees",
+            Rejection::Innovation { .. } => "Innovation",
+        }
+    }
+}
+
 /// A fix that passed: its ENU position in the reference frame with its covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ValidatedFix {

@@ -185,10 +185,10 @@ fn ten_second_outage_with_gps_stays_within_a_metre_and_a_half() {
             fallback.imu(&ImuSample::new(s.t, s.gyro, s.accel)).unwrap();
             let truth = sim.scenario.trajectory.state(s.t);
             let est = fallback.estimate();
-            sum2 += (est.pose.translation - truth.position).norm_squared();
+            sum2 += (est.t_wb.translation - truth.position).norm_squared();
             n += 1;
             worst_heading =
-                worst_heading.max(heading_error(&est.pose.rotation, &truth.rotation).abs());
+                worst_heading.max(heading_error(&est.t_wb.rotation, &truth.rotation).abs());
         }
         let rms = (sum2 / n as f64).sqrt();
         let (accepted, rejected) = fallback.counts();
@@ -232,7 +232,7 @@ fn without_gps_the_covariance_grows_and_covers_the_error() {
         if s.t >= next_mark {
             let est = filter.estimate();
             let sigma = est.covariance.fixed_view::<3, 3>(3, 3).trace().sqrt();
-            let err = (est.pose.translation - sim.scenario.trajectory.state(s.t).position).norm();
+            let err = (est.t_wb.translation - sim.scenario.trajectory.state(s.t).position).norm();
             sigmas.push((sigma, err));
             next_mark += 1.0;
         }
