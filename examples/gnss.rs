@@ -26,7 +26,7 @@ use serde_json::{Value, json};
 use slam_gnss::csv::read_fix_csv;
 use slam_gnss::export::{write_geojson, write_kml};
 use slam_gnss::outage::{self, OutageConfig, OutageReport, Sequence};
-use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix, LocalFrame};
+use slam_gnss::{Geodetic, LocalFrame};
 use slam_optim::lie::{LieGroup, So3};
 use slam_preint::{ImuBias, ImuSample, NavState};
 use slam_sim::{Scenario, Simulation};
