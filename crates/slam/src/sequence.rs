@@ -47,16 +47,15 @@ pub enum Sequence {
 impl Sequence {
     /// A TUM RGB-D sequence with colour and depth associated as `associate.py` (20 ms).
     pub fn tum(seq: TumRgbd) -> Self {
-        let pairs = seq
-            .associate(slam_dataset::tum::DEFAULT_MAX_DIFFERENCE, 0.0)
-            .iter()
-            .filter_map(|p| {
-                let index = |list: &[slam_dataset::tum::StampedImage], x| {
-                    list.iter().position(|i| std::ptr::eq(i, x))
-                };
-                Some((index(&seq.rgb, p.rgb)?, index(&seq.depth, p.depth)?))
-            })
-            .collect();
+        let stamps = |list: &[slam_dataset::tum::StampedImage]| -> Vec<f64> {
+            list.iter().map(|i| i.stamp).collect()
+        };
+        let pairs = slam_dataset::tum::associate_nearest(
+            &stamps(&seq.rgb),
+            &stamps(&seq.depth),
+            slam_dataset::tum::DEFAULT_MAX_DIFFERENCE,
+            0.0,
+        );
         Self::Tum(Box::new(seq), pairs)
     }
 
