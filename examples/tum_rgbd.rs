@@ -10,13 +10,13 @@
 //! in 1/5000 m. The trajectory file (TUM format) holds the camera poses `T_wc`.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use clap::Parser;
-use indicatif::ProgressBar;
+use slam::cli::{self, RunFlags, SimulatedFlags};
 use slam::{RunSettings, Sequence};
 use slam_camera::Camera;
-use slam_dataset::{TrajectoryFormat, TumRgbd};
-use slam_sim::{Scenario, Simulation};
+use slam_dataset::TumRgbd;
 
 #[derive(Parser, Debug)]
 #[command(about = "RGB-D visual odometry on a TUM RGB-D sequence (or a simulated one)")]
@@ -32,67 +32,29 @@ struct Args {
     /// Virtual fx · baseline, pixel·metres.
     #[arg(long, default_value_t = 40.0)]
     bf: f64,
-    /// Write the camera trajectory here (TUM format).
-    #[arg(long)]
-    output: Option<PathBuf>,
-    /// Length of the simulated sequence, seconds.
-    #[arg(long, default_value_t = 30.0)]
-    seconds: f64,
-    /// Seed of the simulated sequence.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Print one JSON object instead of the human summary (and no progress bar).
-    #[arg(long)]
-    json: bool,
+    #[command(flatten)]
+    run: RunFlags,
+    #[command(flatten)]
+    simulated: SimulatedFlags,
 }
 
-fn main() {
-    if let Err(e) = run(&Args::parse()) {
-        eprintln!("tum_rgbd: {e}");
-        std::process::exit(1);
-    }
-}
-
-fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let (sequence, name) = match &args.dir {
-        Some(dir) => (
-            Sequence::tum(TumRgbd::open(dir)?),
-            dir.display().to_string(),
-        ),
-        None => {
-            let scenario = Scenario::preset("rgbd-easy", args.seconds, args.seed)?;
-            let name = format!(
-                "simulated rgbd-easy, {} s, seed {}",
-                args.seconds, args.seed
-            );
-            (
-                Sequence::Simulated(Box::new(Simulation::new(&scenario)?)),
-                name,
-            )
-        }
-    };
-    let camera = Camera::from_kalibr(
-        "pinhole",
-        &args.intrinsics,
-        "radial-tangential",
-        &args.distortion,
-    )?;
-    let settings = RunSettings {
-        rgbd: Some((camera, args.bf)),
-        ..RunSettings::default()
-    };
-    let bar = match args.json {
-        true => ProgressBar::hidden(),
-        false => ProgressBar::new(sequence.len() as u64),
-    };
-    let run = slam::run(name, &sequence, &settings, |_, _| bar.inc(1))?;
-    bar.finish_and_clear();
-    if let Some(out) = &args.output {
-        run.trajectory.write(out, TrajectoryFormat::Tum)?;
-    }
-    match args.json {
-        true => println!("{}", serde_json::to_string(&run.report)?),
-        false => println!("{}", run.report),
-    }
-    Ok(())
+fn main() -> ExitCode {
+    let args = Args::parse();
+    cli::main("tum_rgbd", || {
+        let open = |dir: &_| Ok(Sequence::tum(TumRgbd::open(dir)?));
+        let (sequence, name) =
+            args.simulated
+                .sequence_or_preset(args.dir.as_deref(), open, "rgbd-easy")?;
+        let camera = Camera::from_kalibr(
+            "pinhole",
+            &args.intrinsics,
+            "radial-tangential",
+            &args.distortion,
+        )?;
+        let settings = RunSettings {
+            rgbd: Some((camera, args.bf)),
+            ..RunSettings::default()
+        };
+        cli::run_sequence(name, &sequence, &settings, &args.run)
+    })
 }

@@ -1,0 +1,114 @@
+//! What the command-line programs of the workspace (its examples) share: the flags of a run
+//! over a sequence, the simulated default sequence, a progress bar, printing a report as text
+//! or as the one JSON object of `--json`, and the exit on error. Behind the `cli` feature.
+
+use std::fmt::Display;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use slam_dataset::TrajectoryFormat;
+use slam_sim::{Scenario, Simulation};
+
+use crate::run::{RunSettings, run};
+use crate::sequence::Sequence;
+
+/// Runs a program's `body`; its error goes to stderr as `NAME: error` and the program exits
+/// with code 1.
+pub fn main<E: Display>(name: &str, body: impl FnOnce() -> Result<(), E>) -> ExitCode {
+    match body() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Prints `report` on stdout: with `json`, as one JSON object on one line with its keys
+/// sorted (as `serde_json::Value` orders them), else as its `Display`.
+pub fn print(report: &(impl Serialize + Display), json: bool) -> serde_json::Result<()> {
+    if json {
+        println!("{}", serde_json::to_value(report)?);
+    } else {
+        println!("{report}");
+    }
+    Ok(())
+}
+
+/// A progress bar over `len` frames on stderr; hidden with `--json` (stdout then carries the
+/// JSON object only and stderr stays quiet).
+pub fn progress(len: usize, json: bool) -> ProgressBar {
+    if json {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len as u64);
+    if let Ok(style) =
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} elapsed, ETA {eta}")
+    {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// The flags of the simulated sequence a runner uses when it is given no folder.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimulatedFlags {
+    /// Length of the simulated sequence, seconds.
+    #[arg(long, default_value_t = 30.0)]
+    pub seconds: f64,
+    /// Seed of the simulated sequence.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl SimulatedFlags {
+    /// The folder's sequence (`open` reads it), or without one the simulated `preset`
+    /// scenario; with the name a report shows.
+    pub fn sequence_or_preset(
+        &self,
+        dir: Option<&Path>,
+        open: impl FnOnce(&Path) -> crate::Result<Sequence>,
+        preset: &str,
+    ) -> crate::Result<(Sequence, String)> {
+        if let Some(dir) = dir {
+            return Ok((open(dir)?, dir.display().to_string()));
+        }
+        let scenario = Scenario::preset(preset, self.seconds, self.seed)?;
+        let name = format!("simulated {preset}, {} s, seed {}", self.seconds, self.seed);
+        Ok((
+            Sequence::Simulated(Box::new(Simulation::new(&scenario)?)),
+            name,
+        ))
+    }
+}
+
+/// The output flags of a run over a sequence.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunFlags {
+    /// Write the camera trajectory here (TUM format).
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    /// Print one JSON object instead of the human summary (and no progress bar).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
+/// prints the report.
+pub fn run_sequence(
+    name: String,
+    sequence: &Sequence,
+    settings: &RunSettings,
+    flags: &RunFlags,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let bar = progress(sequence.len(), flags.json);
+    let run = run(name, sequence, settings, |_, _| bar.inc(1))?;
+    bar.finish_and_clear();
+    if let Some(out) = &flags.output {
+        run.trajectory.write(out, TrajectoryFormat::Tum)?;
+    }
+    print(&run.report, flags.json)?;
+    Ok(())
+}
