@@ -4,13 +4,15 @@
 //! file it generates a 50-camera / 20 000-point scene (camera path around a point cloud, 1 px
 //! noise, perturbed initial values) in BAL form. Costs are Ceres's: `½ Σ ‖r‖²` in pixels.
 
-use clap::Parser;
-use slam_optim::bal::BalProblem;
-use slam_optim::synthetic::BundleScene;
-use slam_optim::{LinearSolver, Solver, SolverOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
+
+use clap::Parser;
+use slam::cli;
+use slam_optim::bal::BalProblem;
+use slam_optim::reports::solve_bal;
+use slam_optim::synthetic::BundleScene;
+use slam_optim::{LinearSolver, SolverOptions};
 
 /// Ceres's initial damping `1/radius`.
 const BA_INITIAL_LAMBDA: f64 = 1e-4;
@@ -47,76 +49,34 @@ struct Args {
     function_tolerance: f64,
 }
 
-fn run(args: &Args) -> Result<(), String> {
-    let (problem, name) = match &args.file {
-        Some(path) => (
-            BalProblem::read(path).map_err(|e| e.to_string())?,
-            path.display().to_string(),
-        ),
-        None => (
-            BundleScene::default().generate().to_bal(),
-            "generated 50-camera scene".to_string(),
-        ),
-    };
-    if let Some(path) = &args.write_problem {
-        problem.write(path).map_err(|e| e.to_string())?;
-    }
-    let options = SolverOptions {
-        parallel: !args.serial,
-        max_iterations: args.max_iterations,
-        initial_lambda: args.initial_lambda,
-        function_tolerance: args.function_tolerance,
-        linear_solver: if args.iterative {
-            LinearSolver::Iterative
-        } else {
-            LinearSolver::Auto
-        },
-        ..SolverOptions::default()
-    };
-    let start = Instant::now();
-    let (mut graph, keys) = problem.build().map_err(|e| e.to_string())?;
-    let summary = Solver::new(options)
-        .solve(&mut graph)
-        .map_err(|e| e.to_string())?;
-    let seconds = start.elapsed().as_secs_f64();
-    if let Some(path) = &args.output {
-        problem
-            .with_solution(&graph, &keys)
-            .write(path)
-            .map_err(|e| e.to_string())?;
-    }
-    if args.json {
-        let json = serde_json::json!({
-            "cameras": problem.cameras.len(),
-            "points": problem.points.len(),
-            "observations": problem.observations.len(),
-            "initial_cost": summary.initial_cost,
-            "final_cost": summary.final_cost,
-            "iterations": summary.iterations.len(),
-            "accepted_steps": summary.accepted_steps(),
-            "termination": format!("{:?}", summary.termination),
-            "solve_seconds": seconds,
-        });
-        println!("{json}");
-    } else {
-        println!(
-            "{name}: {} cameras, {} points, {} observations",
-            problem.cameras.len(),
-            problem.points.len(),
-            problem.observations.len()
-        );
-        println!("{summary}");
-    }
-    Ok(())
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("bundle_adjust: {e}");
-            ExitCode::FAILURE
+    cli::main("bundle_adjust", || {
+        let (problem, name) = match &args.file {
+            Some(path) => (BalProblem::read(path)?, path.display().to_string()),
+            None => (
+                BundleScene::default().generate().to_bal(),
+                "generated 50-camera scene".to_string(),
+            ),
+        };
+        if let Some(path) = &args.write_problem {
+            problem.write(path)?;
         }
-    }
+        let options = SolverOptions {
+            parallel: !args.serial,
+            max_iterations: args.max_iterations,
+            initial_lambda: args.initial_lambda,
+            function_tolerance: args.function_tolerance,
+            linear_solver: match args.iterative {
+                true => LinearSolver::Iterative,
+                false => LinearSolver::Auto,
+            },
+            ..SolverOptions::default()
+        };
+        let (report, solution) = solve_bal(name, &problem, &options)?;
+        if let Some(path) = &args.output {
+            solution.write(path)?;
+        }
+        cli::print(&report, args.json)
+    })
 }

@@ -18,6 +18,7 @@ pub mod nist;
 pub mod noise;
 mod parallel;
 pub mod pose_only;
+pub mod reports;
 pub mod robust;
 pub mod solver;
 #[cfg(feature = "synthetic")]

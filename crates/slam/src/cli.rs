@@ -14,9 +14,12 @@ use slam_sim::{Scenario, Simulation};
 use crate::run::{RunSettings, run};
 use crate::sequence::Sequence;
 
+/// What a program's body returns: any error of any crate, shown to the user as it is.
+pub type Outcome = Result<(), Box<dyn std::error::Error>>;
+
 /// Runs a program's `body`; its error goes to stderr as `NAME: error` and the program exits
 /// with code 1.
-pub fn main<E: Display>(name: &str, body: impl FnOnce() -> Result<(), E>) -> ExitCode {
+pub fn main(name: &str, body: impl FnOnce() -> Outcome) -> ExitCode {
     match body() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -28,7 +31,7 @@ pub fn main<E: Display>(name: &str, body: impl FnOnce() -> Result<(), E>) -> Exi
 
 /// Prints `report` on stdout: with `json`, as one JSON object on one line with its keys
 /// sorted (as `serde_json::Value` orders them), else as its `Display`.
-pub fn print(report: &(impl Serialize + Display), json: bool) -> serde_json::Result<()> {
+pub fn print(report: &(impl Serialize + Display), json: bool) -> Outcome {
     if json {
         println!("{}", serde_json::to_value(report)?);
     } else {
@@ -102,13 +105,12 @@ pub fn run_sequence(
     sequence: &Sequence,
     settings: &RunSettings,
     flags: &RunFlags,
-) -> Result<(), Box<dyn std::error::Error>> {
+) -> Outcome {
     let bar = progress(sequence.len(), flags.json);
     let run = run(name, sequence, settings, |_, _| bar.inc(1))?;
     bar.finish_and_clear();
     if let Some(out) = &flags.output {
         run.trajectory.write(out, TrajectoryFormat::Tum)?;
     }
-    print(&run.report, flags.json)?;
-    Ok(())
+    print(&run.report, flags.json)
 }
