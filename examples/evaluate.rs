@@ -12,14 +12,13 @@
 //! `--json` prints `{"pairs","ape":{"rmse","mean","median","std","min","max"},"rpe":{…},
 //! "scale"}` plus the rotation errors and `"timing_ms"` (reading and evaluating, separately).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 use clap::Parser;
-use serde_json::json;
-use slam_dataset::{Trajectory, TrajectoryFormat};
-use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
+use slam::cli;
+use slam_dataset::TrajectoryFormat;
+use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate_files};
 
 #[derive(Parser)]
 #[command(
@@ -52,7 +51,7 @@ struct Args {
     #[arg(long, default_value_t = 1.0)]
     delta: f64,
     /// RPE delta unit: frames or m.
-    #[arg(long, default_value = "frames", value_parser = parse_unit)]
+    #[arg(long, default_value = "frames")]
     delta_unit: DeltaUnit,
     /// RPE over all pairs at the delta instead of consecutive ones.
     #[arg(long)]
@@ -65,99 +64,31 @@ struct Args {
     json: bool,
 }
 
-fn parse_unit(s: &str) -> Result<DeltaUnit, String> {
-    match s {
-        "frames" | "f" => Ok(DeltaUnit::Frames),
-        "m" | "metres" | "meters" => Ok(DeltaUnit::Metres),
-        other => Err(format!("unknown delta unit {other:?} (frames, m)")),
-    }
-}
-
-fn read(path: &Path, format: Option<TrajectoryFormat>) -> Result<Trajectory, slam_dataset::Error> {
-    let format = match format {
-        Some(f) => f,
-        None => TrajectoryFormat::guess(path)?,
-    };
-    Trajectory::read(path, format)
-}
-
-fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let start = Instant::now();
-    let est = read(&args.est, args.est_format)?;
-    let gt = read(&args.gt, args.gt_format)?;
-    let read_ms = start.elapsed().as_secs_f64() * 1e3;
-    let settings = EvalSettings {
-        max_diff: args.max_diff,
-        offset: args.offset,
-        align: args.align,
-        align_first: args.align_first,
-        rpe: RpeSettings {
-            delta: args.delta,
-            unit: args.delta_unit,
-            all_pairs: args.all_pairs,
-            ..RpeSettings::default()
-        },
-    };
-    let start = Instant::now();
-    let ev = evaluate(&gt, &est, &settings)?;
-    let eval_ms = start.elapsed().as_secs_f64() * 1e3;
-    if let Some(path) = &args.plot {
-        slam_eval::plot::write_plot(&ev, path)?;
-    }
-    if args.json {
-        let doc = json!({
-            "pairs": ev.pairs,
-            "ape": ev.ape,
-            "rpe": ev.rpe.translation,
-            "scale": ev.scale(),
-            "ape_rotation_deg": ev.ape_rotation_deg,
-            "rpe_rotation_deg": ev.rpe.rotation_deg,
-            "rpe_pairs": ev.rpe.pairs,
-            "estimate_poses": est.len(),
-            "reference_poses": gt.len(),
-            "timing_ms": { "read": read_ms, "evaluate": eval_ms },
-        });
-        println!("{doc}");
-    } else {
-        let s = &ev.ape;
-        println!(
-            "{} of {} estimated poses associated with {} reference poses (max diff {} s, offset {} s)",
-            ev.pairs,
-            est.len(),
-            gt.len(),
-            args.max_diff,
-            args.offset
-        );
-        println!("alignment {:?}: scale {:.6}", args.align, ev.scale());
-        println!(
-            "APE [m]      rmse {:.6}  mean {:.6}  median {:.6}  std {:.6}  min {:.6}  max {:.6}",
-            s.rmse, s.mean, s.median, s.std, s.min, s.max
-        );
-        let r = &ev.rpe.translation;
-        println!(
-            "RPE [m]      rmse {:.6}  mean {:.6}  median {:.6}  std {:.6}  min {:.6}  max {:.6}  ({} pairs)",
-            r.rmse, r.mean, r.median, r.std, r.min, r.max, ev.rpe.pairs
-        );
-        let d = &ev.rpe.rotation_deg;
-        println!(
-            "RPE [deg]    rmse {:.6}  mean {:.6}  median {:.6}  max {:.6}",
-            d.rmse, d.mean, d.median, d.max
-        );
-        println!("read {read_ms:.2} ms, evaluation {eval_ms:.2} ms");
-        if let Some(path) = &args.plot {
-            println!("plot: {}", path.display());
-        }
-    }
-    Ok(())
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
+    cli::main("evaluate", || {
+        let settings = EvalSettings {
+            max_diff: args.max_diff,
+            offset: args.offset,
+            align: args.align,
+            align_first: args.align_first,
+            rpe: RpeSettings {
+                delta: args.delta,
+                unit: args.delta_unit,
+                all_pairs: args.all_pairs,
+                ..RpeSettings::default()
+            },
+        };
+        let estimate = (args.est.as_path(), args.est_format);
+        let reference = (args.gt.as_path(), args.gt_format);
+        let report = evaluate_files(estimate, reference, &settings)?;
+        if let Some(path) = &args.plot {
+            slam_eval::plot::write_plot(&report.evaluation, path)?;
         }
-    }
+        cli::print(&report, args.json)?;
+        if let (Some(path), false) = (&args.plot, args.json) {
+            println!("plot: {}", path.display());
+        }
+        Ok(())
+    })
 }

@@ -9,6 +9,9 @@ pub enum Error {
     /// poses, decreasing stamps, a degenerate alignment).
     #[error("evaluation: {0}")]
     Invalid(String),
+    /// A trajectory file could not be read.
+    #[error(transparent)]
+    Dataset(#[from] slam_dataset::Error),
     /// A picture could not be drawn.
     #[error("{path}: plotting failed: {message}")]
     Plot {

@@ -4,6 +4,7 @@
 mod align;
 mod associate;
 mod error;
+mod files;
 #[cfg(feature = "plot")]
 pub mod plot;
 mod rpe;
@@ -12,6 +13,7 @@ mod stats;
 pub use align::Alignment;
 pub use associate::{Association, associate};
 pub use error::{Error, Result};
+pub use files::{FileEvaluation, evaluate_files};
 pub use rpe::{DeltaUnit, RpeSettings, pairs as rpe_pairs, relative_error};
 pub use stats::Statistics;
 

@@ -15,6 +15,19 @@ pub enum DeltaUnit {
     Metres,
 }
 
+impl std::str::FromStr for DeltaUnit {
+    type Err = String;
+
+    /// `frames` (or `f`) and `m` (or `metres`, `meters`), as evo's `--delta_unit`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "frames" | "f" => Ok(Self::Frames),
+            "m" | "metres" | "meters" => Ok(Self::Metres),
+            other => Err(format!("unknown delta unit {other:?} (frames, m)")),
+        }
+    }
+}
+
 /// Which pose pairs the RPE compares.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

@@ -202,3 +202,65 @@ fn real_euroc_ground_truth_aligns_onto_itself() {
         ev.ape
     );
 }
+
+#[test]
+fn files_evaluate_as_their_trajectories_do() {
+    let reference = wavy(80);
+    let mut estimate = reference.clone();
+    estimate.poses.iter_mut().enumerate().for_each(|(i, p)| {
+        *p = p.compose(&Se3::exp(&Vector6::new(
+            0.0,
+            0.0,
+            0.0,
+            0.01 * (i % 3) as f64,
+            0.0,
+            0.0,
+        )));
+    });
+    let (est_path, gt_path) = (scratch("files_est.txt"), scratch("files_gt.csv"));
+    estimate
+        .write(&est_path, TrajectoryFormat::Tum)
+        .expect("writes");
+    reference
+        .write(&gt_path, TrajectoryFormat::Euroc)
+        .expect("writes");
+    let settings = EvalSettings::default();
+    // the estimate's format guessed, the reference's given
+    let report = slam_eval::evaluate_files(
+        (&est_path, None),
+        (&gt_path, Some(TrajectoryFormat::Euroc)),
+        &settings,
+    )
+    .expect("evaluates");
+    let direct = evaluate(
+        &Trajectory::read(&gt_path, TrajectoryFormat::Euroc).expect("reads"),
+        &Trajectory::read(&est_path, TrajectoryFormat::Tum).expect("reads"),
+        &settings,
+    )
+    .expect("evaluates");
+    assert_eq!(report.evaluation, direct);
+    assert_eq!((report.estimate_poses, report.reference_poses), (80, 80));
+    let text = report.to_string();
+    assert!(text.starts_with("80 of 80 estimated poses associated with 80 reference poses"));
+    #[cfg(feature = "serde")]
+    {
+        let json = serde_json::to_value(&report).expect("serializes");
+        assert_eq!(json["pairs"], 80);
+        assert_eq!(json["ape"]["rmse"], direct.ape.rmse);
+        assert_eq!(json["rpe_pairs"], direct.rpe.pairs);
+        assert!(json["timing_ms"]["read"].is_number() && json["timing_ms"]["evaluate"].is_number());
+    }
+    let missing =
+        slam_eval::evaluate_files((&scratch("none.txt"), None), (&gt_path, None), &settings);
+    assert!(matches!(missing, Err(slam_eval::Error::Dataset(_))));
+}
+
+#[test]
+fn delta_units_parse_as_evo_names_them() {
+    assert_eq!("frames".parse::<DeltaUnit>(), Ok(DeltaUnit::Frames));
+    assert_eq!("f".parse::<DeltaUnit>(), Ok(DeltaUnit::Frames));
+    for metres in ["m", "metres", "meters"] {
+        assert_eq!(metres.parse::<DeltaUnit>(), Ok(DeltaUnit::Metres));
+    }
+    assert!("seconds".parse::<DeltaUnit>().is_err());
+}
