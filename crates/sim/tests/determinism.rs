@@ -114,3 +114,37 @@ fn frames_do_not_depend_on_the_number_of_threads() {
     let three = pool(3).install(|| sim.frame(7).unwrap());
     assert!(one == three, "1 thread vs 3 threads");
 }
+
+#[test]
+fn write_preset_writes_what_the_writer_writes_and_reports_it() {
+    let by_writer = write("rgbd-easy", 0.3, 2, "writer");
+    let dir = scratch("rgbd-easy-2-preset");
+    let report = writer::write_preset("rgbd-easy", 0.3, 2, &dir, &mut |_, _| {}).unwrap();
+    assert!(files(&dir) == by_writer, "write_preset wrote other bytes");
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(
+        (report.scenario.as_str(), report.seconds, report.seed),
+        ("rgbd-easy", 0.3, 2)
+    );
+    assert_eq!(
+        report.summary.bytes,
+        by_writer.values().map(|b| b.len() as u64).sum::<u64>()
+    );
+    assert!(report.setup_seconds <= report.total_seconds);
+    assert!(
+        report
+            .to_string()
+            .starts_with("rgbd-easy: 0.3 s, seed 2 -> ")
+    );
+    assert!(writer::write_preset("no-such-preset", 1.0, 0, &dir, &mut |_, _| {}).is_err());
+}
+
+#[test]
+fn presets_list_every_scenario_once() {
+    let text = writer::Presets.to_string();
+    let names: Vec<&str> = text
+        .lines()
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
+    assert_eq!(names, Scenario::names());
+}

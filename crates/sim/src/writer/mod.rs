@@ -4,6 +4,7 @@
 //! simulated values and the same scenario always gives the same bytes.
 
 mod euroc;
+mod report;
 mod tum;
 
 use std::io::Write;
@@ -14,6 +15,7 @@ use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use nalgebra::{Isometry3, UnitQuaternion};
 
 pub use euroc::write_euroc;
+pub use report::{Presets, WriteReport, write_preset};
 pub use tum::{DEPTH_SCALE, write_tum};
 
 use crate::error::{Error, Result};
