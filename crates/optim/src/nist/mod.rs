@@ -33,11 +33,13 @@ mod factor;
 mod model;
 mod problem;
 mod run;
+mod suite;
 
 pub use factor::RegressionFactor;
 pub use model::{MAX_PARAMETERS, Model, PROBLEMS};
 pub use problem::{Observation, Parameter, Problem, Start};
 pub use run::{MAX_LRE, PASS_LRE, Run, lre, run, solver_options};
+pub use suite::{Outcome, Suite, run_suite};
 
 use crate::error::{Error, Result};
 use std::path::Path;

@@ -111,6 +111,21 @@ impl Problem {
     pub fn certified(&self) -> Vec<f64> {
         self.parameters.iter().map(|p| p.certified).collect()
     }
+
+    /// The residual sum of squares at the certified values when it does not reproduce the
+    /// certified one: a defect of the file (or of a model), not of the solver. The RSS at the
+    /// 11-digit certified values may exceed the certified one by rounding, relative to the size
+    /// of the responses (Lanczos1 certifies 1.4e-25), hence the second term of the tolerance.
+    pub fn certified_rss_mismatch(&self) -> Option<f64> {
+        let rss = self.residual_sum_of_squares_at(&self.certified());
+        let total: f64 = self
+            .observations
+            .iter()
+            .map(|o| self.model.response(o.y).powi(2))
+            .sum();
+        let certified = self.residual_sum_of_squares;
+        ((rss - certified).abs() > 1e-6 * certified + 1e-12 * total).then_some(rss)
+    }
 }
 
 /// Which part of the file the parser is in.
@@ -345,11 +360,11 @@ fn parameter_row(line: &str) -> Option<(&str, &str)> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// Misra1a shortened to three observations, in the layout of the NIST files.
-    const MINI: &str = "NIST/ITL StRD
+    pub(in crate::nist) const MINI: &str = "NIST/ITL StRD
 Dataset Name:  Misra1a           (Misra1a.dat)
 
 Model:         Exponential Class
@@ -372,6 +387,18 @@ Data:   y               x
       14.73E0     114.9E0
       17.94E0     141.1E0
 ";
+
+    #[test]
+    fn certified_rss_mismatch_flags_a_file_that_certifies_another_rss() {
+        // MINI keeps the full file's certified RSS but only three of its observations
+        let mut p = Problem::parse(MINI, "mini.dat").unwrap();
+        let rss = p
+            .certified_rss_mismatch()
+            .expect("three observations give another RSS");
+        assert_eq!(rss, p.residual_sum_of_squares_at(&p.certified()));
+        p.residual_sum_of_squares = rss;
+        assert_eq!(p.certified_rss_mismatch(), None);
+    }
 
     fn parse_err(text: &str) -> String {
         Problem::parse(text, "mini.dat").unwrap_err().to_string()
