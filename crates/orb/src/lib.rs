@@ -9,11 +9,13 @@ mod error;
 mod extractor;
 mod fast;
 pub mod grid;
+pub mod images;
 pub mod matching;
 mod orientation;
 mod pattern;
 mod pyramid;
 mod round;
+pub mod survey;
 mod view;
 
 pub use descriptor::Descriptor;
