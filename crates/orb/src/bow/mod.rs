@@ -28,6 +28,7 @@
 //! ```
 
 mod binary;
+mod commands;
 mod database;
 mod scoring;
 mod text;
@@ -36,6 +37,10 @@ mod vector;
 mod vocabulary;
 
 pub use binary::{MAGIC, VERSION, is_binary};
+pub use commands::{
+    ConvertReport, ImageMatch, ImageMatches, SelfQuery, TrainReport, VocabularyFormat, convert,
+    query_each_other, train_and_save,
+};
 pub use database::{Database, EntryId, QueryResult};
 pub use scoring::{Scoring, Weighting};
 pub use train::TrainConfig;

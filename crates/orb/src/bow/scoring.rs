@@ -37,6 +37,38 @@ pub enum Scoring {
     DotProduct = 5,
 }
 
+impl std::str::FromStr for Weighting {
+    type Err = String;
+
+    /// `tf-idf`, `tf`, `idf` or `binary`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Ok(match s {
+            "tf-idf" => Self::TfIdf,
+            "tf" => Self::Tf,
+            "idf" => Self::Idf,
+            "binary" => Self::Binary,
+            _ => return Err(format!("unknown weighting {s:?}")),
+        })
+    }
+}
+
+impl std::str::FromStr for Scoring {
+    type Err = String;
+
+    /// `l1`, `l2`, `chi-square`, `kl`, `bhattacharyya` or `dot`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Ok(match s {
+            "l1" => Self::L1,
+            "l2" => Self::L2,
+            "chi-square" => Self::ChiSquare,
+            "kl" => Self::KullbackLeibler,
+            "bhattacharyya" => Self::Bhattacharyya,
+            "dot" => Self::DotProduct,
+            _ => return Err(format!("unknown scoring {s:?}")),
+        })
+    }
+}
+
 /// DBoW2's `GeneralScoring::LOG_EPS`.
 const LOG_EPS: f64 = -52.0 * std::f64::consts::LN_2; // ln(DBL_EPSILON) = ln(2^-52)
 
