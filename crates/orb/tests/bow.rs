@@ -3,7 +3,7 @@
 //! descent against a naive reference, the database against pairwise scores, and removal.
 
 use slam_orb::bow::{
-    BowVector, Database, Node, Scoring, TrainConfig, TreeShape, Vocabulary, Weighting,
+    self, BowVector, Database, Node, Scoring, TrainConfig, TreeShape, Vocabulary, Weighting,
 };
 use slam_orb::{BruteForceMatcher, Descriptor, Error};
 
@@ -480,4 +480,92 @@ fn serde_round_trips_vocabulary_and_database() {
     db.remove(1);
     let back: Database = serde_json::from_str(&serde_json::to_string(&db).unwrap()).unwrap();
     assert_eq!(back, db);
+}
+
+#[test]
+fn commands_train_convert_and_query_through_files() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bow_commands");
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut g = Gen(0xC0FF_EE00_1234_5678);
+    let images: Vec<Vec<Descriptor>> = (0..4)
+        .map(|_| (0..150).map(|_| g.descriptor()).collect())
+        .collect();
+    let config = TrainConfig {
+        shape: TreeShape {
+            k: 4,
+            levels: 3,
+            ..TreeShape::orb_slam2()
+        },
+        ..TrainConfig::default()
+    };
+    let text = dir.join("voc.txt");
+    let trained = bow::train_and_save(&images, &config, 0.5, &text).unwrap();
+    assert_eq!((trained.images, trained.descriptors), (4, 600));
+    assert_eq!(trained.extract_s, 0.5);
+    let (voc, format) = Vocabulary::load(&text).unwrap();
+    assert_eq!(format, bow::VocabularyFormat::Text);
+    assert_eq!(
+        (voc.word_count(), voc.node_count()),
+        (trained.words, trained.nodes)
+    );
+
+    let binary = dir.join("voc.bin");
+    let converted = bow::convert(&text, &binary).unwrap();
+    assert_eq!(
+        (converted.input_format, converted.output_format),
+        (bow::VocabularyFormat::Text, bow::VocabularyFormat::Binary)
+    );
+    let (again, format) = Vocabulary::load(&binary).unwrap();
+    assert_eq!(format, bow::VocabularyFormat::Binary);
+    assert_eq!(
+        again.nodes().collect::<Vec<_>>(),
+        voc.nodes().collect::<Vec<_>>()
+    );
+
+    // an image and a copy of it: each is the other's best match, never its own
+    let named: Vec<(String, Vec<Descriptor>)> = [("a", 0), ("b", 1), ("a2", 0), ("c", 2)]
+        .iter()
+        .map(|&(n, i)| (n.to_string(), images[i].clone()))
+        .collect();
+    let query = bow::query_each_other(&voc, &named, 2, 1);
+    assert_eq!(query.images.len(), 4);
+    assert_eq!(query.transform_ms.len(), 4);
+    for (i, m) in query.images.iter().enumerate() {
+        assert_eq!(m.image, named[i].0);
+        assert!(m.matches.len() <= 2 && m.matches.iter().all(|x| x.image != m.image));
+    }
+    assert_eq!(query.images[0].matches[0].image, "a2");
+    assert_eq!(query.images[2].matches[0].image, "a");
+    assert!((query.images[0].matches[0].score - 1.0).abs() < 1e-12);
+    assert!(query.to_string().starts_with("a  best: a2 ("));
+    assert!(Vocabulary::load(&dir.join("missing.bin")).is_err());
+}
+
+#[test]
+fn scoring_and_weighting_parse_from_their_command_line_names() {
+    let scorings = ["l1", "l2", "chi-square", "kl", "bhattacharyya", "dot"];
+    let parsed: Vec<Scoring> = scorings.iter().map(|s| s.parse().unwrap()).collect();
+    assert_eq!(
+        parsed,
+        [
+            Scoring::L1,
+            Scoring::L2,
+            Scoring::ChiSquare,
+            Scoring::KullbackLeibler,
+            Scoring::Bhattacharyya,
+            Scoring::DotProduct
+        ]
+    );
+    let weightings = ["tf-idf", "tf", "idf", "binary"];
+    let parsed: Vec<Weighting> = weightings.iter().map(|s| s.parse().unwrap()).collect();
+    assert_eq!(
+        parsed,
+        [
+            Weighting::TfIdf,
+            Weighting::Tf,
+            Weighting::Idf,
+            Weighting::Binary
+        ]
+    );
+    assert!("L1".parse::<Scoring>().is_err() && "tfidf".parse::<Weighting>().is_err());
 }
