@@ -50,8 +50,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("bundle_adjust", || {
+    cli::main("bundle_adjust", |args: Args| {
         let (problem, name) = match &args.file {
             Some(path) => (BalProblem::read(path)?, path.display().to_string()),
             None => (

@@ -19,17 +19,16 @@ use slam_dataset::Euroc;
 #[derive(Parser, Debug)]
 #[command(about = "Stereo visual odometry on a EuRoC sequence (or a simulated one)")]
 struct Args {
-    /// The `mav0` folder (or its parent); without it, a simulated indoor-easy sequence.
-    mav0: Option<PathBuf>,
     #[command(flatten)]
     run: RunFlags,
     #[command(flatten)]
     simulated: SimulatedFlags,
+    /// The `mav0` folder (or its parent); without it, a simulated indoor-easy sequence.
+    mav0: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("euroc", || {
+    cli::main("euroc", |args: Args| {
         let open = |dir: &_| Ok(Sequence::Euroc(Box::new(Euroc::open(dir)?)));
         let (sequence, name) =
             args.simulated

@@ -65,8 +65,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("evaluate", || {
+    cli::main("evaluate", |args: Args| {
         let settings = EvalSettings {
             max_diff: args.max_diff,
             offset: args.offset,

@@ -26,8 +26,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("kitti", || {
+    cli::main("kitti", |args: Args| {
         let mut kitti = Kitti::open(&args.dir)?;
         if let Some(gt) = &args.gt {
             let truth = Trajectory::read(gt, TrajectoryFormat::guess(gt)?)?;

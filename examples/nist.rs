@@ -34,8 +34,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("nist", || {
+    cli::main("nist", |args: Args| {
         let problems = nist::read_dir(&args.dir)?;
         if problems.is_empty() {
             return Err(format!("{}: no .dat files", args.dir.display()).into());

@@ -41,8 +41,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("orb_extract", || {
+    cli::main("orb_extract", |args: Args| {
         let threads = args
             .threads
             .unwrap_or_else(rayon::current_num_threads)

@@ -44,8 +44,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("pose_graph", || {
+    cli::main("pose_graph", |args: Args| {
         let options = SolverOptions {
             parallel: !args.serial,
             max_iterations: args.max_iterations,

@@ -36,8 +36,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("simulate", || {
+    cli::main("simulate", |args: Args| {
         if args.list {
             return cli::print(&Presets, args.json);
         }

@@ -23,6 +23,10 @@ use slam_dataset::TumRgbd;
 struct Args {
     /// The sequence folder (rgb.txt, depth.txt, ...); without it, a simulated rgbd-easy one.
     dir: Option<PathBuf>,
+    #[command(flatten)]
+    run: RunFlags,
+    #[command(flatten)]
+    simulated: SimulatedFlags,
     /// Pinhole of a real sequence: fx,fy,cx,cy.
     #[arg(long, value_delimiter = ',', default_values_t = [525.0, 525.0, 319.5, 239.5])]
     intrinsics: Vec<f64>,
@@ -32,19 +36,10 @@ struct Args {
     /// Virtual fx · baseline, pixel·metres.
     #[arg(long, default_value_t = 40.0)]
     bf: f64,
-    #[command(flatten)]
-    run: RunFlags,
-    #[command(flatten)]
-    simulated: SimulatedFlags,
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    cli::main("tum_rgbd", || {
-        let open = |dir: &_| Ok(Sequence::tum(TumRgbd::open(dir)?));
-        let (sequence, name) =
-            args.simulated
-                .sequence_or_preset(args.dir.as_deref(), open, "rgbd-easy")?;
+    cli::main("tum_rgbd", |args: Args| {
         let camera = Camera::from_kalibr(
             "pinhole",
             &args.intrinsics,
@@ -55,6 +50,10 @@ fn main() -> ExitCode {
             rgbd: Some((camera, args.bf)),
             ..RunSettings::default()
         };
+        let open = |dir: &_| Ok(Sequence::tum(TumRgbd::open(dir)?));
+        let (sequence, name) =
+            args.simulated
+                .sequence_or_preset(args.dir.as_deref(), open, "rgbd-easy")?;
         cli::run_sequence(name, &sequence, &settings, &args.run)
     })
 }

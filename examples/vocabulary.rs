@@ -108,7 +108,7 @@ struct QueryArgs {
 }
 
 fn main() -> ExitCode {
-    cli::main("vocabulary", || match Args::parse().command {
+    cli::main("vocabulary", |args: Args| match args.command {
         Command::Train(a) => {
             let (scoring, weighting) = (a.scoring.parse()?, a.weighting.parse()?);
             let shape = TreeShape {

@@ -106,36 +106,55 @@ impl fmt::Display for FileEvaluation {
 }
 
 #[cfg(feature = "serde")]
-impl serde::Serialize for FileEvaluation {
-    /// Pairs, APE and RPE statistics (translation and rotation), the scale, the poses of both
-    /// files and `timing_ms` (`read`, `evaluate`).
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        use serde::ser::SerializeStruct;
+mod serialize {
+    use serde::{Serialize, Serializer};
 
-        #[derive(serde::Serialize)]
-        struct Timing {
-            read: f64,
-            evaluate: f64,
+    use super::FileEvaluation;
+    use crate::Statistics;
+
+    /// What a file evaluation serializes to.
+    #[derive(Serialize)]
+    struct Figures<'a> {
+        pairs: usize,
+        ape: &'a Statistics,
+        rpe: &'a Statistics,
+        scale: f64,
+        ape_rotation_deg: &'a Statistics,
+        rpe_rotation_deg: &'a Statistics,
+        rpe_pairs: usize,
+        estimate_poses: usize,
+        reference_poses: usize,
+        timing_ms: Timing,
+    }
+
+    /// Reading and evaluating, milliseconds.
+    #[derive(Serialize)]
+    struct Timing {
+        read: f64,
+        evaluate: f64,
+    }
+
+    impl Serialize for FileEvaluation {
+        /// Pairs, APE and RPE statistics (translation and rotation), the scale, the poses of
+        /// both files and `timing_ms` (`read`, `evaluate`).
+        fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            let ev = &self.evaluation;
+            let figures = Figures {
+                pairs: ev.pairs,
+                ape: &ev.ape,
+                rpe: &ev.rpe.translation,
+                scale: ev.scale(),
+                ape_rotation_deg: &ev.ape_rotation_deg,
+                rpe_rotation_deg: &ev.rpe.rotation_deg,
+                rpe_pairs: ev.rpe.pairs,
+                estimate_poses: self.estimate_poses,
+                reference_poses: self.reference_poses,
+                timing_ms: Timing {
+                    read: self.read_ms,
+                    evaluate: self.evaluate_ms,
+                },
+            };
+            figures.serialize(serializer)
         }
-        let ev = &self.evaluation;
-        let mut s = serializer.serialize_struct("FileEvaluation", 10)?;
-        s.serialize_field("pairs", &ev.pairs)?;
-        s.serialize_field("ape", &ev.ape)?;
-        s.serialize_field("rpe", &ev.rpe.translation)?;
-        s.serialize_field("scale", &ev.scale())?;
-        s.serialize_field("ape_rotation_deg", &ev.ape_rotation_deg)?;
-        s.serialize_field("rpe_rotation_deg", &ev.rpe.rotation_deg)?;
-        s.serialize_field("rpe_pairs", &ev.rpe.pairs)?;
-        s.serialize_field("estimate_poses", &self.estimate_poses)?;
-        s.serialize_field("reference_poses", &self.reference_poses)?;
-        let timing = Timing {
-            read: self.read_ms,
-            evaluate: self.evaluate_ms,
-        };
-        s.serialize_field("timing_ms", &timing)?;
-        s.end()
     }
 }

@@ -198,19 +198,32 @@ impl ExportedFeatures {
 }
 
 #[cfg(feature = "serde")]
-impl serde::Serialize for Survey {
-    /// The image count, the median and shortest time, the mean keypoints and the threads.
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        use serde::ser::SerializeStruct;
-        let mut s = serializer.serialize_struct("Survey", 5)?;
-        s.serialize_field("images", &self.images.len())?;
-        s.serialize_field("median_ms", &self.median_ms())?;
-        s.serialize_field("min_ms", &self.min_ms())?;
-        s.serialize_field("mean_keypoints", &self.mean_keypoints())?;
-        s.serialize_field("threads", &self.threads)?;
-        s.end()
+mod serialize {
+    use serde::{Serialize, Serializer};
+
+    use super::Survey;
+
+    /// What a survey serializes to.
+    #[derive(Serialize)]
+    struct Figures {
+        images: usize,
+        median_ms: f64,
+        min_ms: f64,
+        mean_keypoints: f64,
+        threads: usize,
+    }
+
+    impl Serialize for Survey {
+        /// The image count, the median and shortest time, the mean keypoints and the threads.
+        fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            let figures = Figures {
+                images: self.images.len(),
+                median_ms: self.median_ms(),
+                min_ms: self.min_ms(),
+                mean_keypoints: self.mean_keypoints(),
+                threads: self.threads,
+            };
+            figures.serialize(serializer)
+        }
     }
 }

@@ -17,10 +17,10 @@ use crate::sequence::Sequence;
 /// What a program's body returns: any error of any crate, shown to the user as it is.
 pub type Outcome = Result<(), Box<dyn std::error::Error>>;
 
-/// Runs a program's `body`; its error goes to stderr as `NAME: error` and the program exits
-/// with code 1.
-pub fn main(name: &str, body: impl FnOnce() -> Outcome) -> ExitCode {
-    match body() {
+/// Parses the command line into `A` (clap's usage and exit on a bad one) and runs a program's
+/// `body` on it; its error goes to stderr as `NAME: error` and the program exits with code 1.
+pub fn main<A: clap::Parser>(name: &str, body: impl FnOnce(A) -> Outcome) -> ExitCode {
+    match body(A::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{name}: {e}");

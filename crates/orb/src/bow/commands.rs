@@ -213,14 +213,17 @@ pub struct ImageMatch {
     pub score: f64,
 }
 
-/// A set of images queried against itself.
+/// A set of images queried against itself (serialized: `{"images": [...]}` only).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct SelfQuery {
     /// Each image's matches, in the order given.
     pub images: Vec<ImageMatches>,
     /// Words of the vocabulary.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub words: usize,
     /// The transform of each image's descriptors, milliseconds.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub transform_ms: Vec<f64>,
 }
 
@@ -281,19 +284,5 @@ impl fmt::Display for SelfQuery {
             self.images.len(),
             self.words
         )
-    }
-}
-
-#[cfg(feature = "serde")]
-impl serde::Serialize for SelfQuery {
-    /// `{"images": [{"image", "matches": [{"image", "score"}]}]}`.
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        use serde::ser::SerializeStruct;
-        let mut s = serializer.serialize_struct("SelfQuery", 1)?;
-        s.serialize_field("images", &self.images)?;
-        s.end()
     }
 }

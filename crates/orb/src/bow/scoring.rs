@@ -37,18 +37,38 @@ pub enum Scoring {
     DotProduct = 5,
 }
 
+/// The command-line names of the weightings.
+const WEIGHTING_NAMES: [(&str, Weighting); 4] = [
+    ("tf-idf", Weighting::TfIdf),
+    ("tf", Weighting::Tf),
+    ("idf", Weighting::Idf),
+    ("binary", Weighting::Binary),
+];
+
+/// The command-line names of the scorings.
+const SCORING_NAMES: [(&str, Scoring); 6] = [
+    ("l1", Scoring::L1),
+    ("l2", Scoring::L2),
+    ("chi-square", Scoring::ChiSquare),
+    ("kl", Scoring::KullbackLeibler),
+    ("bhattacharyya", Scoring::Bhattacharyya),
+    ("dot", Scoring::DotProduct),
+];
+
+/// The value named `name` in `table`, else the error "unknown WHAT "name"".
+fn by_name<T: Copy>(table: &[(&str, T)], name: &str, what: &str) -> std::result::Result<T, String> {
+    let found = table.iter().find(|(n, _)| *n == name);
+    found
+        .map(|&(_, value)| value)
+        .ok_or_else(|| format!("unknown {what} {name:?}"))
+}
+
 impl std::str::FromStr for Weighting {
     type Err = String;
 
     /// `tf-idf`, `tf`, `idf` or `binary`.
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Ok(match s {
-            "tf-idf" => Self::TfIdf,
-            "tf" => Self::Tf,
-            "idf" => Self::Idf,
-            "binary" => Self::Binary,
-            _ => return Err(format!("unknown weighting {s:?}")),
-        })
+        by_name(&WEIGHTING_NAMES, s, "weighting")
     }
 }
 
@@ -57,15 +77,7 @@ impl std::str::FromStr for Scoring {
 
     /// `l1`, `l2`, `chi-square`, `kl`, `bhattacharyya` or `dot`.
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Ok(match s {
-            "l1" => Self::L1,
-            "l2" => Self::L2,
-            "chi-square" => Self::ChiSquare,
-            "kl" => Self::KullbackLeibler,
-            "bhattacharyya" => Self::Bhattacharyya,
-            "dot" => Self::DotProduct,
-            _ => return Err(format!("unknown scoring {s:?}")),
-        })
+        by_name(&SCORING_NAMES, s, "scoring")
     }
 }
 

@@ -72,15 +72,13 @@ pub fn write_preset(
 impl fmt::Display for WriteReport {
     /// The scenario and folder, what was written, and the timings, one line each.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let s = &self.summary;
+        let (name, seconds, seed) = (&self.scenario, self.seconds, self.seed);
         writeln!(
             f,
-            "{}: {:.1} s, seed {} -> {}",
-            self.scenario,
-            self.seconds,
-            self.seed,
+            "{name}: {seconds:.1} s, seed {seed} -> {}",
             self.out.display()
         )?;
+        let s = &self.summary;
         writeln!(
             f,
             "  {} frames ({} images), {} IMU samples, {} GPS fixes, {:.1} MB",
