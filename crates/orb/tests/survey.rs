@@ -30,7 +30,7 @@ fn png_files_finds_the_pngs_sorted_and_descends_only_when_asked() {
         [dir.join("b.png"), dir.join("sub/a.PNG")]
     );
     let file = dir.join("b.png");
-    assert_eq!(images::png_files(&file, false).unwrap(), [file.clone()]);
+    assert_eq!(images::png_files(&file, false).unwrap(), [file]);
     assert!(images::load_gray(&dir.join("notes.txt")).is_err());
 }
 
