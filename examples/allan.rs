@@ -16,7 +16,8 @@ use std::time::Instant;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use slam_allan::{AnalysisConfig, ImuRecord, SimulatedImu, Summary, TauSpec, TimeUnit};
+use slam_allan::{AnalysisConfig, ImuRecord, SimulatedImu, Summary, TauSpec};
+use slam_dataset::imu::{self, TimeUnit};
 
 #[derive(Parser)]
 #[command(
@@ -65,10 +66,7 @@ fn main() {
 fn run(args: &Args) -> Result<(), String> {
     let taus = parse_taus(&args.taus)?;
     let (record, truth) = match &args.imu_file {
-        Some(path) => (
-            read(path, args.topic.as_deref()).map_err(|e| e.to_string())?,
-            None,
-        ),
+        Some(path) => (read(path, args.topic.as_deref())?, None),
         None => {
             let model = SimulatedImu::adis16448();
             let rate = args.rate.unwrap_or(200.0);
@@ -138,7 +136,7 @@ fn parse_taus(text: &str) -> Result<TauSpec, String> {
 }
 
 /// Reads a csv or MCAP file with a progress bar on stderr (hidden when stderr is no terminal).
-fn read(path: &Path, topic: Option<&str>) -> slam_allan::Result<ImuRecord> {
+fn read(path: &Path, topic: Option<&str>) -> Result<ImuRecord, String> {
     let is_mcap = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
@@ -152,12 +150,13 @@ fn read(path: &Path, topic: Option<&str>) -> slam_allan::Result<ImuRecord> {
         )
     };
     let samples = if is_mcap {
-        slam_allan::read_mcap_with(path, topic, |n, _| bar.set_position(n))
+        imu::read_mcap_with(path, topic, |n, _| bar.set_position(n))
     } else {
-        slam_allan::read_csv_with(path, TimeUnit::Auto, |done, _| bar.set_position(done))
+        imu::read_csv_with(path, TimeUnit::Auto, |done, _| bar.set_position(done))
     };
     bar.finish_and_clear();
-    ImuRecord::from_samples(&samples?)
+    let samples = samples.map_err(|e| e.to_string())?;
+    ImuRecord::from_samples(&samples).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {

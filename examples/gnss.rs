@@ -21,9 +21,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use serde_json::{Value, json};
-use slam_gnss::csv::read_fix_csv;
+use slam_dataset::Euroc;
 use slam_gnss::export::{write_geojson, write_kml};
 use slam_gnss::outage::{self, OutageConfig, OutageReport, Sequence};
 use slam_gnss::{Geodetic, LocalFrame};
@@ -123,78 +123,40 @@ fn simulated(seconds: f64, seed: u64) -> Result<Sequence, Box<dyn std::error::Er
     })
 }
 
-/// Rows of numbers of a EuRoC csv (comment lines skipped), the first column as integer ns.
-fn euroc_rows(path: &Path, columns: usize) -> Result<Vec<(i64, Vec<f64>)>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty())
-        .map(|(i, l)| {
-            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
-            let bad = || format!("{}:{}: expected {columns} numbers", path.display(), i + 1);
-            if cells.len() < columns {
-                return Err(bad());
-            }
-            let ns = cells[0].parse().map_err(|_| bad())?;
-            let v = cells[1..columns]
-                .iter()
-                .map(|c| c.parse::<f64>().map_err(|_| bad()))
-                .collect::<Result<Vec<_>, _>>()?;
-            Ok((ns, v))
-        })
-        .collect()
-}
-
+/// The outage sequence of a `mav0/` folder: IMU stamps from the first sample, the ground-truth
+/// state nearest to each IMU stamp, and the fixes of `gnss0/data.csv`.
 fn from_files(mav0: &Path) -> Result<Sequence, Box<dyn std::error::Error>> {
-    let imu_rows = euroc_rows(&mav0.join("imu0/data.csv"), 7)?;
-    let gt_rows = euroc_rows(&mav0.join("state_groundtruth_estimate0/data.csv"), 17)?;
-    let first = imu_rows.first().ok_or("imu0/data.csv is empty")?.0;
-    let secs = |ns: i64| (ns - first) as f64 * 1e-9;
-    let imu: Vec<ImuSample> = imu_rows
-        .iter()
-        .map(|(ns, v)| {
-            ImuSample::new(
-                secs(*ns),
-                Vector3::new(v[0], v[1], v[2]),
-                Vector3::new(v[3], v[4], v[5]),
-            )
-        })
-        .collect();
-    // The ground truth nearest to each IMU stamp.
-    let nearest: Vec<&Vec<f64>> = imu_rows
-        .iter()
-        .map(|(ns, _)| {
-            let k = gt_rows
-                .partition_point(|(g, _)| g < ns)
-                .min(gt_rows.len() - 1);
-            &gt_rows[k].1
-        })
-        .collect();
-    let truth = nearest
-        .iter()
-        .map(|v| {
-            let q = nalgebra::Quaternion::new(v[3], v[4], v[5], v[6]);
-            NavState::new(
-                So3::from_quaternion(UnitQuaternion::from_quaternion(q)),
-                Vector3::new(v[0], v[1], v[2]),
-                Vector3::new(v[7], v[8], v[9]),
-            )
-        })
-        .collect();
-    let true_biases = nearest
-        .iter()
-        .map(|v| {
-            ImuBias::new(
-                Vector3::new(v[10], v[11], v[12]),
-                Vector3::new(v[13], v[14], v[15]),
-            )
-        })
-        .collect();
-    let mut fixes = read_fix_csv(mav0.join("gnss0/data.csv"))?;
+    let euroc = Euroc::open(mav0)?;
+    let samples = euroc.imu.map(|imu| imu.samples).unwrap_or_default();
+    let first = samples.first().ok_or("no imu0/data.csv samples")?.stamp_ns;
+    let states = euroc.ground_truth.map(|g| g.states).unwrap_or_default();
+    let mut truth = Vec::with_capacity(samples.len());
+    let mut true_biases = Vec::with_capacity(samples.len());
+    for s in &samples {
+        let k = states.partition_point(|g| g.stamp_ns < s.stamp_ns);
+        let g = states.get(k.min(states.len().saturating_sub(1)));
+        let state =
+            g.and_then(|g| Some((g, g.rotation?, g.velocity?, g.gyro_bias?, g.accel_bias?)));
+        let (g, rotation, velocity, gyro_bias, accel_bias) =
+            state.ok_or("state_groundtruth_estimate0/data.csv with velocity and biases needed")?;
+        truth.push(NavState::new(rotation, g.position, velocity));
+        true_biases.push(ImuBias::new(gyro_bias, accel_bias));
+    }
     let offset = first as f64 * 1e-9;
+    let mut fixes = euroc.gnss.ok_or("no gnss0/data.csv")?;
     for f in &mut fixes {
         f.t -= offset;
     }
+    let imu = samples
+        .iter()
+        .map(|s| {
+            ImuSample::new(
+                (s.stamp_ns - first) as f64 * 1e-9,
+                s.sample.gyro,
+                s.sample.accel,
+            )
+        })
+        .collect();
     Ok(Sequence {
         imu,
         truth,

@@ -15,16 +15,6 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// A line of a csv file could not be parsed.
-    #[error("{path}:{line}: {message}")]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// One-based line number.
-        line: usize,
-        /// What is wrong, with the offending text.
-        message: String,
-    },
     /// A timestamp is earlier than the one before it.
     #[error("sample {index}: timestamp {stamp} s is before the previous one ({previous} s)")]
     OutOfOrder {
@@ -83,14 +73,6 @@ pub enum Error {
         /// The output file.
         path: PathBuf,
         /// The drawing backend's message.
-        message: String,
-    },
-    /// An MCAP recording could not be read.
-    #[error("{path}: {message}")]
-    Mcap {
-        /// The recording.
-        path: PathBuf,
-        /// What is wrong, naming the topic and message.
         message: String,
     },
 }

@@ -3,12 +3,9 @@
 
 mod analysis;
 mod confidence;
-mod csv;
 mod deviation;
 mod error;
 mod identify;
-#[cfg(feature = "mcap")]
-mod mcap;
 mod output;
 #[cfg(feature = "plot")]
 mod plot;
@@ -18,12 +15,9 @@ mod summary;
 
 pub use analysis::{AnalysisConfig, AxisAnalysis, ImuAnalysis, analyze};
 pub use confidence::{Confidence, NoiseType, bounds, chi2_quantile, edf_simple};
-pub use csv::{TimeUnit, read_csv, read_csv_with};
 pub use deviation::{AdevPoint, AllanDeviation, TauSpec, allan_deviation, allan_deviation_with};
 pub use error::{Error, Result};
 pub use identify::{FLICKER_FLOOR, FitConfig, NoiseParameters, identify};
-#[cfg(feature = "mcap")]
-pub use mcap::{read_mcap, read_mcap_with};
 pub use output::{imu_utils_yaml, kalibr_yaml};
 #[cfg(feature = "plot")]
 pub use plot::write_plot;

@@ -1,7 +1,8 @@
 //! The real EuRoC IMU files of `SLAM_DATA_DIR` (the MAV is moving in them, so only reading,
 //! timing and the absence of failures are checked, not the noise values).
 
-use slam_allan::{AnalysisConfig, Axis, ImuRecord, analyze, kalibr_yaml, read_csv};
+use slam_allan::{AnalysisConfig, Axis, ImuRecord, analyze, kalibr_yaml};
+use slam_dataset::imu::read_csv;
 use std::path::PathBuf;
 
 fn imu_csv(sequence: &str) -> PathBuf {

@@ -85,6 +85,26 @@ pub enum Error {
         /// How many frames the sequence has.
         frames: usize,
     },
+    /// An NMEA sentence that does not parse (bad checksum, missing or malformed fields).
+    #[error("{path}:{line}: NMEA sentence {sentence:?}: {reason}")]
+    Nmea {
+        /// The log file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// The sentence as read.
+        sentence: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An MCAP recording could not be read.
+    #[error("{path}: {message}")]
+    Mcap {
+        /// The recording.
+        path: PathBuf,
+        /// What is wrong, naming the topic and message.
+        message: String,
+    },
     /// A trajectory without stamps cannot be written in a stamped format.
     #[error("{path}: {format} files need stamps, the trajectory has none")]
     MissingStamps {

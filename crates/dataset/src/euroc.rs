@@ -190,6 +190,9 @@ pub struct Euroc {
     pub imu: Option<Imu>,
     /// Ground truth, when one of the sources has a `data.csv`.
     pub ground_truth: Option<GroundTruth>,
+    /// GNSS fixes of `gnss0/data.csv`, when present (slam-sim's outdoor sequences write it;
+    /// their stamps are the file's nanoseconds as seconds).
+    pub gnss: Option<Vec<slam_gnss::GnssFix>>,
     /// Stamps listed by both cameras; all their images exist.
     pub stereo: Vec<StereoFrame>,
     /// Camera rows without a partner in the other camera.
@@ -225,6 +228,11 @@ impl Euroc {
             .find(|dir| dir.join("data.csv").is_file())
             .map(|dir| read_ground_truth(&dir))
             .transpose()?;
+        let gnss_csv = mav0.join("gnss0").join("data.csv");
+        let gnss = gnss_csv
+            .is_file()
+            .then(|| crate::gnss::read_fix_csv(&gnss_csv))
+            .transpose()?;
         let data_csv = |camera: usize| mav0.join(format!("cam{camera}")).join("data.csv");
         let exists = |camera: usize, entry: &ImageEntry| {
             if entry.path.is_file() {
@@ -254,6 +262,7 @@ impl Euroc {
             cam1,
             imu,
             ground_truth,
+            gnss,
             stereo,
             unpaired,
         })

@@ -3,6 +3,8 @@
 
 mod error;
 pub mod euroc;
+pub mod gnss;
+pub mod imu;
 pub mod kitti;
 pub mod sensor;
 mod text;

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong in slam-gnss: out-of-range or non-finite coordinates, malformed
-/// NMEA sentences and csv rows, unreadable files, too little data for an estimate.
+/// Everything that can go wrong in slam-gnss: out-of-range or non-finite coordinates, files
+/// that cannot be written, too little data for an estimate.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A coordinate outside its domain (latitude beyond ±90°, longitude beyond ±180°) or not
@@ -24,28 +24,6 @@ pub enum Error {
         what: String,
         /// The value as text.
         value: String,
-    },
-    /// An NMEA sentence that does not parse (bad checksum, missing or malformed fields).
-    #[error("{source_name}:{line}: NMEA sentence {sentence:?}: {reason}")]
-    Nmea {
-        /// The file, or `<string>`.
-        source_name: String,
-        /// One-based line number.
-        line: usize,
-        /// The sentence as read.
-        sentence: String,
-        /// What is wrong with it.
-        reason: String,
-    },
-    /// A csv row that does not parse.
-    #[error("{path}:{line}: {reason}")]
-    Csv {
-        /// The file.
-        path: PathBuf,
-        /// One-based line number.
-        line: usize,
-        /// What is wrong with it.
-        reason: String,
     },
     /// A file that cannot be read or written.
     #[error("{path}: {source}")]

@@ -2,7 +2,6 @@
 #![warn(missing_docs)]
 
 pub mod align;
-pub mod csv;
 mod dd;
 pub mod error;
 pub mod eskf;
@@ -10,7 +9,6 @@ pub mod export;
 pub mod fallback;
 pub mod fix;
 pub mod local;
-pub mod nmea;
 pub mod outage;
 mod trig;
 pub mod validate;

@@ -1,8 +1,8 @@
 //! IMU csv files: EuRoC/ASL `imu0/data.csv` (timestamp in ns, gyro xyz, accel xyz) and plain
 //! files of seconds and the same six columns.
 //!
-//! A reader of outside files: it gives the file's samples as plain [`ImuSample`]s and uses
-//! nothing of this crate but its error type (build a record with [`crate::ImuRecord::from_samples`]).
+//! The samples are plain [`ImuSample`]s (slam-allan's `ImuRecord::from_samples` makes a record
+//! for noise analysis of them).
 
 use std::fs::File;
 use std::io::{BufRead, BufReader};
@@ -44,10 +44,7 @@ pub fn read_csv_with(
     mut progress: impl FnMut(u64, u64),
 ) -> Result<Vec<ImuSample>> {
     let path = path.as_ref();
-    let io_error = |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io_error = |source| Error::io(path)(source);
     let file = File::open(path).map_err(io_error)?;
     let size = file.metadata().map_err(io_error)?.len();
     let mut reader = BufReader::with_capacity(1 << 16, file);
@@ -144,7 +141,7 @@ mod tests {
 
     fn write(name: &str, text: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir();
-        let path = dir.join(format!("slam-allan-{}-{name}", std::process::id()));
+        let path = dir.join(format!("slam-dataset-imu-{}-{name}", std::process::id()));
         std::fs::write(&path, text).unwrap();
         path
     }

@@ -21,26 +21,23 @@ use std::path::Path;
 
 use nalgebra::Matrix3;
 
+use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix};
+
 use crate::error::{Error, Result};
-use crate::fix::{Accuracy, FixStatus, GnssFix};
-use crate::wgs84::Geodetic;
 
 /// Reads a csv of fixes (see the module docs).
 pub fn read_fix_csv(path: impl AsRef<Path>) -> Result<Vec<GnssFix>> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
     parse_fix_csv(&text, path)
 }
 
 /// Parses the text of a csv of fixes; `path` names it in errors.
 pub fn parse_fix_csv(text: &str, path: &Path) -> Result<Vec<GnssFix>> {
-    let error = |line: usize, reason: String| Error::Csv {
+    let error = |line: usize, message: String| Error::Parse {
         path: path.to_path_buf(),
         line,
-        reason,
+        message,
     };
     let mut lines = text
         .lines()

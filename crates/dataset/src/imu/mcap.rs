@@ -6,8 +6,8 @@
 //!
 //! Stamps are the messages' header stamps (the sensor's clock), not the recorder's log times.
 //!
-//! A reader of outside files: it gives the messages as plain [`ImuSample`]s and uses nothing of
-//! this crate but its error type (build a record with [`crate::ImuRecord::from_samples`]).
+//! The samples are plain [`ImuSample`]s (slam-allan's `ImuRecord::from_samples` makes a record
+//! for noise analysis of them).
 
 use std::path::Path;
 
@@ -36,10 +36,7 @@ pub fn read_mcap_with(
         path: path.to_path_buf(),
         message,
     };
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(Error::io(path))?;
     let is_imu = |channel: &mcap::Channel| {
         channel
             .schema
@@ -266,7 +263,7 @@ mod tests {
 
     #[test]
     fn reads_ros1_and_cdr_imu_messages() {
-        let dir = std::env::temp_dir().join(format!("slam-allan-mcap-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("slam-dataset-mcap-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         for (encoding, layout) in [("ros1", Layout::Ros1), ("cdr", Layout::Cdr)] {
             let path = dir.join(format!("{encoding}.mcap"));
@@ -276,8 +273,8 @@ mod tests {
             assert!((samples[3].t - 100.015).abs() < 1e-9);
             assert_eq!(samples[7].gyro.x, 7.0);
             assert_eq!(samples[2].accel.z, 11.81);
-            let record = crate::ImuRecord::from_samples(&samples).unwrap();
-            assert!((record.timing().unwrap().rate - 200.0).abs() < 1e-3);
+            let dt = samples[1].t - samples[0].t;
+            assert!((dt - 0.005).abs() < 1e-9);
         }
         let two = dir.join("two.mcap");
         write_mcap(&two, "cdr", Layout::Cdr, &["/a", "/b"]);

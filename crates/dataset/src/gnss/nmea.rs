@@ -23,22 +23,19 @@ use nmea::ParseResult;
 use nmea::sentences::rmc::RmcStatusOfFix;
 use nmea::sentences::{FixType, GgaData, RmcData};
 
+use slam_gnss::{Accuracy, FixStatus, Geodetic, GnssFix};
+
 use crate::error::{Error, Result};
-use crate::fix::{Accuracy, FixStatus, GnssFix};
-use crate::wgs84::Geodetic;
 
 /// Reads an NMEA log file (see the module docs).
 pub fn read_nmea_file(path: impl AsRef<Path>) -> Result<Vec<GnssFix>> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    parse_nmea(&text, &path.display().to_string())
+    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+    parse_nmea(&text, path)
 }
 
-/// Parses the text of an NMEA log; `source_name` names it in errors.
-pub fn parse_nmea(text: &str, source_name: &str) -> Result<Vec<GnssFix>> {
+/// Parses the text of an NMEA log; `path` names it in errors.
+pub fn parse_nmea(text: &str, path: &Path) -> Result<Vec<GnssFix>> {
     let mut ggas = Vec::new();
     // Per time of day (ms), the RMC's date and validity.
     let mut rmcs: HashMap<u64, (Option<NaiveDate>, bool)> = HashMap::new();
@@ -48,7 +45,7 @@ pub fn parse_nmea(text: &str, source_name: &str) -> Result<Vec<GnssFix>> {
             continue;
         }
         let error = |reason: String| Error::Nmea {
-            source_name: source_name.to_string(),
+            path: path.to_path_buf(),
             line: index + 1,
             sentence: line.to_string(),
             reason,
@@ -161,7 +158,7 @@ mod tests {
             sentence("GPGGA,123521.00,,,,,0,00,99.99,,,,,,"),
         ]
         .join("\r\n");
-        let fixes = parse_nmea(&log, "test").unwrap();
+        let fixes = parse_nmea(&log, Path::new("test")).unwrap();
         assert_eq!(fixes.len(), 2);
         let f = &fixes[0];
         assert!((f.position.latitude_deg() - (48.0 + 7.038 / 60.0)).abs() < 1e-12);
@@ -185,7 +182,7 @@ mod tests {
             sentence("GPRMC,010203.50,V,4807.038,N,01131.000,E,0.0,0.0,010124,,"),
         ]
         .join("\n");
-        let fixes = parse_nmea(&log, "test").unwrap();
+        let fixes = parse_nmea(&log, Path::new("test")).unwrap();
         assert_eq!(fixes[0].status, FixStatus::NoFix);
     }
 
@@ -194,7 +191,7 @@ mod tests {
         let good = sentence("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,");
         // A flipped digit: the checksum no longer matches.
         let bad_sum = good.replace("4807.038", "4807.039");
-        let e = parse_nmea(&format!("{good}\n{bad_sum}"), "log.nmea").unwrap_err();
+        let e = parse_nmea(&format!("{good}\n{bad_sum}"), Path::new("log.nmea")).unwrap_err();
         let text = e.to_string();
         assert!(
             text.contains("log.nmea:2") && text.to_lowercase().contains("checksum"),
@@ -211,7 +208,7 @@ mod tests {
             "$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,".to_string(),
             sentence("GPRMC,123519,A,4807.038,N"),
         ] {
-            let r = parse_nmea(&s, "x");
+            let r = parse_nmea(&s, Path::new("x"));
             assert!(matches!(r, Err(Error::Nmea { line: 1, .. })), "{s}: {r:?}");
         }
         assert!(read_nmea_file("/nonexistent/x.nmea").is_err());
