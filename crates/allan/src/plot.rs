@@ -1,23 +1,17 @@
-//! Log-log plot of the six curves with their fitted lines and read-off points (plotters).
-//!
-//! Text needs a font: plotters' "ttf" feature would load one from the system through
-//! fontconfig/freetype, which a fresh machine lacks, so the crate embeds Ubuntu-Light from
-//! `epaint_default_fonts` (egui's font crate, OFL/Ubuntu font licence) and registers it with
-//! plotters' pure-Rust `ab_glyph` text renderer. The SVG backend writes text as `<text>`
-//! elements; the font is only used there to measure the labels.
+//! Log-log plot of the six curves with their fitted lines and read-off points, drawn through
+//! slam-plot (plotters with an embedded font).
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use slam_plot::{FONT, Figure};
 
 use crate::analysis::ImuAnalysis;
 use crate::error::{Error, Result};
 use crate::identify::{FLICKER_FLOOR, NoiseParameters};
 use crate::record::Sensor;
 
-const FONT: &str = "sans-serif";
 const SIZE: (u32, u32) = (1600, 700);
 const AXIS_COLOURS: [RGBColor; 3] = [
     RGBColor(214, 39, 40),
@@ -31,35 +25,23 @@ const AXIS_COLOURS: [RGBColor; 3] = [
 /// B at the curve minimum's τ (cross).
 pub fn write_plot(analysis: &ImuAnalysis, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
-    let plot_error = |message: String| Error::Plot {
+    slam_plot::write_figure(&AllanFigure(analysis), path, SIZE).map_err(|message| Error::Plot {
         path: path.to_path_buf(),
         message,
-    };
-    register_font().map_err(plot_error)?;
-    let svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    if svg {
-        draw(&SVGBackend::new(path, SIZE).into_drawing_area(), analysis).map_err(plot_error)
-    } else {
-        draw(
-            &BitMapBackend::new(path, SIZE).into_drawing_area(),
-            analysis,
-        )
-        .map_err(plot_error)
-    }
+    })
 }
 
-fn register_font() -> std::result::Result<(), String> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
-            .is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err("the embedded font could not be parsed".into())
+struct AllanFigure<'a>(&'a ImuAnalysis);
+
+impl Figure for AllanFigure<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
     }
 }
 
@@ -187,5 +169,5 @@ where
             .draw()
             .map_err(text)?;
     }
-    root.present().map_err(text)
+    Ok(())
 }

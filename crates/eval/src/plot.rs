@@ -1,20 +1,17 @@
 //! Pictures of an evaluation: the top view (x-y) of the aligned estimate over the reference
 //! with the APE as colour, and the APE over time with its rmse, median and mean.
 //!
-//! Text needs a font: plotters' "ttf" feature would load one from the system through
-//! fontconfig/freetype, which a fresh machine lacks, so the crate embeds Ubuntu-Light from
-//! `epaint_default_fonts` and registers it with plotters' pure-Rust `ab_glyph` text renderer.
+//! Drawn through slam-plot (plotters with an embedded font).
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use slam_plot::{FONT, Figure};
 
 use crate::Evaluation;
 use crate::error::{Error, Result};
 
-const FONT: &str = "sans-serif";
 const SIZE: (u32, u32) = (1600, 720);
 const REFERENCE: RGBColor = RGBColor(110, 110, 110);
 
@@ -23,35 +20,25 @@ const REFERENCE: RGBColor = RGBColor(110, 110, 110);
 /// the range) under the reference as a thin grey line. Right: the APE over the reference time.
 pub fn write_plot(evaluation: &Evaluation, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
-    let plot_error = |message: String| Error::Plot {
-        path: path.to_path_buf(),
-        message,
-    };
-    register_font().map_err(plot_error)?;
-    let svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    if svg {
-        draw(&SVGBackend::new(path, SIZE).into_drawing_area(), evaluation).map_err(plot_error)
-    } else {
-        draw(
-            &BitMapBackend::new(path, SIZE).into_drawing_area(),
-            evaluation,
-        )
-        .map_err(plot_error)
-    }
+    slam_plot::write_figure(&EvaluationFigure(evaluation), path, SIZE).map_err(|message| {
+        Error::Plot {
+            path: path.to_path_buf(),
+            message,
+        }
+    })
 }
 
-fn register_font() -> std::result::Result<(), String> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
-            .is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err("the embedded font could not be parsed".into())
+struct EvaluationFigure<'a>(&'a Evaluation);
+
+impl Figure for EvaluationFigure<'_> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
     }
 }
 
@@ -203,6 +190,5 @@ where
             ))
             .map_err(text)?;
     }
-    root.present().map_err(text)?;
     Ok(())
 }
