@@ -5,9 +5,8 @@
 
 use std::path::Path;
 
-use plotters::coord::Shift;
 use plotters::prelude::*;
-use slam_plot::{FONT, Figure};
+use slam_plot::{FONT, Figure, Root, message};
 
 use crate::Evaluation;
 use crate::error::{Error, Result};
@@ -29,18 +28,6 @@ pub fn write_plot(evaluation: &Evaluation, path: impl AsRef<Path>) -> Result<()>
 }
 
 struct EvaluationFigure<'a>(&'a Evaluation);
-
-impl Figure for EvaluationFigure<'_> {
-    fn draw<DB: DrawingBackend>(
-        &self,
-        root: &DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String>
-    where
-        DB::ErrorType: 'static,
-    {
-        draw(root, self.0)
-    }
-}
 
 /// A blue → cyan → yellow → red ramp for `t` in [0, 1].
 fn ramp(t: f64) -> RGBColor {
@@ -79,116 +66,111 @@ fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    ev: &Evaluation,
-) -> std::result::Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let text = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(text)?;
-    let (left, right) = root.split_horizontally(SIZE.0 / 2);
-    let (e_min, e_max) = (ev.ape.min, ev.ape.max);
-    let level = |e: f64| {
-        if e_max > e_min {
-            (e - e_min) / (e_max - e_min)
-        } else {
-            0.0
-        }
-    };
+impl Figure for EvaluationFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &Root<DB>) -> std::result::Result<(), String> {
+        let ev = self.0;
+        let (left, right) = root.split_horizontally(SIZE.0 / 2);
+        let (e_min, e_max) = (ev.ape.min, ev.ape.max);
+        let level = |e: f64| {
+            if e_max > e_min {
+                (e - e_min) / (e_max - e_min)
+            } else {
+                0.0
+            }
+        };
 
-    // Top view with equal axis scales: one range for both, centred on the data.
-    let xy = || {
-        ev.reference
-            .iter()
-            .chain(&ev.aligned)
-            .map(|p| p.translation)
-    };
-    let (x0, x1) = padded(xy().map(|p| p.x));
-    let (y0, y1) = padded(xy().map(|p| p.y));
-    let half = 0.5 * (x1 - x0).max(y1 - y0);
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-    let mut top = ChartBuilder::on(&left)
-        .caption(
-            format!(
-                "Top view: APE {:.4}–{:.4} m (blue low to red high), reference grey",
-                e_min, e_max
-            ),
-            (FONT, 22),
-        )
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
-        .map_err(text)?;
-    top.configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .label_style((FONT, 16))
-        .draw()
-        .map_err(text)?;
-    top.draw_series(ev.aligned.windows(2).zip(&ev.errors).map(|(w, &e)| {
-        PathElement::new(
-            vec![
-                (w[0].translation.x, w[0].translation.y),
-                (w[1].translation.x, w[1].translation.y),
-            ],
-            ramp(level(e)).stroke_width(3),
-        )
-    }))
-    .map_err(text)?;
-    top.draw_series(LineSeries::new(
-        ev.reference
-            .iter()
-            .map(|p| (p.translation.x, p.translation.y)),
-        REFERENCE.stroke_width(1),
-    ))
-    .map_err(text)?;
-
-    // Error over time.
-    let t0 = ev.stamps.first().copied().unwrap_or(0.0);
-    let times: Vec<f64> = ev.stamps.iter().map(|t| t - t0).collect();
-    let (ta, tb) = padded(times.iter().copied());
-    let mut chart = ChartBuilder::on(&right)
-        .caption(
-            format!(
-                "APE over time: rmse {:.4}, median {:.4}, mean {:.4} m ({} poses)",
-                ev.ape.rmse, ev.ape.median, ev.ape.mean, ev.pairs
-            ),
-            (FONT, 22),
-        )
-        .margin(16)
-        .x_label_area_size(44)
-        .y_label_area_size(72)
-        .build_cartesian_2d(ta..tb, 0.0..e_max * 1.1 + 1e-9)
-        .map_err(text)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s] (dashed: rmse red, median green, mean blue)")
-        .y_desc("APE [m]")
-        .label_style((FONT, 16))
-        .draw()
-        .map_err(text)?;
-    chart
-        .draw_series(LineSeries::new(
-            times.iter().copied().zip(ev.errors.iter().copied()),
-            BLACK.stroke_width(1),
+        // Top view with equal axis scales: one range for both, centred on the data.
+        let xy = || {
+            ev.reference
+                .iter()
+                .chain(&ev.aligned)
+                .map(|p| p.translation)
+        };
+        let (x0, x1) = padded(xy().map(|p| p.x));
+        let (y0, y1) = padded(xy().map(|p| p.y));
+        let half = 0.5 * (x1 - x0).max(y1 - y0);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let mut top = ChartBuilder::on(&left)
+            .caption(
+                format!(
+                    "Top view: APE {:.4}–{:.4} m (blue low to red high), reference grey",
+                    e_min, e_max
+                ),
+                (FONT, 22),
+            )
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
+            .map_err(message)?;
+        top.configure_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .label_style((FONT, 16))
+            .draw()
+            .map_err(message)?;
+        top.draw_series(ev.aligned.windows(2).zip(&ev.errors).map(|(w, &e)| {
+            PathElement::new(
+                vec![
+                    (w[0].translation.x, w[0].translation.y),
+                    (w[1].translation.x, w[1].translation.y),
+                ],
+                ramp(level(e)).stroke_width(3),
+            )
+        }))
+        .map_err(message)?;
+        top.draw_series(LineSeries::new(
+            ev.reference
+                .iter()
+                .map(|p| (p.translation.x, p.translation.y)),
+            REFERENCE.stroke_width(1),
         ))
-        .map_err(text)?;
-    for (value, colour) in [
-        (ev.ape.rmse, RED),
-        (ev.ape.median, GREEN),
-        (ev.ape.mean, BLUE),
-    ] {
+        .map_err(message)?;
+
+        // Error over time.
+        let t0 = ev.stamps.first().copied().unwrap_or(0.0);
+        let times: Vec<f64> = ev.stamps.iter().map(|t| t - t0).collect();
+        let (ta, tb) = padded(times.iter().copied());
+        let mut chart = ChartBuilder::on(&right)
+            .caption(
+                format!(
+                    "APE over time: rmse {:.4}, median {:.4}, mean {:.4} m ({} poses)",
+                    ev.ape.rmse, ev.ape.median, ev.ape.mean, ev.pairs
+                ),
+                (FONT, 22),
+            )
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d(ta..tb, 0.0..e_max * 1.1 + 1e-9)
+            .map_err(message)?;
         chart
-            .draw_series(DashedLineSeries::new(
-                [(ta, value), (tb, value)],
-                10,
-                6,
-                colour.stroke_width(2),
+            .configure_mesh()
+            .x_desc("t [s] (dashed: rmse red, median green, mean blue)")
+            .y_desc("APE [m]")
+            .label_style((FONT, 16))
+            .draw()
+            .map_err(message)?;
+        chart
+            .draw_series(LineSeries::new(
+                times.iter().copied().zip(ev.errors.iter().copied()),
+                BLACK.stroke_width(1),
             ))
-            .map_err(text)?;
+            .map_err(message)?;
+        for (value, colour) in [
+            (ev.ape.rmse, RED),
+            (ev.ape.median, GREEN),
+            (ev.ape.mean, BLUE),
+        ] {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(ta, value), (tb, value)],
+                    10,
+                    6,
+                    colour.stroke_width(2),
+                ))
+                .map_err(message)?;
+        }
+        Ok(())
     }
-    Ok(())
 }

@@ -10,12 +10,19 @@ use plotters::prelude::*;
 /// The family name under which the embedded font is registered; use it in text styles.
 pub const FONT: &str = "sans-serif";
 
-/// A picture that draws itself on any plotters backend ([`write_figure`] presents the result).
+/// The whole drawing area of a figure.
+pub type Root<DB> = DrawingArea<DB, Shift>;
+
+/// A picture that draws itself on any plotters backend. [`write_figure`] fills the area white
+/// before and presents it after.
 pub trait Figure {
-    /// Draws the whole figure on `root`; errors are the backend's message.
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
-    where
-        DB::ErrorType: 'static;
+    /// Draws the whole figure on `root`; errors are the backend's message ([`message`]).
+    fn draw<DB: DrawingBackend>(&self, root: &Root<DB>) -> Result<(), String>;
+}
+
+/// The text of a drawing error, for `map_err(message)` in a [`Figure`]'s drawing.
+pub fn message<E: std::error::Error + Send + Sync>(error: DrawingAreaErrorKind<E>) -> String {
+    error.to_string()
 }
 
 /// Draws `figure` to `path` at `size` pixels: SVG when the extension is `.svg` (any case),
@@ -41,11 +48,9 @@ pub fn write_figure(
 /// error is lost.
 fn draw_and_present<DB: DrawingBackend>(
     figure: &impl Figure,
-    root: DrawingArea<DB, Shift>,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
+    root: Root<DB>,
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(message)?;
     figure.draw(&root)?;
     root.present().map_err(|e| e.to_string())
 }
@@ -70,16 +75,11 @@ mod tests {
     struct Square;
 
     impl Figure for Square {
-        fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
-        where
-            DB::ErrorType: 'static,
-        {
-            let text = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-            root.fill(&WHITE).map_err(text)?;
+        fn draw<DB: DrawingBackend>(&self, root: &Root<DB>) -> Result<(), String> {
             root.draw(&Rectangle::new([(10, 10), (30, 30)], RED.filled()))
-                .map_err(text)?;
+                .map_err(message)?;
             root.draw(&Text::new("label", (40, 40), (FONT, 16)))
-                .map_err(text)
+                .map_err(message)
         }
     }
 

@@ -3,33 +3,42 @@
 /// Errors of frames and tracking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
-    /// A parameter is out of its valid range.
-    #[error("invalid {name} = {value}: {reason}")]
-    InvalidParameter {
-        /// Which parameter.
+    /// A camera parameter of a front end is not finite and positive.
+    #[error("invalid {name} = {value}: must be finite and > 0")]
+    InvalidCamera {
+        /// Which parameter (`fx`, `fy`, `bf`).
         name: &'static str,
-        /// Its value, printed.
-        value: String,
-        /// What is wrong with it.
-        reason: &'static str,
+        /// Its value.
+        value: f64,
     },
-    /// Two inputs that must agree in size do not.
-    #[error("{what}: expected {expected}, got {got}")]
-    SizeMismatch {
-        /// What was compared.
+    /// An image has another size than its front end was built for.
+    #[error("{what} is {}x{}, the front end expects {}x{}", got.0, got.1, expected.0, expected.1)]
+    ImageSize {
+        /// Which image.
         what: &'static str,
-        /// The expected size.
-        expected: String,
-        /// The size given.
-        got: String,
+        /// Width and height of the front end.
+        expected: (u32, u32),
+        /// Width and height given.
+        got: (u32, u32),
     },
-    /// A computation had no solution for this input (e.g. the cameras share their centre).
-    #[error("{what} is degenerate: {reason}")]
-    Degenerate {
-        /// What was computed.
-        what: &'static str,
-        /// Why it failed.
-        reason: String,
+    /// A depth image has another number of values than its colour image has pixels.
+    #[error("depth image of {got} values for {expected} pixels")]
+    DepthSize {
+        /// Pixels of the colour image.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A depth image without any finite positive value (a failed sensor).
+    #[error("depth image: no pixel has a finite positive depth")]
+    NoDepth,
+    /// An image corner the camera model cannot undistort (its distortion folds over).
+    #[error("RGB-D image bounds: cannot undistort corner ({u}, {v})")]
+    Undistortion {
+        /// Column of the corner.
+        u: f64,
+        /// Row of the corner.
+        v: f64,
     },
     /// A camera model, remap table or rectification could not be built.
     #[error("camera: {0}")]
@@ -42,15 +51,11 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// `Ok(v)` when `v` is finite and positive, else an [`Error::InvalidParameter`].
+/// `Ok(v)` when `v` is finite and positive, else an [`Error::InvalidCamera`].
 pub(crate) fn check_positive(name: &'static str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(Error::InvalidParameter {
-            name,
-            value: v.to_string(),
-            reason: "must be finite and > 0",
-        })
+        Err(Error::InvalidCamera { name, value: v })
     }
 }

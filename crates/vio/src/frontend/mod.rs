@@ -19,10 +19,10 @@ pub(crate) fn check_size(what: &'static str, image: &GrayImage, size: (u32, u32)
     if image.dimensions() == size {
         Ok(())
     } else {
-        Err(Error::SizeMismatch {
+        Err(Error::ImageSize {
             what,
-            expected: format!("{}x{}", size.0, size.1),
-            got: format!("{}x{}", image.width(), image.height()),
+            expected: size,
+            got: image.dimensions(),
         })
     }
 }

@@ -39,10 +39,7 @@ impl RgbdFrontEnd {
         for (u, v) in corners {
             let p = camera
                 .undistort(&Vector2::new(u, v), &k)
-                .ok_or_else(|| Error::Degenerate {
-                    what: "RGB-D image bounds",
-                    reason: format!("cannot undistort corner ({u}, {v})"),
-                })?;
+                .ok_or(Error::Undistortion { u, v })?;
             bounds = [
                 bounds[0].min(p.x as f32),
                 bounds[1].max(p.x as f32),
@@ -76,17 +73,13 @@ impl RgbdFrontEnd {
         check_size("RGB-D image", image, self.size)?;
         let (w, h) = (self.size.0 as usize, self.size.1 as usize);
         if depth.len() != w * h {
-            return Err(Error::SizeMismatch {
-                what: "depth image",
-                expected: format!("{} values", w * h),
-                got: depth.len().to_string(),
+            return Err(Error::DepthSize {
+                expected: w * h,
+                got: depth.len(),
             });
         }
         if !depth.iter().any(|z| z.is_finite() && *z > 0.0) {
-            return Err(Error::Degenerate {
-                what: "depth image",
-                reason: "no pixel has a finite positive depth".into(),
-            });
+            return Err(Error::NoDepth);
         }
         let mut features = self.extractor.extract(image);
         let k = *self.camera.pinhole();
