@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Vector3, Vector6};
+use nalgebra::Vector3;
 use proptest::prelude::*;
 use slam_dataset::{Trajectory, TrajectoryFormat};
 use slam_eval::{Alignment, DeltaUnit, EvalSettings, RpeSettings, evaluate};
@@ -15,22 +15,17 @@ fn scratch(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-/// A wavy path with turning orientation, `n` poses at 20 Hz.
-fn wavy(n: usize) -> Trajectory {
-    let stamps: Vec<f64> = (0..n).map(|i| 1000.0 + i as f64 * 0.05).collect();
-    let poses = (0..n)
+/// A climbing helix of radius 2 m facing along it, `n` poses at 20 Hz from t = 1000 s.
+fn helix(n: usize) -> Trajectory {
+    let (stamps, poses) = (0..n)
         .map(|i| {
-            let t = i as f64 * 0.05;
-            Se3::exp(&Vector6::new(
-                0.3 * t.sin(),
-                0.2 * t,
-                0.7 * t,
-                2.0 * t.cos(),
-                t.sin(),
-                0.1 * t,
-            ))
+            let a = i as f64 * 0.05;
+            let position = Vector3::new(2.0 * a.cos(), 2.0 * a.sin(), 0.1 * a);
+            let heading = So3::exp(&Vector3::new(0.0, 0.0, a + std::f64::consts::FRAC_PI_2));
+            let roll = So3::exp(&Vector3::new(0.3 * a.sin(), 0.0, 0.0));
+            (1000.0 + a, Se3::new(heading.compose(&roll), position))
         })
-        .collect();
+        .unzip();
     Trajectory::stamped(stamps, poses).expect("increasing stamps")
 }
 
@@ -42,7 +37,7 @@ fn empty_trajectories_give_an_error() {
 
 #[test]
 fn evaluation_errors_instead_of_panics() {
-    let gt = wavy(30);
+    let gt = helix(30);
     let settings = EvalSettings::default();
     // nothing associates
     let mut late = gt.clone();
@@ -106,7 +101,7 @@ proptest! {
         scale in 0.2f64..5.0,
         offset in -3.0f64..3.0,
     ) {
-        let gt = wavy(120);
+        let gt = helix(120);
         let r = So3::exp(&Vector3::from(w));
         let est = Trajectory::stamped(
             gt.stamps.as_ref().expect("stamps").iter().map(|s| s - offset).collect(),
@@ -128,7 +123,7 @@ proptest! {
 
 #[test]
 fn pictures_are_written() {
-    let gt = wavy(200);
+    let gt = helix(200);
     let est = Trajectory::stamped(
         gt.stamps.clone().expect("stamps"),
         gt.poses

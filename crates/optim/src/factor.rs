@@ -89,16 +89,18 @@ pub trait Factor: Send + Sync {
     fn keys(&self) -> &[VariableId];
     /// Dimension of the residual.
     fn residual_dim(&self) -> usize;
-    /// Writes the whitened residual and, if asked, its Jacobian with respect to the tangent
+    /// Writes the whitened residual into `out` and, if asked, its Jacobian with respect to the tangent
     /// perturbations of [`keys`](Self::keys) (rows: residual, columns: the variables' tangent
     /// coordinates one block after the other, including fixed variables).
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError>;
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult;
 }
+
+/// Where [`Factor::evaluate`] writes the Jacobian: `None` when the solver asks for the residual
+/// only.
+pub type JacobianOut<'a> = Option<DMatrixViewMut<'a, f64>>;
+
+/// The result of [`Factor::evaluate`].
+pub type EvalResult = Result<(), EvalError>;
 
 /// Central-difference step on each tangent coordinate.
 const NUMERIC_STEP: f64 = 1e-6;
@@ -198,13 +200,8 @@ where
     fn residual_dim(&self) -> usize {
         self.dim
     }
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
-        (self.residual)(vars, residual)?;
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
+        (self.residual)(vars, out)?;
         match jacobian {
             Some(j) => central_differences(vars, self.dim, &self.residual, j),
             None => Ok(()),

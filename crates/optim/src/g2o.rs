@@ -79,20 +79,14 @@ impl G2o {
     /// Writes the file.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_g2o_string()).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })
+        std::fs::write(path, self.to_g2o_string()).map_err(Error::io(path))
     }
 }
 
 /// Reads a g2o file.
 pub fn read_g2o(path: impl AsRef<Path>) -> Result<G2o> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
     parse_g2o(&text, &path.display().to_string())
 }
 

@@ -25,7 +25,7 @@ pub mod synthetic;
 pub mod variable;
 
 pub use error::{Error, Result};
-pub use factor::{EvalError, Factor, NumericFactor, Vars};
+pub use factor::{EvalError, EvalResult, Factor, JacobianOut, NumericFactor, Vars};
 pub use graph::FactorGraph;
 pub use noise::SqrtInformation;
 pub use robust::RobustKernel;

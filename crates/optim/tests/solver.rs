@@ -8,8 +8,8 @@ use slam_optim::g2o::PoseGraph;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_optim::synthetic::GridPoseGraph;
 use slam_optim::{
-    Algorithm, Error, EvalError, FactorGraph, LinearSolver, NumericFactor, RobustKernel, Solver,
-    SolverOptions, SqrtInformation, Termination,
+    Algorithm, Error, EvalError, EvalResult, FactorGraph, JacobianOut, LinearSolver, NumericFactor,
+    RobustKernel, Solver, SolverOptions, SqrtInformation, Termination, Vars,
 };
 
 /// A well-constrained grid: every lattice neighbour linked.
@@ -350,14 +350,9 @@ impl slam_optim::Factor for NanJacobianBeyond8 {
     fn residual_dim(&self) -> usize {
         1
     }
-    fn evaluate(
-        &self,
-        vars: &slam_optim::Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<nalgebra::DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let x = vars.get::<nalgebra::Vector1<f64>>(0)?.x;
-        residual[0] = x - 10.0;
+        out[0] = x - 10.0;
         if let Some(mut j) = jacobian {
             j[(0, 0)] = if x > 8.0 { f64::NAN } else { 1.0 };
         }

@@ -371,14 +371,7 @@ fn descent_matches_the_naive_reference_and_feature_nodes_are_ancestors() {
 #[test]
 fn database_scores_are_the_pairwise_scores_for_every_scoring() {
     let images = clustered(31, 80, 25, 150);
-    for scoring in [
-        Scoring::L1,
-        Scoring::L2,
-        Scoring::ChiSquare,
-        Scoring::KullbackLeibler,
-        Scoring::Bhattacharyya,
-        Scoring::DotProduct,
-    ] {
+    for scoring in Scoring::ALL {
         let cfg = TrainConfig {
             shape: TreeShape {
                 k: 6,

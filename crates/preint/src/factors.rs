@@ -22,9 +22,11 @@ use crate::error::{Error, Result};
 use crate::preintegrated::{Preintegrated, PreintegratedDeltas};
 use crate::so3::exp_and_right_jacobian;
 use crate::types::ImuBias;
-use nalgebra::{DMatrixViewMut, Matrix3, SMatrix, SVector, Vector3, Vector6};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 use slam_optim::lie::{LieGroup, Se3, So3, hat};
-use slam_optim::{EvalError, Factor, Key, SqrtInformation, VariableId, Vars};
+use slam_optim::{
+    EvalError, EvalResult, Factor, JacobianOut, Key, SqrtInformation, VariableId, Vars,
+};
 
 type Vector9 = SVector<f64, 9>;
 
@@ -35,6 +37,20 @@ struct ResidualJacobians {
     pose_j: SMatrix<f64, 9, 6>,
     vel_j: SMatrix<f64, 9, 3>,
     bias_i: SMatrix<f64, 9, 6>,
+}
+
+impl ResidualJacobians {
+    /// The blocks side by side, in the order of the keys `(t_wb_i, vel_i, t_wb_j, vel_j,
+    /// bias_i)`.
+    fn stacked(&self) -> SMatrix<f64, 9, 24> {
+        let mut j = SMatrix::<f64, 9, 24>::zeros();
+        j.fixed_view_mut::<9, 6>(0, 0).copy_from(&self.pose_i);
+        j.fixed_view_mut::<9, 3>(0, 6).copy_from(&self.vel_i);
+        j.fixed_view_mut::<9, 6>(0, 9).copy_from(&self.pose_j);
+        j.fixed_view_mut::<9, 3>(0, 15).copy_from(&self.vel_j);
+        j.fixed_view_mut::<9, 6>(0, 18).copy_from(&self.bias_i);
+        j
+    }
 }
 
 /// The unwhitened residual (module docs) and, if asked, its Jacobians.
@@ -178,21 +194,12 @@ impl Factor for ImuFactor {
         9
     }
 
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        out: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> std::result::Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let (r, jac) = residual(&self.deltas, vars, jacobian.is_some())?;
         out.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
         if let (Some(mut out), Some(j)) = (jacobian, jac) {
-            let w = self.sqrt_info.matrix();
-            out.fixed_view_mut::<9, 6>(0, 0).copy_from(&(w * j.pose_i));
-            out.fixed_view_mut::<9, 3>(0, 6).copy_from(&(w * j.vel_i));
-            out.fixed_view_mut::<9, 6>(0, 9).copy_from(&(w * j.pose_j));
-            out.fixed_view_mut::<9, 3>(0, 15).copy_from(&(w * j.vel_j));
-            out.fixed_view_mut::<9, 6>(0, 18).copy_from(&(w * j.bias_i));
+            let whitened = self.sqrt_info.matrix() * j.stacked();
+            out.fixed_view_mut::<9, 24>(0, 0).copy_from(&whitened);
         }
         Ok(())
     }
@@ -248,15 +255,10 @@ impl Factor for CombinedImuFactor {
         15
     }
 
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        out: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> std::result::Result<(), EvalError> {
-        let (r9, jac) = residual(&self.deltas, vars, jacobian.is_some())?;
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let bi = vars.get::<ImuBias>(4)?;
         let bj = vars.get::<ImuBias>(5)?;
+        let (r9, jac) = residual(&self.deltas, vars, jacobian.is_some())?;
         let mut r = SVector::<f64, 15>::zeros();
         r.fixed_rows_mut::<9>(0).copy_from(&r9);
         r.fixed_rows_mut::<6>(9)
@@ -264,11 +266,7 @@ impl Factor for CombinedImuFactor {
         out.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
         if let (Some(mut out), Some(j)) = (jacobian, jac) {
             let mut full = SMatrix::<f64, 15, 30>::zeros();
-            full.fixed_view_mut::<9, 6>(0, 0).copy_from(&j.pose_i);
-            full.fixed_view_mut::<9, 3>(0, 6).copy_from(&j.vel_i);
-            full.fixed_view_mut::<9, 6>(0, 9).copy_from(&j.pose_j);
-            full.fixed_view_mut::<9, 3>(0, 15).copy_from(&j.vel_j);
-            full.fixed_view_mut::<9, 6>(0, 18).copy_from(&j.bias_i);
+            full.fixed_view_mut::<9, 24>(0, 0).copy_from(&j.stacked());
             full.fixed_view_mut::<6, 6>(9, 18)
                 .copy_from(&-SMatrix::<f64, 6, 6>::identity());
             full.fixed_view_mut::<6, 6>(9, 24)
@@ -327,12 +325,7 @@ impl Factor for BiasRandomWalkFactor {
         6
     }
 
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        out: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> std::result::Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let bi = vars.get::<ImuBias>(0)?;
         let bj = vars.get::<ImuBias>(1)?;
         let r = bj.to_vector() - bi.to_vector();

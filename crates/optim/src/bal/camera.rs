@@ -2,10 +2,10 @@
 //! `P = R(ω)·X + t`, `p = −P.xy / P.z`, `predicted = f · (1 + k₁‖p‖² + k₂‖p‖⁴) · p`,
 //! residual `predicted − observed` in pixels.
 
-use crate::factor::{EvalError, Factor, Vars};
+use crate::factor::{EvalError, EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::{LieGroup, So3};
 use crate::variable::{Key, Variable, VariableId};
-use nalgebra::{DMatrixViewMut, Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// The nine BAL camera parameters. The variable's update is additive on all nine, angle-axis
 /// included, as Ceres's `bundle_adjuster` does by default, so both follow the same objective
@@ -155,18 +155,13 @@ impl Factor for BalReprojection {
 
     /// Fails only at zero or non-finite depth: like Ceres, points behind the camera are
     /// evaluated as they are.
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let camera = vars.get::<BalCamera>(0)?;
         let point = vars.get::<Vector3<f64>>(1)?;
         let (predicted, jacobians) = camera
             .project_with_jacobians(point, jacobian.is_some())
             .ok_or_else(|| EvalError("point at zero depth".into()))?;
-        residual.copy_from_slice((predicted - self.observed).as_slice());
+        out.copy_from_slice((predicted - self.observed).as_slice());
         if let (Some(mut j), Some(d)) = (jacobian, jacobians) {
             j.fixed_view_mut::<2, 3>(0, 0).copy_from(&d.rotation);
             j.fixed_view_mut::<2, 3>(0, 3).copy_from(&d.translation);

@@ -86,10 +86,7 @@ impl BalProblem {
     /// Reads a BAL file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
         Self::parse(&path.display().to_string(), &text)
     }
 
@@ -187,10 +184,7 @@ impl BalProblem {
     /// Writes the problem as a BAL file.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_text()).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })
+        std::fs::write(path, self.to_text()).map_err(Error::io(path))
     }
 
     /// The factor graph: one variable per camera and per point (points marked for

@@ -1,10 +1,10 @@
 //! The relative-measurement factor of pose graphs.
 
-use crate::factor::{EvalError, Factor, Vars};
+use crate::factor::{EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::LieGroup;
 use crate::noise::SqrtInformation;
 use crate::variable::{Key, Variable, VariableId};
-use nalgebra::{DMatrixViewMut, SMatrix};
+use nalgebra::SMatrix;
 
 /// A measurement `Z` of `X_i⁻¹ · X_j` with residual `r = Log(Z⁻¹ · X_i⁻¹ · X_j)`, exactly GTSAM's
 /// `BetweenFactor`. Jacobians: `∂r/∂δ_j = Jr⁻¹(r)`, `∂r/∂δ_i = −Jr⁻¹(r) · Ad(X_j⁻¹ X_i)`.
@@ -45,17 +45,12 @@ impl<G: LieGroup<N> + Variable, const N: usize> Factor for Between<G, N> {
         N
     }
 
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let xi = vars.get::<G>(0)?;
         let xj = vars.get::<G>(1)?;
         let xij = xi.between(xj);
         let r = self.measured_inverse.compose(&xij).log();
-        residual.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
+        out.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
         if let Some(mut j) = jacobian {
             let jr_inv = self.sqrt_info.matrix() * G::right_jacobian_inverse(&r);
             let ad = xij.inverse().adjoint();

@@ -1,10 +1,9 @@
 //! A prior on one variable.
 
-use crate::factor::{EvalError, Factor, Vars};
+use crate::factor::{EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::LieGroup;
 use crate::noise::SqrtInformation;
 use crate::variable::{Key, Variable, VariableId};
-use nalgebra::DMatrixViewMut;
 
 /// A measurement `Z` of `X` with residual `r = Log(Z⁻¹ · X)` and Jacobian `Jr⁻¹(r)` (GTSAM's
 /// `PriorFactor`). On vectors it is the plain difference `X − Z`.
@@ -35,15 +34,10 @@ impl<G: LieGroup<N> + Variable, const N: usize> Factor for Prior<G, N> {
         N
     }
 
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        residual: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let x = vars.get::<G>(0)?;
         let r = self.measured_inverse.compose(x).log();
-        residual.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
+        out.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
         if let Some(mut j) = jacobian {
             j.fixed_view_mut::<N, N>(0, 0)
                 .copy_from(&(self.sqrt_info.matrix() * G::right_jacobian_inverse(&r)));

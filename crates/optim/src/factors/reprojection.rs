@@ -3,10 +3,10 @@
 //! monocular `(u, v)` or stereo `(u, v, u_right)`, residual `measurement − projection`.
 
 use crate::camera::{Measurement, StereoPinhole, projection_jacobian, residual};
-use crate::factor::{EvalError, Factor, Vars};
+use crate::factor::{EvalError, EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::Se3;
 use crate::variable::{Key, VariableId};
-use nalgebra::{DMatrixViewMut, Vector3};
+use nalgebra::Vector3;
 
 /// One keypoint observation of a map point, weighted by `1/σ²` of its pyramid level
 /// ([`level_information`](crate::camera::level_information)).
@@ -76,12 +76,7 @@ impl Factor for Reprojection {
     }
 
     /// Fails when the point is not in front of the camera (depth ≤ ε or NaN).
-    fn evaluate(
-        &self,
-        vars: &Vars<'_>,
-        out: &mut [f64],
-        jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
         let t_cw = vars.get::<Se3>(0)?;
         let point = vars.get::<Vector3<f64>>(1)?;
         let rotation = t_cw.rotation.matrix();

@@ -2,9 +2,9 @@
 
 use super::model::{MAX_PARAMETERS, Model};
 use super::problem::Problem;
-use crate::factor::{EvalError, Factor, Vars};
+use crate::factor::{EvalError, EvalResult, Factor, JacobianOut, Vars};
 use crate::variable::{Key, VariableId};
-use nalgebra::{DMatrixViewMut, SVector};
+use nalgebra::SVector;
 
 /// The residuals `r_i = y_i − f(x_i; b)` of every observation of a problem, over one parameter
 /// variable `b ∈ Rᴺ` (`N` = the model's parameter count), so the cost `½ Σ r_i²` is half the
@@ -48,9 +48,9 @@ impl<const N: usize> Factor for RegressionFactor<N> {
     fn evaluate(
         &self,
         vars: &Vars<'_>,
-        residual: &mut [f64],
-        mut jacobian: Option<DMatrixViewMut<'_, f64>>,
-    ) -> Result<(), EvalError> {
+        out: &mut [f64],
+        mut jacobian: JacobianOut<'_>,
+    ) -> EvalResult {
         if N != self.model.num_parameters() {
             return Err(EvalError(format!(
                 "{:?} has {} parameters, the variable {N}",
@@ -61,7 +61,7 @@ impl<const N: usize> Factor for RegressionFactor<N> {
         let b = vars.get::<SVector<f64, N>>(0)?;
         let mut gradient = [0.0; MAX_PARAMETERS];
         for (i, (y, x)) in self.responses.iter().zip(&self.predictors).enumerate() {
-            residual[i] = y - self.model.evaluate(x, b.as_slice(), &mut gradient[..N]);
+            out[i] = y - self.model.evaluate(x, b.as_slice(), &mut gradient[..N]);
             if let Some(j) = jacobian.as_mut() {
                 for (k, g) in gradient[..N].iter().enumerate() {
                     j[(i, k)] = -g;

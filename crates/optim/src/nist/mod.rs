@@ -45,10 +45,7 @@ use std::path::Path;
 /// Reads every `.dat` file of a directory, sorted by file name.
 pub fn read_dir(dir: impl AsRef<Path>) -> Result<Vec<Problem>> {
     let dir = dir.as_ref();
-    let io = |source| Error::Io {
-        path: dir.display().to_string(),
-        source,
-    };
+    let io = |source| Error::io(dir)(source);
     let mut paths = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let path = entry.map_err(io)?.path();

@@ -75,10 +75,7 @@ impl Problem {
     /// Reads and parses a `.dat` file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
         Self::parse(&text, &path.display().to_string())
     }
 

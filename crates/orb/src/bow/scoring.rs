@@ -37,6 +37,18 @@ pub enum Scoring {
     DotProduct = 5,
 }
 
+impl Scoring {
+    /// Every scoring, in file-code order.
+    pub const ALL: [Scoring; 6] = [
+        Scoring::L1,
+        Scoring::L2,
+        Scoring::ChiSquare,
+        Scoring::KullbackLeibler,
+        Scoring::Bhattacharyya,
+        Scoring::DotProduct,
+    ];
+}
+
 /// DBoW2's `GeneralScoring::LOG_EPS`.
 const LOG_EPS: f64 = -52.0 * std::f64::consts::LN_2; // ln(DBL_EPSILON) = ln(2^-52)
 
@@ -214,14 +226,7 @@ mod tests {
         let b = vec![(1, 1.0), (2, 1.0), (4, 2.0)];
         // dense versions over words 1..=4
         let dense = |p: &BowVector| -> Vec<f64> { (1..=4).map(|w| p.get(w)).collect() };
-        for s in [
-            Scoring::L1,
-            Scoring::L2,
-            Scoring::ChiSquare,
-            Scoring::KullbackLeibler,
-            Scoring::Bhattacharyya,
-            Scoring::DotProduct,
-        ] {
+        for s in Scoring::ALL {
             let (v, w) = (normalized(a.clone(), s), normalized(b.clone(), s));
             let (x, y) = (dense(&v), dense(&w));
             let pairs = x.iter().zip(&y);
