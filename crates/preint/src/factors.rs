@@ -256,10 +256,10 @@ impl Factor for CombinedImuFactor {
     }
 
     fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
+        let mut r = SVector::<f64, 15>::zeros();
+        let (r9, jac) = residual(&self.deltas, vars, jacobian.is_some())?;
         let bi = vars.get::<ImuBias>(4)?;
         let bj = vars.get::<ImuBias>(5)?;
-        let (r9, jac) = residual(&self.deltas, vars, jacobian.is_some())?;
-        let mut r = SVector::<f64, 15>::zeros();
         r.fixed_rows_mut::<9>(0).copy_from(&r9);
         r.fixed_rows_mut::<6>(9)
             .copy_from(&(bj.to_vector() - bi.to_vector()));
