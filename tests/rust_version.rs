@@ -82,8 +82,8 @@ fn dependencies_need_no_newer_compiler_than_rust_version() {
             (version(&needs)? > msrv).then(|| {
                 format!(
                     "{} {} needs {needs}",
-                    p["name"].as_str()?,
-                    p["version"].as_str()?
+                    p["name"].as_str().unwrap_or("?"),
+                    p["version"].as_str().unwrap_or("?")
                 )
             })
         })
