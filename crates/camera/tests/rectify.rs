@@ -84,26 +84,10 @@ fn euroc_rectification_matches_opencv_and_orbslam2() {
     // Pinhole: OpenCV 2.4's recipe with converged undistortion (script in the fixture folder).
     let conv = &fx["opencv24_converged"];
     let k = rect.pinhole;
-    assert!(
-        (k.fx - conv["fx"].as_f64().unwrap()).abs() < 1e-6,
-        "{}",
-        k.fx
-    );
-    assert!(
-        (k.cx - conv["cx"].as_f64().unwrap()).abs() < 1e-6,
-        "{}",
-        k.cx
-    );
-    assert!(
-        (k.cy - conv["cy"].as_f64().unwrap()).abs() < 1e-6,
-        "{}",
-        k.cy
-    );
-    assert!(
-        (rect.bf - conv["bf"].as_f64().unwrap()).abs() < 1e-6,
-        "{}",
-        rect.bf
-    );
+    for (name, ours) in [("fx", k.fx), ("cx", k.cx), ("cy", k.cy), ("bf", rect.bf)] {
+        let theirs = conv[name].as_f64().unwrap();
+        assert!((ours - theirs).abs() < 1e-6, "{name}: {ours} vs {theirs}");
+    }
     assert_eq!(k.fx, k.fy);
     // ORB-SLAM2's published numbers.
     assert!((k.fx - ORBSLAM2.0).abs() < 0.5);

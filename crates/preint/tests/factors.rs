@@ -73,38 +73,29 @@ fn bias_strategy() -> impl Strategy<Value = ImuBias> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(48))]
 
+    /// Both IMU factors, on the same random states: the plain one, and the combined one (the
+    /// preintegration made with the bias-drift covariance) with its extra bias key.
     #[test]
     fn imu_factor_jacobians(
         w in vec3(2.0), t in vec3(3.0), vi in vec3(2.0), nj in vec3(1.0), mj in vec3(1.0),
-        hat in bias_strategy(), b in bias_strategy(), phase in 0.0..3.0f64,
+        hat in bias_strategy(), b in bias_strategy(), phase in 0.0..3.0f64, combined: bool,
     ) {
-        let p = motion(hat, false, phase);
+        let p = motion(hat, combined, phase);
         let xi = Vector6::new(w.x, w.y, w.z, t.x, t.y, t.z);
         let noise_j = Vector6::new(nj.x, nj.y, nj.z, mj.x, mj.y, mj.z);
         let (v, k) = values(&p, xi, vi, noise_j, b);
-        let f = ImuFactor::new(
-            v.key(k[0]).unwrap(), v.key(k[1]).unwrap(), v.key(k[2]).unwrap(),
-            v.key(k[3]).unwrap(), v.key(k[4]).unwrap(), &p,
-        ).unwrap();
-        assert_jacobians_match(&f, &v);
-    }
-
-    #[test]
-    fn combined_factor_jacobians(
-        w in vec3(2.0), t in vec3(3.0), vi in vec3(2.0), nj in vec3(1.0), mj in vec3(1.0),
-        hat in bias_strategy(), b in bias_strategy(), phase in 0.0..3.0f64,
-    ) {
-        let p = motion(hat, true, phase);
-        let xi = Vector6::new(w.x, w.y, w.z, t.x, t.y, t.z);
-        let noise_j = Vector6::new(nj.x, nj.y, nj.z, mj.x, mj.y, mj.z);
-        let (v, k) = values(&p, xi, vi, noise_j, b);
-        let f = CombinedImuFactor::new(
-            v.key(k[0]).unwrap(), v.key(k[1]).unwrap(), v.key(k[2]).unwrap(),
-            v.key(k[3]).unwrap(), v.key(k[4]).unwrap(), v.key(k[5]).unwrap(), &p,
-        ).unwrap();
-        assert_jacobians_match(&f, &v);
+        let (pose_i, vel_i) = (v.key(k[0]).unwrap(), v.key(k[1]).unwrap());
+        let (pose_j, vel_j) = (v.key(k[2]).unwrap(), v.key(k[3]).unwrap());
+        let (bias_i, bias_j) = (v.key(k[4]).unwrap(), v.key(k[5]).unwrap());
+        if combined {
+            let f = CombinedImuFactor::new(pose_i, vel_i, pose_j, vel_j, bias_i, bias_j, &p).unwrap();
+            assert_jacobians_match(&f, &v);
+        } else {
+            let f = ImuFactor::new(pose_i, vel_i, pose_j, vel_j, bias_i, &p).unwrap();
+            assert_jacobians_match(&f, &v);
+        }
     }
 
     #[test]

@@ -209,18 +209,11 @@ mod tests {
 
     #[test]
     fn at_rest_the_accelerometer_reads_minus_gravity_in_the_body_frame() {
-        use crate::trajectory::Channel;
-        let traj = Trajectory {
-            position: [
-                Channel::constant(1.0),
-                Channel::constant(2.0),
-                Channel::constant(3.0),
-            ],
-            yaw: Channel::constant(0.3),
-            pitch: Channel::constant(0.2),
-            roll: Channel::constant(-0.1),
-            mounting: UnitQuaternion::identity(),
-        };
+        let traj = Trajectory::stationary(
+            [1.0, 2.0, 3.0],
+            [0.3, 0.2, -0.1],
+            UnitQuaternion::identity(),
+        );
         let config = ImuConfig::ideal();
         let s = synthesize(&traj, &config, &[0.0, 0.005], 0).samples;
         let r = UnitQuaternion::from_euler_angles(-0.1, 0.2, 0.3);
@@ -230,18 +223,7 @@ mod tests {
 
     #[test]
     fn noise_statistics_follow_kalibr_discretisation() {
-        use crate::trajectory::Channel;
-        let still = Trajectory {
-            position: [
-                Channel::constant(0.0),
-                Channel::constant(0.0),
-                Channel::constant(0.0),
-            ],
-            yaw: Channel::constant(0.0),
-            pitch: Channel::constant(0.0),
-            roll: Channel::constant(0.0),
-            mounting: crate::trajectory::euroc_mounting(),
-        };
+        let still = Trajectory::stationary([0.0; 3], [0.0; 3], crate::trajectory::euroc_mounting());
         let config = ImuConfig::default();
         let n = 40_000;
         let times: Vec<f64> = (0..n).map(|i| i as f64 / 200.0).collect();

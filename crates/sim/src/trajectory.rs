@@ -132,6 +132,22 @@ fn channel(rng: &mut impl Rng, offset: f64, rate: f64, terms: &[(f64, f64)]) -> 
 }
 
 impl Trajectory {
+    /// A body at rest at `position` with yaw, pitch and roll `[yaw, pitch, roll]` (radians):
+    /// the IMU records of an Allan-variance calibration, or a static start.
+    pub fn stationary(
+        position: [f64; 3],
+        [yaw, pitch, roll]: [f64; 3],
+        mounting: UnitQuaternion<f64>,
+    ) -> Self {
+        Self {
+            position: position.map(Channel::constant),
+            yaw: Channel::constant(yaw),
+            pitch: Channel::constant(pitch),
+            roll: Channel::constant(roll),
+            mounting,
+        }
+    }
+
     /// Like EuRoC's "easy" Vicon-room flights: about 0.5 m/s and 0.5 rad/s, inside the free
     /// space of [`crate::World::indoor_room`] (|x|, |y| ≤ 2.3 m, 0.8 ≤ z ≤ 2.2 m).
     pub fn indoor_easy(seed: u64) -> Self {
