@@ -5,6 +5,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// A rectified pinhole camera; `bf = fx · baseline` for stereo observations.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StereoPinhole {
     /// Focal length in x, pixels.
     pub fx: f64,
@@ -20,6 +21,7 @@ pub struct StereoPinhole {
 
 /// What was measured of one fixed world point.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Measurement {
     /// Keypoint `(u, v)` in the left image.
     Mono(Vector2<f64>),

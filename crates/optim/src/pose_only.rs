@@ -16,6 +16,7 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 
 /// One observation of a fixed world point.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PoseObservation {
     /// The point in the world frame.
     pub point: Vector3<f64>,
@@ -27,6 +28,7 @@ pub struct PoseObservation {
 
 /// The ORB-SLAM2 schedule.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PoseOnlyOptions {
     /// Rounds of optimisation + inlier test.
     pub rounds: usize,

@@ -4,6 +4,7 @@
 
 /// A robust loss `ρ(s)` with scale `a` (in whitened residual units).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum RobustKernel {
     /// `ρ = s` inside `a`, `2a√s − a²` outside: quadratic near zero, linear for outliers.
     Huber(f64),

@@ -5,6 +5,7 @@ use nalgebra::{Matrix2, Matrix3, UnitComplex, Vector2, Vector3};
 
 /// A planar rigid transform `p ↦ R(θ) p + t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Se2 {
     /// Rotation part.
     pub rotation: UnitComplex<f64>,

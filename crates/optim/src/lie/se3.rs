@@ -6,6 +6,7 @@ use nalgebra::{Isometry3, Matrix3, Matrix4, Matrix6, Translation3, Vector3, Vect
 
 /// A rigid transform `p ↦ R p + t`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Se3 {
     /// Rotation part.
     pub rotation: So3,

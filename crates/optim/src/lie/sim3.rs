@@ -10,6 +10,7 @@ pub type Matrix7 = SMatrix<f64, 7, 7>;
 
 /// A similarity transform `p ↦ s R p + t` (the form ORB-SLAM's loop closing uses).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Sim3 {
     /// Rotation part.
     pub rotation: So3,

@@ -7,10 +7,61 @@ use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 /// 1e-16 there), where the closed forms would divide 0 by 0.
 const SMALL_ANGLE: f64 = 1e-5;
 
-/// A 3D rotation.
+/// A 3D rotation. With the `serde` feature it is written as its unit quaternion
+/// `{ "w": …, "x": …, "y": …, "z": … }`; reading normalises it and refuses a zero or non-finite
+/// one.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "QuaternionWxyz", into = "QuaternionWxyz")
+)]
 pub struct So3 {
     q: UnitQuaternion<f64>,
+}
+
+/// The serde form of [`So3`], with named components so that no order is implied.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct QuaternionWxyz {
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[cfg(feature = "serde")]
+impl From<So3> for QuaternionWxyz {
+    fn from(r: So3) -> Self {
+        let q = r.q.quaternion();
+        Self {
+            w: q.w,
+            x: q.i,
+            y: q.j,
+            z: q.k,
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<QuaternionWxyz> for So3 {
+    type Error = String;
+
+    fn try_from(q: QuaternionWxyz) -> Result<Self, String> {
+        let raw = nalgebra::Quaternion::new(q.w, q.x, q.y, q.z);
+        let norm = raw.norm();
+        if (norm - 1.0).abs() <= 4.0 * f64::EPSILON {
+            // Already unit (as written): kept to the bit, so files round-trip exactly.
+            Ok(Self::from_quaternion(UnitQuaternion::new_unchecked(raw)))
+        } else if norm.is_finite() && norm > 1e-12 {
+            Ok(Self::from_quaternion(UnitQuaternion::from_quaternion(raw)))
+        } else {
+            Err(format!(
+                "rotation quaternion (w {}, x {}, y {}, z {}) is zero or not finite",
+                q.w, q.x, q.y, q.z
+            ))
+        }
+    }
 }
 
 /// The skew-symmetric matrix `[w]×` with `[w]× v = w × v`.
