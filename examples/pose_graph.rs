@@ -1,12 +1,14 @@
 //! Optimise a g2o pose graph (SE2 or SE3) with Levenberg-Marquardt.
 //!
-//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial] [--repeat N]`; without a file
+//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial] [--repeat N]
+//! [--init as-given|odometry|chordal]`; without a file
 //! it generates a 2500-pose 3D grid graph (about sphere2500's size) and reports the error to
 //! ground truth.
 
 use clap::Parser;
 use slam_optim::g2o::{G2o, G2oPose, PoseGraph, read_g2o};
-use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::lie::Se3;
+use slam_optim::pose_graph::{ChordalPose, Initialisation};
 use slam_optim::synthetic::GridPoseGraph;
 use slam_optim::{Solver, SolverOptions, SolverSummary, Variable};
 use std::path::PathBuf;
@@ -40,27 +42,35 @@ struct Args {
     /// machine's noise only ever adds time).
     #[arg(long, default_value_t = 1)]
     repeat: usize,
+    /// Where the optimisation starts: as-given, odometry or chordal.
+    #[arg(long, default_value_t = Initialisation::default())]
+    init: Initialisation,
 }
 
-/// Optimises one pose graph `repeat` times (at least once) and returns the summary, the
-/// solution and the fastest solve time.
+/// Initialises and optimises one pose graph `repeat` times (at least once) and returns the
+/// summary, the solution and the fastest initialisation and solve times.
 fn optimise<G, const N: usize>(
     graph: &PoseGraph<G, N>,
+    init: Initialisation,
     options: &SolverOptions,
     mut repeat: usize,
-) -> slam_optim::Result<(SolverSummary, PoseGraph<G, N>, f64)>
+) -> slam_optim::Result<(SolverSummary, PoseGraph<G, N>, f64, f64)>
 where
-    G: LieGroup<N> + Variable + G2oPose,
+    G: ChordalPose<N> + Variable + G2oPose,
 {
-    let mut fastest = f64::INFINITY;
+    let (mut fastest, mut fastest_init) = (f64::INFINITY, f64::INFINITY);
     loop {
+        let start = Instant::now();
+        let graph = graph.initialised(init)?;
+        fastest_init = fastest_init.min(start.elapsed().as_secs_f64());
         let (mut factor_graph, keys) = graph.build()?;
         // The solve alone, as GTSAM's `optimize()` is timed (its graph is built before).
         let start = Instant::now();
         let summary = Solver::new(options.clone()).solve(&mut factor_graph)?;
         fastest = fastest.min(start.elapsed().as_secs_f64());
         if repeat <= 1 {
-            return Ok((summary, graph.with_solution(&factor_graph, &keys), fastest));
+            let solution = graph.with_solution(&factor_graph, &keys);
+            return Ok((summary, solution, fastest_init, fastest));
         }
         repeat -= 1;
     }
@@ -89,16 +99,13 @@ fn run(args: &Args) -> Result<(), String> {
             )
         }
     };
-    let (summary, output, seconds) = match &input {
-        G2o::Se2(g) => {
-            let (s, out, t) = optimise(g, &options, args.repeat).map_err(|e| e.to_string())?;
-            (s, G2o::Se2(out), t)
-        }
-        G2o::Se3(g) => {
-            let (s, out, t) = optimise(g, &options, args.repeat).map_err(|e| e.to_string())?;
-            (s, G2o::Se3(out), t)
-        }
+    let optimised = match &input {
+        G2o::Se2(g) => optimise(g, args.init, &options, args.repeat)
+            .map(|(s, out, i, t)| (s, G2o::Se2(out), i, t)),
+        G2o::Se3(g) => optimise(g, args.init, &options, args.repeat)
+            .map(|(s, out, i, t)| (s, G2o::Se3(out), i, t)),
     };
+    let (summary, output, init_seconds, seconds) = optimised.map_err(|e| e.to_string())?;
     // Translation RMSE against ground truth, for the generated graph (first pose is fixed at
     // its true value, so no alignment is needed).
     let rmse = match (&truth, &output) {
@@ -125,6 +132,8 @@ fn run(args: &Args) -> Result<(), String> {
             "final_cost": summary.final_cost,
             "iterations": summary.iterations.len(),
             "solve_seconds": seconds,
+            "init": args.init.name(),
+            "init_seconds": init_seconds,
         });
         if let Some(r) = rmse {
             json["translation_rmse"] = r.into();
@@ -136,6 +145,7 @@ fn run(args: &Args) -> Result<(), String> {
             input.num_vertices(),
             input.num_edges()
         );
+        println!("start: {} ({init_seconds:.4} s)", args.init.name());
         println!("{summary}");
         if let Some(r) = rmse {
             println!("translation RMSE to ground truth: {r:.4} m");

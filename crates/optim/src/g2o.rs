@@ -9,6 +9,7 @@ use crate::factors::Between;
 use crate::graph::FactorGraph;
 use crate::lie::{LieGroup, Se2, Se3, So3};
 use crate::noise::SqrtInformation;
+use crate::robust::RobustKernel;
 use crate::variable::{Key, Variable};
 use nalgebra::{SMatrix, Vector3};
 use std::collections::HashMap;
@@ -375,6 +376,14 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
     /// [`initial_vertices`](Self::initial_vertices)). Fixed vertices: the file's `FIX` ids, or
     /// the first vertex if there are none.
     pub fn build(&self) -> Result<(FactorGraph, VertexKeys<G>)> {
+        self.build_with_kernels(|_| None)
+    }
+
+    /// As [`build`](Self::build), with the robust kernel `kernel(k)` on edge `k`.
+    pub fn build_with_kernels(
+        &self,
+        kernel: impl Fn(usize) -> Option<RobustKernel>,
+    ) -> Result<(FactorGraph, VertexKeys<G>)> {
         let mut graph = FactorGraph::new();
         let vertices = self.initial_vertices();
         let mut keys = HashMap::with_capacity(vertices.len());
@@ -400,12 +409,8 @@ impl<G: LieGroup<N> + Variable + G2oPose, const N: usize> PoseGraph<G, N> {
         for (k, e) in self.edges.iter().enumerate() {
             let sqrt_info =
                 SqrtInformation::from_information(&e.information, &format!("edge {k}"))?;
-            graph.add_factor(Between::new(
-                keys[&e.from],
-                keys[&e.to],
-                &e.measured,
-                sqrt_info,
-            ))?;
+            let factor = Between::new(keys[&e.from], keys[&e.to], &e.measured, sqrt_info);
+            graph.push_factor(Box::new(factor), kernel(k))?;
         }
         Ok((graph, ordered))
     }

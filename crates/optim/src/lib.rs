@@ -17,6 +17,7 @@ mod linearization;
 pub mod nist;
 pub mod noise;
 mod parallel;
+pub mod pose_graph;
 pub mod pose_only;
 pub mod robust;
 pub mod solver;

@@ -11,6 +11,9 @@ pub enum RobustKernel {
     Cauchy(f64),
     /// `ρ = a²/3 (1 − (1 − s/a²)³)` inside `a`, constant outside: outliers are ignored.
     Tukey(f64),
+    /// `ρ = a² s / (a² + s)`: smooth and redescending, an outlier's pull falls like `1/r³`
+    /// (the kernel of graduated non-convexity, Yang et al. 2020).
+    GemanMcClure(f64),
 }
 
 impl RobustKernel {
@@ -40,6 +43,11 @@ impl RobustKernel {
                     [b / 3.0, 0.0]
                 }
             }
+            Self::GemanMcClure(a) => {
+                let b = a * a;
+                let sum = b + s;
+                [b * s / sum, (b * b / (sum * sum)).max(f64::MIN_POSITIVE)]
+            }
         }
     }
 }
@@ -52,7 +60,7 @@ mod tests {
     proptest! {
         #[test]
         fn derivative_matches_central_differences(s in 0.01..50.0f64, a in 0.5..3.0f64) {
-            for k in [RobustKernel::Huber(a), RobustKernel::Cauchy(a), RobustKernel::Tukey(a)] {
+            for k in [RobustKernel::Huber(a), RobustKernel::Cauchy(a), RobustKernel::Tukey(a), RobustKernel::GemanMcClure(a)] {
                 let h = 1e-6;
                 // skip the kink of Huber and Tukey at s = a²
                 prop_assume!((s - a * a).abs() > 1e-3);
@@ -63,7 +71,7 @@ mod tests {
 
         #[test]
         fn kernels_are_quadratic_near_zero_and_never_exceed_it(s in 0.0..50.0f64, a in 0.5..3.0f64) {
-            for k in [RobustKernel::Huber(a), RobustKernel::Cauchy(a), RobustKernel::Tukey(a)] {
+            for k in [RobustKernel::Huber(a), RobustKernel::Cauchy(a), RobustKernel::Tukey(a), RobustKernel::GemanMcClure(a)] {
                 let [rho, d] = k.evaluate(s);
                 prop_assert!(rho <= s + 1e-12);
                 prop_assert!((0.0..=1.0).contains(&d));
