@@ -4,11 +4,12 @@
 use nalgebra::{Matrix3, Matrix6, Vector6};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slam_optim::g2o::{Edge, G2o, PoseGraph};
+use slam_optim::g2o::{Edge, G2o, PoseGraph, read_g2o};
 use slam_optim::lie::{LieGroup, Se2, Se3};
 use slam_optim::pose_graph::{ChordalPose, Initialisation};
 use slam_optim::synthetic::GridPoseGraph;
 use slam_optim::{Solver, SolverOptions};
+use std::path::PathBuf;
 
 /// A graph over `truth` with exact measurements: the chain, then `loops` random pairs; the
 /// vertices start at the identity.
@@ -217,5 +218,59 @@ fn write_hard_graphs() {
     for (name, n, r, t, seed) in HARD {
         let graph = G2o::Se3(hard_graph(n, r, t, seed));
         graph.write(dir.join(format!("{name}.g2o"))).unwrap();
+    }
+}
+
+const PEERS: &str = include_str!("../../../tools/fixtures/optim/pose_graph_peers.json");
+
+/// The lowest final cost of GTSAM (from the file's values or from its InitializePose3) and g2o
+/// on one graph of the fixture.
+fn best_peer_cost(name: &str) -> f64 {
+    let peers: serde_json::Value = serde_json::from_str(PEERS).unwrap();
+    ["gtsam_lm", "gtsam_chordal_lm", "g2o_lm"]
+        .iter()
+        .filter_map(|method| peers[name][method]["final_cost"].as_f64())
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Relative slack for a tie at the solver's function tolerance (1e-6 of the cost per step).
+const TIE: f64 = 1e-8;
+
+#[test]
+fn hard_grids_reach_the_best_of_gtsam_and_g2o() {
+    for (name, n, r, t, seed) in HARD {
+        let graph = hard_graph(n, r, t, seed);
+        let ours = solved_cost(&graph, Initialisation::default());
+        let best = best_peer_cost(name);
+        assert!(
+            ours <= best * (1.0 + TIE),
+            "{name}: ours {ours}, best peer {best}"
+        );
+    }
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn shared_graphs_reach_the_best_of_gtsam_and_g2o() {
+    let dir =
+        PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR")).join("posegraph");
+    for name in [
+        "MIT",
+        "intel",
+        "CSAIL",
+        "smallGrid3D",
+        "sphere2500",
+        "parking-garage",
+        "tinyGrid3D",
+    ] {
+        let ours = match read_g2o(dir.join(format!("{name}.g2o"))).unwrap() {
+            G2o::Se2(g) => solved_cost(&g, Initialisation::default()),
+            G2o::Se3(g) => solved_cost(&g, Initialisation::default()),
+        };
+        let best = best_peer_cost(name);
+        assert!(
+            ours <= best * (1.0 + TIE),
+            "{name}: ours {ours}, best peer {best}"
+        );
     }
 }
