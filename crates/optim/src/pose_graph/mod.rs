@@ -30,8 +30,9 @@ pub enum Initialisation {
     /// chain is broken.
     Odometry,
     /// Chordal relaxation of the rotations over all edges, then positions by linear least
-    /// squares. The default: on every graph measured it reaches the lowest cost of the three,
-    /// in less total time (docs/BENCHMARKS.md).
+    /// squares. The default: on every graph measured it reaches the lowest cost of the three (or
+    /// the same minimum to 1e-9 relative), far lower on graphs with large rotation drift, and
+    /// its cost in time is a few milliseconds to a few tens (docs/BENCHMARKS.md).
     #[default]
     Chordal,
 }
