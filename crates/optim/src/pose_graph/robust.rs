@@ -43,7 +43,7 @@ impl Default for GraduatedLoops {
 /// What the graduated solve did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustLoopSummary {
-    /// Kernel widths solved, the plain least-squares start included.
+    /// Kernel widths solved (the final solve without the rejected loop closures not counted).
     pub stages: usize,
     /// Loop closures in the input (edges between non-consecutive ids).
     pub loop_closures: usize,
