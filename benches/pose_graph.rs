@@ -1,18 +1,22 @@
-//! Pose-graph optimisation: sphere2500 and parking-garage from `SLAM_DATA_DIR` when it is set,
-//! else a generated 3D grid graph of about sphere2500's size. Single-threaded, like the GTSAM
-//! comparison in the README.
+//! Pose graphs from `SLAM_DATA_DIR` when it is set, else a generated 3D grid graph of about
+//! sphere2500's size; single-threaded, like the GTSAM comparison in docs/BENCHMARKS.md.
+//! `pose_graph`: the optimisation of sphere2500 and parking-garage from their given starts.
+//! `pose_graph_init`: the chordal and the odometry start (`PoseGraph::initialised`) of MIT,
+//! sphere2500 and parking-garage.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slam_optim::g2o::{G2o, read_g2o};
+use slam_optim::pose_graph::Initialisation;
 use slam_optim::synthetic::GridPoseGraph;
 use slam_optim::{Solver, SolverOptions};
 use std::hint::black_box;
 use std::path::PathBuf;
 
-fn graphs() -> Vec<(String, G2o)> {
+/// The shared graphs of `names` that exist, else the generated grid.
+fn graphs(names: &[&str]) -> Vec<(String, G2o)> {
     if let Ok(dir) = std::env::var("SLAM_DATA_DIR") {
         let dir = PathBuf::from(dir).join("posegraph");
-        let found: Vec<_> = ["sphere2500", "parking-garage"]
+        let found: Vec<_> = names
             .iter()
             .filter_map(|name| {
                 read_g2o(dir.join(format!("{name}.g2o")))
@@ -38,7 +42,7 @@ fn pose_graph(c: &mut Criterion) {
     let solver = Solver::new(options);
     let mut group = c.benchmark_group("pose_graph");
     group.sample_size(10);
-    for (name, g2o) in graphs() {
+    for (name, g2o) in graphs(&["sphere2500", "parking-garage"]) {
         group.bench_function(&name, |b| {
             b.iter(|| match &g2o {
                 G2o::Se2(g) => {
@@ -55,5 +59,25 @@ fn pose_graph(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, pose_graph);
+fn pose_graph_init(c: &mut Criterion) {
+    let mut group = c.benchmark_group("pose_graph_init");
+    group.sample_size(20);
+    for (name, g2o) in graphs(&["MIT", "sphere2500", "parking-garage"]) {
+        for init in [Initialisation::Chordal, Initialisation::Odometry] {
+            group.bench_function(format!("{name}/{init}"), |b| {
+                b.iter(|| match &g2o {
+                    G2o::Se2(g) => black_box(g.initialised(init).expect("initialises"))
+                        .edges
+                        .len(),
+                    G2o::Se3(g) => black_box(g.initialised(init).expect("initialises"))
+                        .edges
+                        .len(),
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, pose_graph, pose_graph_init);
 criterion_main!(benches);
