@@ -1,6 +1,7 @@
 //! Optimise a g2o pose graph (SE2 or SE3) with Levenberg-Marquardt.
 //!
-//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial] [--repeat N]`; without a file
+//! `pose_graph [FILE.g2o] [--output OUT.g2o] [--json] [--serial] [--repeat N]
+//! [--init as-given|odometry|chordal]`; without a file
 //! it generates a 2500-pose 3D grid graph (about sphere2500's size) and reports the error to
 //! ground truth.
 
@@ -11,6 +12,7 @@ use clap::Parser;
 use slam::cli;
 use slam_optim::SolverOptions;
 use slam_optim::g2o::{G2o, read_g2o};
+use slam_optim::pose_graph::Initialisation;
 use slam_optim::reports::solve_pose_graph;
 use slam_optim::synthetic::GridPoseGraph;
 
@@ -41,6 +43,9 @@ struct Args {
     /// machine's noise only ever adds time).
     #[arg(long, default_value_t = 1)]
     repeat: usize,
+    /// Where the optimisation starts: as-given, odometry or chordal.
+    #[arg(long, default_value_t = Initialisation::default())]
+    init: Initialisation,
 }
 
 fn main() -> ExitCode {
@@ -59,7 +64,8 @@ fn main() -> ExitCode {
                 (G2o::Se3(graph), Some(truth), "generated 3D grid".into())
             }
         };
-        let (mut report, output) = solve_pose_graph(name, &input, &options, args.repeat)?;
+        let (mut report, output) =
+            solve_pose_graph(name, &input, args.init, &options, args.repeat)?;
         // The generated graph's first pose is fixed at its true value: no alignment needed.
         if let (Some(truth), G2o::Se3(solved)) = (&truth, &output) {
             report.translation_rmse = Some(solved.translation_rmse(truth));

@@ -17,6 +17,7 @@ mod linearization;
 pub mod nist;
 pub mod noise;
 mod parallel;
+pub mod pose_graph;
 pub mod pose_only;
 pub mod reports;
 pub mod robust;
@@ -26,7 +27,7 @@ pub mod synthetic;
 pub mod variable;
 
 pub use error::{Error, Result};
-pub use factor::{EvalError, Factor, NumericFactor, Vars};
+pub use factor::{EvalError, EvalResult, Factor, JacobianOut, NumericFactor, Vars};
 pub use graph::FactorGraph;
 pub use noise::SqrtInformation;
 pub use robust::RobustKernel;

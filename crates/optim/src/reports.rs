@@ -8,10 +8,10 @@ use std::time::Instant;
 
 use crate::bal::BalProblem;
 use crate::error::Result;
-use crate::g2o::{G2o, G2oPose, PoseGraph};
-use crate::lie::{LieGroup, Se3};
+use crate::g2o::{G2o, PoseGraph};
+use crate::lie::Se3;
+use crate::pose_graph::{ChordalPose, Initialisation};
 use crate::solver::{Solver, SolverOptions, SolverSummary};
-use crate::variable::Variable;
 
 /// One bundle adjustment of a BAL problem.
 #[derive(Debug, Clone)]
@@ -72,6 +72,10 @@ pub struct PoseGraphReport {
     pub vertices: usize,
     /// Edges of the graph.
     pub edges: usize,
+    /// Where the optimisation started.
+    pub init: Initialisation,
+    /// The fastest initialisation, seconds.
+    pub init_seconds: f64,
     /// The solver's account of the (last) solve.
     pub summary: SolverSummary,
     /// The fastest solve, seconds (the solve alone, as GTSAM's `optimize()` is timed).
@@ -80,59 +84,83 @@ pub struct PoseGraphReport {
     pub translation_rmse: Option<f64>,
 }
 
-/// Optimises `graph` `repeat` times (at least once) from its initial values: the report with
-/// the fastest solve (a shared machine's noise only ever adds time) and the graph at the
-/// solution. `translation_rmse` stays `None`; [`PoseGraph::translation_rmse`] gives it.
+/// Initialises `graph` by `init` and optimises it, `repeat` times (at least once): the report
+/// with the fastest initialisation and solve (a shared machine's noise only ever adds time)
+/// and the graph at the solution. `translation_rmse` stays `None`;
+/// [`PoseGraph::translation_rmse`] gives it.
 pub fn solve_pose_graph(
     name: String,
     graph: &G2o,
+    init: Initialisation,
     options: &SolverOptions,
     repeat: usize,
 ) -> Result<(PoseGraphReport, G2o)> {
-    let (summary, solution, solve_seconds) = match graph {
+    let (solve, solution) = match graph {
         G2o::Se2(g) => {
-            let (summary, out, seconds) = fastest_solve(g, options, repeat)?;
-            (summary, G2o::Se2(out), seconds)
+            let (solve, out) = fastest_solve(g, init, options, repeat)?;
+            (solve, G2o::Se2(out))
         }
         G2o::Se3(g) => {
-            let (summary, out, seconds) = fastest_solve(g, options, repeat)?;
-            (summary, G2o::Se3(out), seconds)
+            let (solve, out) = fastest_solve(g, init, options, repeat)?;
+            (solve, G2o::Se3(out))
         }
     };
     let report = PoseGraphReport {
         name,
         vertices: graph.num_vertices(),
         edges: graph.num_edges(),
-        summary,
-        solve_seconds,
+        init,
+        init_seconds: solve.init_seconds,
+        summary: solve.summary,
+        solve_seconds: solve.solve_seconds,
         translation_rmse: None,
     };
     Ok((report, solution))
 }
 
-/// The summary and solution of the last of `repeat` solves, and the fastest solve's seconds.
-fn fastest_solve<G, const N: usize>(
+/// The last of repeated solves, with the fastest initialisation and solve times.
+struct Solve {
+    summary: SolverSummary,
+    init_seconds: f64,
+    solve_seconds: f64,
+}
+
+/// The last of `repeat` initialisations and solves and its solution, with the fastest times.
+fn fastest_solve<G: ChordalPose<N>, const N: usize>(
     graph: &PoseGraph<G, N>,
+    init: Initialisation,
     options: &SolverOptions,
     repeat: usize,
-) -> Result<(SolverSummary, PoseGraph<G, N>, f64)>
-where
-    G: LieGroup<N> + Variable + G2oPose,
-{
-    let solve = || -> Result<(SolverSummary, PoseGraph<G, N>, f64)> {
+) -> Result<(Solve, PoseGraph<G, N>)> {
+    let once = || -> Result<(Solve, PoseGraph<G, N>)> {
+        let start = Instant::now();
+        let graph = graph.initialised(init)?;
+        let init_seconds = start.elapsed().as_secs_f64();
         let (mut factor_graph, keys) = graph.build()?;
+        // The solve alone, as GTSAM's `optimize()` is timed (its graph is built before).
         let start = Instant::now();
         let summary = Solver::new(options.clone()).solve(&mut factor_graph)?;
-        let seconds = start.elapsed().as_secs_f64();
-        Ok((summary, graph.with_solution(&factor_graph, &keys), seconds))
+        let solve_seconds = start.elapsed().as_secs_f64();
+        let solve = Solve {
+            summary,
+            init_seconds,
+            solve_seconds,
+        };
+        Ok((solve, graph.with_solution(&factor_graph, &keys)))
     };
-    let (mut summary, mut solution, mut fastest) = solve()?;
+    let (mut last, mut solution) = once()?;
+    let (mut init_seconds, mut solve_seconds) = (last.init_seconds, last.solve_seconds);
     for _ in 1..repeat {
-        let seconds;
-        (summary, solution, seconds) = solve()?;
-        fastest = fastest.min(seconds);
+        (last, solution) = once()?;
+        init_seconds = init_seconds.min(last.init_seconds);
+        solve_seconds = solve_seconds.min(last.solve_seconds);
     }
-    Ok((summary, solution, fastest))
+    let fastest = Solve {
+        init_seconds,
+        solve_seconds,
+        ..last
+    };
+    Ok((fastest, solution))
 }
 
 impl PoseGraph<Se3, 6> {
@@ -152,13 +180,19 @@ impl PoseGraph<Se3, 6> {
 }
 
 impl fmt::Display for PoseGraphReport {
-    /// The graph's size on one line, the solver's iterations and outcome, and the error to the
-    /// ground truth when there is one.
+    /// The graph's size on one line, the start, the solver's iterations and outcome, and the
+    /// error to the ground truth when there is one.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
             "{}: {} vertices, {} edges",
             self.name, self.vertices, self.edges
+        )?;
+        writeln!(
+            f,
+            "start: {} ({:.4} s)",
+            self.init.name(),
+            self.init_seconds
         )?;
         write!(f, "{}", self.summary)?;
         if let Some(rmse) = self.translation_rmse {
@@ -193,16 +227,18 @@ mod serialize {
     }
 
     impl Serialize for PoseGraphReport {
-        /// The size, the costs, the iteration count, the solve time and, when known, the
-        /// translation RMSE (absent otherwise).
+        /// The size, the costs, the iteration count, the solve time, the start and its time
+        /// and, when known, the translation RMSE (absent otherwise).
         fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-            let mut s = serializer.serialize_struct("PoseGraphReport", 7)?;
+            let mut s = serializer.serialize_struct("PoseGraphReport", 9)?;
             s.serialize_field("vertices", &self.vertices)?;
             s.serialize_field("edges", &self.edges)?;
             s.serialize_field("initial_cost", &self.summary.initial_cost)?;
             s.serialize_field("final_cost", &self.summary.final_cost)?;
             s.serialize_field("iterations", &self.summary.iterations.len())?;
             s.serialize_field("solve_seconds", &self.solve_seconds)?;
+            s.serialize_field("init", self.init.name())?;
+            s.serialize_field("init_seconds", &self.init_seconds)?;
             match self.translation_rmse {
                 Some(rmse) => s.serialize_field("translation_rmse", &rmse)?,
                 None => s.skip_field("translation_rmse")?,

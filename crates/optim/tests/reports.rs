@@ -3,6 +3,7 @@
 
 use slam_optim::SolverOptions;
 use slam_optim::g2o::G2o;
+use slam_optim::pose_graph::Initialisation;
 use slam_optim::reports::{solve_bal, solve_pose_graph};
 use slam_optim::synthetic::{BundleScene, GridPoseGraph};
 
@@ -62,9 +63,12 @@ fn pose_graph_report_repeats_the_same_solve_and_measures_the_truth() {
     .generate();
     let input = G2o::Se3(graph.clone());
     let options = SolverOptions::pose_graph();
-    let (once, solved_once) = solve_pose_graph("grid".into(), &input, &options, 1).expect("solves");
+    let (once, solved_once) =
+        solve_pose_graph("grid".into(), &input, Initialisation::Odometry, &options, 1)
+            .expect("solves");
     let (thrice, solved_thrice) =
-        solve_pose_graph("grid".into(), &input, &options, 3).expect("solves");
+        solve_pose_graph("grid".into(), &input, Initialisation::Odometry, &options, 3)
+            .expect("solves");
     assert_eq!(
         solved_once, solved_thrice,
         "every repetition starts from the same values"
