@@ -200,17 +200,11 @@ fn real_euroc_ground_truth_aligns_onto_itself() {
 
 #[test]
 fn files_evaluate_as_their_trajectories_do() {
-    let reference = wavy(80);
+    let reference = helix(80);
     let mut estimate = reference.clone();
     estimate.poses.iter_mut().enumerate().for_each(|(i, p)| {
-        *p = p.compose(&Se3::exp(&Vector6::new(
-            0.0,
-            0.0,
-            0.0,
-            0.01 * (i % 3) as f64,
-            0.0,
-            0.0,
-        )));
+        let offset = Vector3::new(0.01 * (i % 3) as f64, 0.0, 0.0);
+        *p = p.compose(&Se3::new(So3::identity(), offset));
     });
     let (est_path, gt_path) = (scratch("files_est.txt"), scratch("files_gt.csv"));
     estimate
