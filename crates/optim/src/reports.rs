@@ -183,17 +183,10 @@ impl fmt::Display for PoseGraphReport {
     /// The graph's size on one line, the start, the solver's iterations and outcome, and the
     /// error to the ground truth when there is one.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(
-            f,
-            "{}: {} vertices, {} edges",
-            self.name, self.vertices, self.edges
-        )?;
-        writeln!(
-            f,
-            "start: {} ({:.4} s)",
-            self.init.name(),
-            self.init_seconds
-        )?;
+        let (name, vertices, edges) = (&self.name, self.vertices, self.edges);
+        writeln!(f, "{name}: {vertices} vertices, {edges} edges")?;
+        let (init, init_seconds) = (self.init.name(), self.init_seconds);
+        writeln!(f, "start: {init} ({init_seconds:.4} s)")?;
         write!(f, "{}", self.summary)?;
         if let Some(rmse) = self.translation_rmse {
             write!(f, "\ntranslation RMSE to ground truth: {rmse:.4} m")?;

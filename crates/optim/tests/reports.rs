@@ -56,11 +56,11 @@ fn bal_report_counts_the_problem_and_the_solution_lowers_the_cost() {
 
 #[test]
 fn pose_graph_report_repeats_the_same_solve_and_measures_the_truth() {
-    let (graph, truth) = GridPoseGraph {
+    let grid = GridPoseGraph {
         size: [4, 4, 4],
         ..GridPoseGraph::default()
-    }
-    .generate();
+    };
+    let (graph, truth) = grid.generate();
     let input = G2o::Se3(graph.clone());
     let options = SolverOptions::pose_graph();
     let (once, solved_once) =
