@@ -47,6 +47,9 @@ struct Args {
     /// Align on the first N associated poses only.
     #[arg(long)]
     align_first: Option<usize>,
+    /// Write the top view and the error over time here (.svg for SVG, PNG otherwise).
+    #[arg(long)]
+    plot: Option<PathBuf>,
     /// RPE delta.
     #[arg(long, default_value_t = 1.0)]
     delta: f64,
@@ -56,9 +59,6 @@ struct Args {
     /// RPE over all pairs at the delta instead of consecutive ones.
     #[arg(long)]
     all_pairs: bool,
-    /// Write the top view and the error over time here (.svg for SVG, PNG otherwise).
-    #[arg(long)]
-    plot: Option<PathBuf>,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,

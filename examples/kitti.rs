@@ -15,14 +15,14 @@ use slam_dataset::{Kitti, Trajectory, TrajectoryFormat};
 #[derive(Parser, Debug)]
 #[command(about = "Stereo visual odometry on a KITTI odometry sequence")]
 struct Args {
-    /// The sequence folder.
-    dir: PathBuf,
     /// Ground truth to evaluate against instead of the folder's poses.txt (TUM, EuRoC or
     /// KITTI; KITTI rows take the sequence's stamps).
     #[arg(long)]
     gt: Option<PathBuf>,
     #[command(flatten)]
     run: RunFlags,
+    /// The sequence folder.
+    dir: PathBuf,
 }
 
 fn main() -> ExitCode {
