@@ -44,7 +44,7 @@ impl WriteReport {
 }
 
 /// Simulates the preset `name` for `seconds` with `seed` and writes it under `dir` in the layout
-/// of its imaging sensor (see [`write`]), calling `progress(done, total)` after each frame.
+/// of its imaging sensor (see [`write()`]), calling `progress(done, total)` after each frame.
 pub fn write_preset(
     name: &str,
     seconds: f64,
