@@ -19,6 +19,7 @@ pub mod noise;
 mod parallel;
 pub mod pose_graph;
 pub mod pose_only;
+pub mod reports;
 pub mod robust;
 pub mod solver;
 #[cfg(feature = "synthetic")]
