@@ -210,15 +210,28 @@ fn chordal_start_beats_odometry_on_grids_with_big_rotation_noise() {
 }
 
 /// Writes the hard graphs for `tools/fixtures/optim/pose_graph_peers.py` into
-/// `$HARD_GRAPH_DIR`.
+/// `$HARD_GRAPH_DIR` (else a folder under the target dir), and checks that they read back.
 #[test]
 #[ignore = "writes the fixture's input files"]
 fn write_hard_graphs() {
-    let dir = std::path::PathBuf::from(std::env::var("HARD_GRAPH_DIR").expect("HARD_GRAPH_DIR"));
+    let dir = std::env::var_os("HARD_GRAPH_DIR").map_or_else(
+        || std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("hard_graphs"),
+        std::path::PathBuf::from,
+    );
+    std::fs::create_dir_all(&dir).unwrap();
     for (name, n, r, t, seed) in HARD {
-        let graph = G2o::Se3(hard_graph(n, r, t, seed));
-        graph.write(dir.join(format!("{name}.g2o"))).unwrap();
+        let graph = hard_graph(n, r, t, seed);
+        let path = dir.join(format!("{name}.g2o"));
+        G2o::Se3(graph.clone()).write(&path).unwrap();
+        match slam_optim::g2o::read_g2o(&path).unwrap() {
+            G2o::Se3(read) => {
+                assert_eq!(read.vertices.len(), graph.vertices.len(), "{name}");
+                assert_eq!(read.edges.len(), graph.edges.len(), "{name}");
+            }
+            G2o::Se2(_) => panic!("{name} read back as a 2D graph"),
+        }
     }
+    println!("hard graphs in {}", dir.display());
 }
 
 const PEERS: &str = include_str!("../../../tools/fixtures/optim/pose_graph_peers.json");
