@@ -168,14 +168,14 @@ impl PoseGraph<Se3, 6> {
     /// graph's own frame: no alignment, for a graph whose fixed pose is at its true value.
     /// Vertices without a true pose are left out.
     pub fn translation_rmse(&self, truth: &[Se3]) -> f64 {
-        let sum: f64 = self
+        let squared: Vec<f64> = self
             .vertices
             .iter()
             .filter_map(|(id, t_wi)| {
                 Some((t_wi.translation - truth.get(*id)?.translation).norm_squared())
             })
-            .sum();
-        (sum / truth.len() as f64).sqrt()
+            .collect();
+        (squared.iter().sum::<f64>() / squared.len() as f64).sqrt()
     }
 }
 
