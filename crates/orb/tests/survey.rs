@@ -6,9 +6,12 @@ use std::path::PathBuf;
 use slam_orb::survey::{ExportedFeatures, draw_keypoints, survey};
 use slam_orb::{OrbConfig, OrbExtractor, images};
 
-/// A folder with two textured PNGs, one in a subfolder, and a text file.
-fn folder() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("survey");
+/// A folder `name` with two textured PNGs, one in a subfolder, and a text file; one folder per
+/// test, because the tests run in parallel and would read each other's half-written files.
+fn folder(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("survey")
+        .join(name);
     std::fs::create_dir_all(dir.join("sub")).expect("dir");
     let texture = |seed: u32| {
         image::GrayImage::from_fn(160, 120, move |x, y| {
@@ -23,7 +26,7 @@ fn folder() -> PathBuf {
 
 #[test]
 fn png_files_finds_the_pngs_sorted_and_descends_only_when_asked() {
-    let dir = folder();
+    let dir = folder("png_files");
     assert_eq!(images::png_files(&dir, false).unwrap(), [dir.join("b.png")]);
     assert_eq!(
         images::png_files(&dir, true).unwrap(),
@@ -36,7 +39,7 @@ fn png_files_finds_the_pngs_sorted_and_descends_only_when_asked() {
 
 #[test]
 fn survey_reports_each_extraction() {
-    let dir = folder();
+    let dir = folder("survey");
     let files = images::png_files(&dir, true).unwrap();
     let extractor = OrbExtractor::new(OrbConfig::default()).unwrap();
     let mut visited = Vec::new();
