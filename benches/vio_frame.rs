@@ -58,9 +58,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function(&format!("vio_stereo_frame_tracked_{}", input.source), |b| {
         b.iter_batched(
             || {
-                let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+                let (mut tracker, mut mapping) =
+                    slam_vio::pipeline(TrackerConfig::default(), Default::default());
                 tracker.track(front.frame(0, *t0, l0, r0).expect("frame 0"));
-                inserter.run();
+                mapping.run();
                 tracker
             },
             |mut tracker| {

@@ -96,6 +96,9 @@ pub struct RunFlags {
     /// Print one JSON object instead of the human summary (and no progress bar).
     #[arg(long)]
     pub json: bool,
+    /// Run local mapping inline after each frame: the same input gives the same output.
+    #[arg(long)]
+    pub deterministic: bool,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -107,7 +110,11 @@ pub fn run_sequence(
     flags: &RunFlags,
 ) -> Outcome {
     let bar = progress(sequence.len(), flags.json);
-    let run = run(name, sequence, settings, |_, _| bar.inc(1))?;
+    let settings = RunSettings {
+        deterministic: flags.deterministic || settings.deterministic,
+        ..settings.clone()
+    };
+    let run = run(name, sequence, &settings, |_, _| bar.inc(1))?;
     bar.finish_and_clear();
     if let Some(out) = &flags.output {
         run.trajectory.write(out, TrajectoryFormat::Tum)?;

@@ -28,6 +28,8 @@ pub struct RunReport {
     pub median_frame_ms: Option<f64>,
     /// 99th percentile of the time per frame, milliseconds.
     pub p99_frame_ms: Option<f64>,
+    /// Median wall-clock time of a local BA, milliseconds (null without one).
+    pub local_ba_ms: Option<f64>,
     /// What the frame time covers.
     #[serde(skip)]
     pub timed: &'static str,
@@ -60,8 +62,17 @@ impl RunReport {
             scale_error: sim3.map(|e| e.scale() - 1.0),
             median_frame_ms: frame_ms.get(frame_ms.len() / 2).copied(),
             p99_frame_ms: quantile(0.99),
+            local_ba_ms: None,
             timed,
         }
+    }
+
+    /// The report with local mapping's figures.
+    pub(crate) fn with_mapping(mut self, stats: &slam_vio::MappingStats) -> Self {
+        let mut ba = stats.local_ba_ms.clone();
+        ba.sort_by(f64::total_cmp);
+        self.local_ba_ms = ba.get(ba.len() / 2).copied();
+        self
     }
 }
 
@@ -83,6 +94,9 @@ impl std::fmt::Display for RunReport {
                 "frame time median {median:.2} ms, p99 {p99:.2} ms ({})",
                 self.timed
             )?;
+        }
+        if let Some(ba) = self.local_ba_ms {
+            writeln!(f, "local BA median {ba:.2} ms per keyframe")?;
         }
         match (self.ate_rmse, self.ate_sim3_rmse) {
             (Some(se3), Some(sim3)) => write!(

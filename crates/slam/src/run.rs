@@ -1,13 +1,18 @@
-//! Today's pipeline over a whole sequence, frame after frame on the caller's thread: stereo or
-//! RGB-D visual odometry, the trajectory and its evaluation against the ground truth.
+//! Today's pipeline over a whole sequence: stereo or RGB-D tracking frame after frame on the
+//! caller's thread, local mapping inline after each frame (deterministic) or on its own
+//! thread, the trajectory and its evaluation against the ground truth.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use slam_dataset::Trajectory;
 use slam_eval::{Alignment, EvalSettings, evaluate};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
-use slam_vio::{TrackerConfig, TrackingResult, TrackingState};
+use slam_vio::{
+    KeyFrameId, LocalMapping, LocalMappingConfig, Map, MappingStats, TrackerConfig, TrackingResult,
+    TrackingState,
+};
 
 use crate::config::Cameras;
 use crate::error::Result;
@@ -21,6 +26,11 @@ pub struct RunSettings {
     pub orb: OrbConfig,
     /// Tracking.
     pub tracker: TrackerConfig,
+    /// Local mapping.
+    pub mapping: LocalMappingConfig,
+    /// Local mapping inline after each frame (same input, same output) instead of on its own
+    /// thread.
+    pub deterministic: bool,
     /// The camera model and `bf` of an RGB-D sequence (see [`Sequence::rig`]).
     pub rgbd: Option<(slam_camera::Camera, f64)>,
 }
@@ -45,25 +55,31 @@ pub fn run(
     mut on_frame: impl FnMut(usize, Option<&TrackingResult>),
 ) -> Result<Run> {
     let rig = sequence.rig(settings.rgbd)?;
-    let (mut tracker, mut inserter) = slam_vio::sequential(settings.tracker.clone());
-    let (stereo, rgbd, t_bc, timed) = match rig.cameras {
-        Cameras::Rgbd { .. } => (
+    let (mut tracker, local_mapping) =
+        slam_vio::pipeline(settings.tracker.clone(), settings.mapping.clone());
+    let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
+    let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
+        (Cameras::Rgbd { .. }, deterministic) => (
             None,
             Some(rig.rgbd_front_end(&settings.orb)?),
             Se3::identity(),
-            "ORB + undistortion + depth + tracking",
+            if deterministic {
+                "ORB + undistortion + depth + tracking + local mapping"
+            } else {
+                "ORB + undistortion + depth + tracking"
+            },
         ),
-        _ => {
+        (_, deterministic) => {
             let setup = rig.stereo_front_end(&settings.orb)?;
-            (
-                Some(setup.front_end),
-                None,
-                setup.t_bc,
-                "rectify + 2x ORB + stereo + tracking",
-            )
+            let timed = if deterministic {
+                "rectify + 2x ORB + stereo + tracking + local mapping"
+            } else {
+                "rectify + 2x ORB + stereo + tracking"
+            };
+            (Some(setup.front_end), None, setup.t_bc, timed)
         }
     };
-    let (mut stamps, mut t_wc) = (Vec::new(), Vec::new());
+    let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
     let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
     for i in 0..sequence.len() {
         let (stamp_ns, images) = sequence.images(i)?;
@@ -76,7 +92,7 @@ pub fn run(
         };
         let result = frame.ok().map(|frame| {
             let result = tracker.track(frame);
-            inserter.run();
+            mapping.after_frame();
             result
         });
         frame_ms.push(start.elapsed().as_secs_f64() * 1e3);
@@ -85,19 +101,16 @@ pub fn run(
             TrackingState::Lost => lost += 1,
             TrackingState::NotInitialized => {}
         }
-        if let Some(t_cw) = result.as_ref().and_then(|r| r.t_cw) {
-            stamps.push(t);
-            t_wc.push(t_cw.inverse());
-        }
         on_frame(i, result.as_ref());
+        if let Some(result) = result.filter(|r| r.t_cw.is_some()) {
+            frames.push((t, i as u64, result));
+        }
     }
-    let trajectory = Trajectory::stamped(stamps, t_wc)
-        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))?;
+    let stats = mapping.finish();
+    let map = tracker.map().read();
+    let trajectory = final_trajectory(&map, &frames)?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
-    let map_size = {
-        let map = tracker.map().read();
-        (map.keyframe_count(), map.point_count())
-    };
+    let map_size = (map.keyframe_count(), map.point_count());
     let report = RunReport::new(
         name,
         frame_ms,
@@ -105,8 +118,65 @@ pub fn run(
         map_size,
         evaluations,
         timed,
-    );
+    )
+    .with_mapping(&stats);
     Ok(Run { trajectory, report })
+}
+
+/// Local mapping inline after each frame, or on its own thread.
+enum Mapping {
+    Sequential(LocalMapping),
+    Threaded(slam_vio::LocalMappingThread),
+}
+
+impl Mapping {
+    fn start(local_mapping: LocalMapping, deterministic: bool) -> Result<Self> {
+        Ok(if deterministic {
+            Self::Sequential(local_mapping)
+        } else {
+            let thread = local_mapping
+                .spawn()
+                .map_err(|e| crate::Error::Rig(format!("cannot start local mapping: {e}")))?;
+            Self::Threaded(thread)
+        })
+    }
+
+    fn after_frame(&mut self) {
+        if let Self::Sequential(m) = self {
+            m.run();
+        }
+    }
+
+    /// Maps what is left and returns the statistics.
+    fn finish(self) -> MappingStats {
+        match self {
+            Self::Sequential(m) => m.stats().clone(),
+            Self::Threaded(t) => t.finish().map(|m| m.stats().clone()).unwrap_or_default(),
+        }
+    }
+}
+
+/// The camera trajectory `T_wc` at the end of the run, as ORB-SLAM2 saves it: a frame that
+/// became a keyframe takes the keyframe's final pose, any other its pose relative to its
+/// reference keyframe on that keyframe's final pose (so local BA's corrections reach every
+/// frame), and a frame without a reference its pose when tracked.
+fn final_trajectory(map: &Map, frames: &[(f64, u64, TrackingResult)]) -> Result<Trajectory> {
+    let keyframe_of: BTreeMap<u64, KeyFrameId> =
+        map.keyframes().map(|k| (k.frame_id(), k.id())).collect();
+    let (stamps, t_wc) = frames
+        .iter()
+        .filter_map(|(t, id, result)| {
+            let own = keyframe_of.get(id).and_then(|kf| map.keyframe_pose(*kf));
+            let via_reference = || {
+                let (r, t_cr) = result.reference?;
+                Some(t_cr.compose(&map.keyframe_pose(r)?))
+            };
+            let t_cw = own.or_else(via_reference).or(result.t_cw)?;
+            Some((*t, t_cw.inverse()))
+        })
+        .unzip();
+    Trajectory::stamped(stamps, t_wc)
+        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,

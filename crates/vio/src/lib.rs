@@ -4,7 +4,8 @@
 mod error;
 pub mod frame;
 pub mod frontend;
-pub mod insertion;
+pub mod geometry;
+pub mod local_mapping;
 pub mod map;
 pub mod matcher;
 pub mod tracking;
@@ -12,7 +13,9 @@ pub mod tracking;
 pub use error::{Error, Result};
 pub use frame::Frame;
 pub use frontend::{RgbdFrontEnd, StereoFrontEnd};
-pub use insertion::{KeyFrameInserter, sequential};
+pub use local_mapping::{
+    LocalMapping, LocalMappingConfig, LocalMappingThread, MappingStats, pipeline,
+};
 pub use map::{KeyFrame, KeyFrameId, Map, MapPoint, MapPointId, MapStore};
 pub use tracking::{
     KeyFrameRequest, KeyFrameSink, Tracker, TrackerConfig, TrackingResult, TrackingState,

@@ -57,7 +57,8 @@ fn rectification_from_sensor_yaml_matches_orbslam2() {
 fn stereo_matches_tracking_and_gyroscope() {
     let seq = sequence();
     let (_, front, t_b_rect) = front_end(&seq);
-    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+    let (mut tracker, mut mapping) =
+        slam_vio::pipeline(TrackerConfig::default(), Default::default());
     let mut stamped_t_cw = Vec::new();
     let mut min_good = usize::MAX;
     for (i, f) in seq.stereo.iter().enumerate() {
@@ -72,7 +73,7 @@ fn stereo_matches_tracking_and_gyroscope() {
         );
         min_good = min_good.min(row_consistent_matches(&front, &frame, &l, &r));
         let result = tracker.track(frame);
-        inserter.run();
+        mapping.run();
         assert_eq!(result.state, TrackingState::Ok, "frame {i} lost");
         stamped_t_cw.push((f.stamp_ns, result.t_cw.unwrap()));
     }

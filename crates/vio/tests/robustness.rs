@@ -15,10 +15,11 @@ fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
         unreachable!()
     };
     let (front, size) = common::stereo_front_end(rig, &Default::default());
-    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+    let (mut tracker, mut mapping) =
+        slam_vio::pipeline(TrackerConfig::default(), Default::default());
     let mut track = |frame| {
         let state = tracker.track(frame).state;
-        inserter.run();
+        mapping.run();
         state
     };
     let black = GrayImage::new(size.0, size.1);
@@ -63,6 +64,6 @@ fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
     let mut one = zeros.clone();
     one[1000] = 1.5;
     let f = front.frame(0, 0.0, &textured, &one).unwrap();
-    let (mut tracker, _inserter) = slam_vio::sequential(TrackerConfig::default());
+    let (mut tracker, _mapping) = slam_vio::pipeline(TrackerConfig::default(), Default::default());
     assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
 }

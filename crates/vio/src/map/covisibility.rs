@@ -91,9 +91,58 @@ impl CovisibilityGraph {
             self.set(kf, best, w);
         }
         if first && best != kf && !self.parents.contains_key(&kf) {
-            self.parents.insert(kf, best);
-            self.children.entry(best).or_default().insert(kf);
+            self.adopt(kf, best);
         }
+    }
+
+    /// Removes `kf`: its edges go, and its children are re-parented as ORB-SLAM2's
+    /// `KeyFrame::SetBadFlag` does: starting from `kf`'s parent, the child with the heaviest
+    /// edge to a keyframe already in the tree takes that keyframe as parent and joins the
+    /// candidates, until none is left; children with no edge to the tree take `kf`'s parent.
+    pub(super) fn remove_keyframe(&mut self, kf: KeyFrameId) {
+        for (other, _) in self.neighbours(kf).collect::<Vec<_>>() {
+            self.remove(kf, other);
+        }
+        self.weights.remove(&kf);
+        let parent = self.parents.remove(&kf);
+        if let Some(p) = parent
+            && let Some(siblings) = self.children.get_mut(&p)
+        {
+            siblings.remove(&kf);
+        }
+        let mut orphans = self.children.remove(&kf).unwrap_or_default();
+        let mut candidates: BTreeSet<KeyFrameId> = parent.into_iter().collect();
+        while !orphans.is_empty() {
+            let best = orphans
+                .iter()
+                .flat_map(|&child| {
+                    let graph = &*self;
+                    candidates
+                        .iter()
+                        .map(move |&c| (graph.weight(child, c), child, c))
+                })
+                .filter(|(w, ..)| *w > 0)
+                .max_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)).then(b.2.cmp(&a.2)));
+            let Some((_, child, new_parent)) = best else {
+                break;
+            };
+            orphans.remove(&child);
+            self.adopt(child, new_parent);
+            candidates.insert(child);
+        }
+        for child in orphans {
+            match parent {
+                Some(p) => self.adopt(child, p),
+                None => {
+                    self.parents.remove(&child);
+                }
+            }
+        }
+    }
+
+    fn adopt(&mut self, child: KeyFrameId, parent: KeyFrameId) {
+        self.parents.insert(child, parent);
+        self.children.entry(parent).or_default().insert(child);
     }
 
     fn set(&mut self, a: KeyFrameId, b: KeyFrameId, w: usize) {

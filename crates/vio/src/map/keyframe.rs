@@ -14,34 +14,20 @@ use crate::frame::Frame;
 #[derive(Debug, Clone)]
 pub struct KeyFrame {
     id: KeyFrameId,
-    frame_id: u64,
-    stamp: f64,
     t_cw: Se3,
-    camera: StereoPinhole,
-    keypoints: Vec<KeyPoint>,
-    descriptors: Vec<Descriptor>,
-    u_right: Vec<Option<f32>>,
-    depth: Vec<Option<f32>>,
-    scale_factors: Vec<f32>,
-    map_points: Vec<Option<MapPointId>>,
+    /// The frame it was made from: its keypoints, grid and depths as tracking saw them, its
+    /// `map_points` the keyframe's, its `t_cw` always `Some(t_cw)`; never handed out mutably.
+    frame: Frame,
 }
 
 impl KeyFrame {
     /// The keyframe `id` of a tracked `frame` (pose `t_cw`), without map points yet.
     pub(super) fn new(id: KeyFrameId, frame: &Frame, t_cw: Se3) -> Self {
-        Self {
-            id,
-            frame_id: frame.id,
-            stamp: frame.stamp,
-            t_cw,
-            camera: frame.camera,
-            keypoints: frame.keypoints.clone(),
-            descriptors: frame.descriptors.clone(),
-            u_right: frame.u_right.clone(),
-            depth: frame.depth.clone(),
-            scale_factors: frame.scale_factors.clone(),
-            map_points: vec![None; frame.len()],
-        }
+        let mut frame = frame.clone();
+        frame.t_cw = Some(t_cw);
+        frame.map_points.fill(None);
+        frame.outliers.fill(false);
+        Self { id, t_cw, frame }
     }
 
     /// Its id.
@@ -49,14 +35,20 @@ impl KeyFrame {
         self.id
     }
 
+    /// The frame it was made from (keypoints, grid for search by projection, depths), with
+    /// the keyframe's pose and points.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
     /// The id of the frame it was made from.
     pub fn frame_id(&self) -> u64 {
-        self.frame_id
+        self.frame.id
     }
 
     /// Timestamp, seconds.
     pub fn stamp(&self) -> f64 {
-        self.stamp
+        self.frame.stamp
     }
 
     /// `T_cw`: world to this camera.
@@ -71,47 +63,47 @@ impl KeyFrame {
 
     /// The rectified (or undistorted) pinhole and `fx · baseline`.
     pub fn camera(&self) -> &StereoPinhole {
-        &self.camera
+        &self.frame.camera
     }
 
     /// Undistorted keypoints.
     pub fn keypoints(&self) -> &[KeyPoint] {
-        &self.keypoints
+        &self.frame.keypoints
     }
 
     /// Their descriptors.
     pub fn descriptors(&self) -> &[Descriptor] {
-        &self.descriptors
+        &self.frame.descriptors
     }
 
     /// Right-image columns (real or virtual).
     pub fn u_right(&self) -> &[Option<f32>] {
-        &self.u_right
+        &self.frame.u_right
     }
 
     /// Depths, metres.
     pub fn depth(&self) -> &[Option<f32>] {
-        &self.depth
+        &self.frame.depth
     }
 
     /// Scale of each pyramid level.
     pub fn scale_factors(&self) -> &[f32] {
-        &self.scale_factors
+        &self.frame.scale_factors
     }
 
     /// The map point of each keypoint.
     pub fn map_points(&self) -> &[Option<MapPointId>] {
-        &self.map_points
+        &self.frame.map_points
     }
 
     /// The map point of keypoint `index`.
     pub fn map_point(&self, index: usize) -> Option<MapPointId> {
-        self.map_points.get(index).copied().flatten()
+        self.frame.map_points.get(index).copied().flatten()
     }
 
     /// Sets the point of keypoint `index`; `false` when there is no such keypoint.
     pub(super) fn set_map_point(&mut self, index: usize, point: Option<MapPointId>) -> bool {
-        match self.map_points.get_mut(index) {
+        match self.frame.map_points.get_mut(index) {
             Some(slot) => {
                 *slot = point;
                 true
@@ -120,10 +112,16 @@ impl KeyFrame {
         }
     }
 
+    /// Moves the keyframe to `t_cw`.
+    pub(super) fn set_t_cw(&mut self, t_cw: Se3) {
+        self.t_cw = t_cw;
+        self.frame.t_cw = Some(t_cw);
+    }
+
     /// ORB-SLAM2's weight of the observation by keypoint `index`: 2 with a right-image column
     /// (stereo / RGB-D), else 1.
     pub(super) fn observation_weight(&self, index: usize) -> usize {
-        if self.u_right.get(index).is_some_and(Option::is_some) {
+        if self.frame.u_right.get(index).is_some_and(Option::is_some) {
             2
         } else {
             1

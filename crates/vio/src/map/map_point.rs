@@ -164,6 +164,16 @@ impl MapPoint {
         Some(index)
     }
 
+    /// Moves the point and recomputes its viewing direction and distances.
+    pub(super) fn set_position(
+        &mut self,
+        position: Vector3<f64>,
+        keyframes: &BTreeMap<KeyFrameId, KeyFrame>,
+    ) {
+        self.position = position;
+        self.update_normal_and_depth(keyframes);
+    }
+
     /// Recomputes the descriptor, the mean viewing direction and the scale-invariance distances
     /// from the observations (ORB-SLAM2's `ComputeDistinctiveDescriptors` and
     /// `UpdateNormalAndDepth`).

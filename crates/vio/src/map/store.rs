@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 use nalgebra::Vector3;
+use slam_optim::lie::{LieGroup, Se3};
 
 use super::covisibility::CovisibilityGraph;
 use super::ids::{KeyFrameId, MapPointId};
@@ -26,6 +27,9 @@ pub struct Map {
     pub(super) keyframes: BTreeMap<KeyFrameId, KeyFrame>,
     points: BTreeMap<MapPointId, MapPoint>,
     covisibility: CovisibilityGraph,
+    /// Each erased keyframe's spanning-tree parent at its erasure and `T_cp` to it, so that a
+    /// frame tracked against it still finds its place ([`Map::keyframe_pose`]).
+    erased: BTreeMap<KeyFrameId, (KeyFrameId, Se3)>,
     next_keyframe: u64,
     next_point: u64,
 }
@@ -69,6 +73,25 @@ impl Map {
     /// All map points in id order.
     pub fn points(&self) -> impl Iterator<Item = &MapPoint> {
         self.points.values()
+    }
+
+    /// `T_cw` of keyframe `kf`, or of an erased one through the parents it had (its pose
+    /// relative to its parent at the erasure, on the parent's pose now), as ORB-SLAM2 keeps
+    /// the trajectory of frames whose reference keyframe was culled.
+    pub fn keyframe_pose(&self, kf: KeyFrameId) -> Option<Se3> {
+        let mut t_ck = Se3::identity();
+        let mut current = kf;
+        // Each step goes to a keyframe that outlived the one before, so the chain ends; the
+        // bound guards against a corrupt map all the same.
+        for _ in 0..=self.erased.len() {
+            if let Some(k) = self.keyframes.get(&current) {
+                return Some(t_ck.compose(k.t_cw()));
+            }
+            let (parent, t_cp) = self.erased.get(&current)?;
+            t_ck = t_ck.compose(t_cp);
+            current = *parent;
+        }
+        None
     }
 
     /// The covisibility graph and spanning tree.
@@ -139,16 +162,26 @@ impl Map {
     /// Records that keypoint `index` of keyframe `kf` sees point `mp`. `false` (and no change)
     /// if either is missing, the keypoint has another point or `kf` sees `mp` already.
     pub fn add_observation(&mut self, mp: MapPointId, kf: KeyFrameId, index: usize) -> bool {
-        let free = self
-            .keyframes
-            .get(&kf)
-            .is_some_and(|k| index < k.keypoints().len() && k.map_point(index).is_none());
-        if !free || !self.attach(mp, kf, index) {
-            return false;
+        self.add_observations(&[(mp, kf, index)]) == 1
+    }
+
+    /// [`Map::add_observation`] for many observations, with the covisibility graph updated
+    /// once at the end; how many were added.
+    pub fn add_observations(&mut self, observations: &[(MapPointId, KeyFrameId, usize)]) -> usize {
+        let mut changed = BTreeSet::new();
+        for &(mp, kf, index) in observations {
+            let free = self
+                .keyframes
+                .get(&kf)
+                .is_some_and(|k| index < k.keypoints().len() && k.map_point(index).is_none());
+            if free && self.attach(mp, kf, index) {
+                self.refresh_point(mp);
+                changed.insert((kf, mp));
+            }
         }
-        self.refresh_point(mp);
-        self.reconnect([kf]);
-        true
+        let added = changed.len();
+        self.reconnect(changed.into_iter().map(|(kf, _)| kf));
+        added
     }
 
     /// Removes the observation of `mp` by `kf`; a point left without observations is erased.
@@ -202,6 +235,62 @@ impl Map {
         self.refresh_point(new);
         let affected = self.observers(new);
         self.reconnect(affected.into_iter().chain(observations.iter().map(|o| o.0)));
+        true
+    }
+
+    /// Moves keyframe `kf` to `t_cw` (bundle adjustment); the points' viewing directions and
+    /// distances follow with [`Map::set_point_position`] or the next change of their
+    /// observations. `false` if it is missing.
+    pub fn set_keyframe_pose(&mut self, kf: KeyFrameId, t_cw: Se3) -> bool {
+        match self.keyframes.get_mut(&kf) {
+            Some(k) => {
+                k.set_t_cw(t_cw);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Moves point `mp` to `position` and recomputes its viewing direction and distances.
+    /// `false` if it is missing.
+    pub fn set_point_position(&mut self, mp: MapPointId, position: Vector3<f64>) -> bool {
+        match self.points.get_mut(&mp) {
+            Some(p) => {
+                p.set_position(position, &self.keyframes);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Erases keyframe `kf` (keyframe culling): its observations go (a point left without
+    /// observations is erased), its covisibility edges go and its spanning-tree children find
+    /// new parents. `false` if it is missing.
+    pub fn erase_keyframe(&mut self, kf: KeyFrameId) -> bool {
+        let Some(frame) = self.keyframes.get(&kf) else {
+            return false;
+        };
+        let points: Vec<MapPointId> = frame.map_points().iter().flatten().copied().collect();
+        let t_cw = *frame.t_cw();
+        let parent = self.covisibility.parent(kf);
+        let mut affected = BTreeSet::new();
+        for mp in &points {
+            self.detach(*mp, kf);
+            affected.extend(self.observers(*mp));
+        }
+        self.keyframes.remove(&kf);
+        self.covisibility.remove_keyframe(kf);
+        if let Some((p, t_pw)) = parent.and_then(|p| Some((p, *self.keyframes.get(&p)?.t_cw()))) {
+            self.erased.insert(kf, (p, t_cw.compose(&t_pw.inverse())));
+        }
+        for mp in points {
+            if self.observers(mp).is_empty() {
+                self.points.remove(&mp);
+            } else {
+                self.refresh_point(mp);
+            }
+        }
+        self.reconnect(affected);
         true
     }
 

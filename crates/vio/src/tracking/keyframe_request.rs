@@ -1,11 +1,12 @@
 //! What tracking hands over when it wants a keyframe: a [`KeyFrameRequest`] on a channel to
-//! whoever inserts keyframes (today the [`KeyFrameInserter`](crate::KeyFrameInserter); local
-//! mapping later), and whether that side accepts keyframes now (ORB-SLAM2's
-//! `AcceptKeyFrames`), an input of the keyframe decision.
+//! [local mapping](crate::local_mapping), whether that side accepts keyframes now (ORB-SLAM2's
+//! `AcceptKeyFrames`, an input of the keyframe decision), and the flag by which a request
+//! interrupts local mapping's bundle adjustment (ORB-SLAM2's `InterruptBA`).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::time::Duration;
 
 use crate::frame::Frame;
 
@@ -23,6 +24,9 @@ pub struct KeyFrameRequest {
 pub struct KeyFrameSink {
     requests: Sender<KeyFrameRequest>,
     accepting: Arc<AtomicBool>,
+    interrupt: Arc<AtomicBool>,
+    /// Requests sent and not yet taken.
+    pending: Arc<AtomicUsize>,
 }
 
 impl KeyFrameSink {
@@ -31,9 +35,17 @@ impl KeyFrameSink {
         self.accepting.load(Ordering::Acquire)
     }
 
-    /// Sends a request; `false` when the other end is gone.
+    /// Sends a request and asks the other end to cut its bundle adjustment short; `false`
+    /// when the other end is gone.
     pub fn send(&self, request: KeyFrameRequest) -> bool {
-        self.requests.send(request).is_ok()
+        self.pending.fetch_add(1, Ordering::AcqRel);
+        let sent = self.requests.send(request).is_ok();
+        if !sent {
+            self.pending.fetch_sub(1, Ordering::AcqRel);
+        } else {
+            self.interrupt.store(true, Ordering::Release);
+        }
+        sent
     }
 }
 
@@ -42,17 +54,56 @@ impl KeyFrameSink {
 pub struct KeyFrameQueue {
     requests: Receiver<KeyFrameRequest>,
     accepting: Arc<AtomicBool>,
+    interrupt: Arc<AtomicBool>,
+    /// Requests sent and not yet taken.
+    pending: Arc<AtomicUsize>,
+}
+
+/// What [`KeyFrameQueue::wait`] found.
+#[derive(Debug)]
+pub enum Waited {
+    /// A request.
+    Request(Box<KeyFrameRequest>),
+    /// Nothing within the time.
+    Timeout,
+    /// Tracking is gone and nothing is left.
+    Closed,
 }
 
 impl KeyFrameQueue {
     /// The next waiting request, if any (never blocks; none once tracking is gone).
     pub fn pop(&self) -> Option<KeyFrameRequest> {
-        self.requests.try_recv().ok()
+        let request = self.requests.try_recv().ok()?;
+        self.pending.fetch_sub(1, Ordering::AcqRel);
+        Some(request)
+    }
+
+    /// Whether no request waits.
+    pub fn is_empty(&self) -> bool {
+        self.pending.load(Ordering::Acquire) == 0
+    }
+
+    /// Waits up to `timeout` for the next request.
+    pub fn wait(&self, timeout: Duration) -> Waited {
+        match self.requests.recv_timeout(timeout) {
+            Ok(request) => {
+                self.pending.fetch_sub(1, Ordering::AcqRel);
+                Waited::Request(Box::new(request))
+            }
+            Err(RecvTimeoutError::Timeout) => Waited::Timeout,
+            Err(RecvTimeoutError::Disconnected) => Waited::Closed,
+        }
     }
 
     /// Says whether keyframes are accepted now.
     pub fn set_accepting(&self, accepting: bool) {
         self.accepting.store(accepting, Ordering::Release);
+    }
+
+    /// The flag a request raises to interrupt bundle adjustment (lowered by whoever starts
+    /// one).
+    pub fn interrupt(&self) -> &AtomicBool {
+        &self.interrupt
     }
 }
 
@@ -60,14 +111,20 @@ impl KeyFrameQueue {
 pub fn keyframe_channel() -> (KeyFrameSink, KeyFrameQueue) {
     let (sender, receiver) = channel();
     let accepting = Arc::new(AtomicBool::new(true));
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let pending = Arc::new(AtomicUsize::new(0));
     (
         KeyFrameSink {
             requests: sender,
             accepting: Arc::clone(&accepting),
+            interrupt: Arc::clone(&interrupt),
+            pending: Arc::clone(&pending),
         },
         KeyFrameQueue {
             requests: receiver,
             accepting,
+            interrupt,
+            pending,
         },
     )
 }

@@ -16,7 +16,9 @@
 mod keyframe_request;
 mod local_map;
 
-pub use keyframe_request::{KeyFrameQueue, KeyFrameRequest, KeyFrameSink, keyframe_channel};
+pub use keyframe_request::{
+    KeyFrameQueue, KeyFrameRequest, KeyFrameSink, Waited, keyframe_channel,
+};
 
 use std::sync::Arc;
 
@@ -110,6 +112,9 @@ pub struct TrackingResult {
     pub inliers: usize,
     /// Whether a keyframe of this frame was requested.
     pub keyframe_requested: bool,
+    /// The reference keyframe and `T_cr`, the frame's pose relative to it when tracked: the
+    /// frame's place in the map, which follows when local mapping moves the keyframe.
+    pub reference: Option<(KeyFrameId, Se3)>,
 }
 
 impl TrackingResult {
@@ -120,6 +125,7 @@ impl TrackingResult {
             matches: 0,
             inliers: 0,
             keyframe_requested: false,
+            reference: None,
         }
     }
 }
@@ -210,12 +216,17 @@ impl Tracker {
         };
         let keyframe_requested =
             self.need_keyframe(&frame, inliers) && self.request_keyframe(&frame, false);
+        let reference = self.reference.zip(frame.t_cw).and_then(|(r, t_cw)| {
+            let t_rw = self.map.read().keyframe(r).map(|k| *k.t_cw())?;
+            Some((r, t_cw.compose(&t_rw.inverse())))
+        });
         let result = TrackingResult {
             state: TrackingState::Ok,
             t_cw: frame.t_cw,
             matches,
             inliers,
             keyframe_requested,
+            reference,
         };
         self.state = TrackingState::Ok;
         self.last = Some(frame);
@@ -244,6 +255,7 @@ impl Tracker {
             matches: points,
             inliers: points,
             keyframe_requested,
+            reference: None,
         }
     }
 

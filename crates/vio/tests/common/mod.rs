@@ -57,7 +57,8 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
             )
         }
     };
-    let (mut tracker, mut inserter) = slam_vio::sequential(TrackerConfig::default());
+    let (mut tracker, mut mapping) =
+        slam_vio::pipeline(TrackerConfig::default(), Default::default());
     let mut states = Vec::new();
     let (mut stamps, mut est, mut gt) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..sim.camera_stamps.len() {
@@ -72,7 +73,7 @@ pub fn run_sim(preset: &str, secs: f64, seed: u64, supersampling: usize) -> Run 
         }
         .unwrap();
         let r = tracker.track(frame);
-        inserter.run();
+        mapping.run();
         states.push(r.state);
         if let Some(t_cw) = r.t_cw {
             stamps.push(t);

@@ -1,0 +1,55 @@
+//! Keyframe insertion (ORB-SLAM2's `ProcessNewKeyFrame` with the point creation of its
+//! `CreateNewKeyFrame`): the keyframe joins the map with the points tracking matched, and its
+//! keypoints with depth make new points.
+
+use crate::map::{KeyFrameId, Map, MapPointId};
+use crate::tracking::KeyFrameRequest;
+
+/// How keyframes make points from depth.
+pub(super) struct Settings {
+    /// Points closer than this many baselines are "close".
+    pub close_depth_baselines: f64,
+    /// Whether every keypoint with depth makes a point, not only the close ones.
+    pub far_points: bool,
+}
+
+/// Adds the request's keyframe and its new points: for the map's first keyframe a point of
+/// every keypoint with depth; later, of the unmatched keypoints with depth, all of them with
+/// `far_points`, else the close ones and at least the 100 nearest. The keyframe and the points
+/// made; `None` when the frame has no pose.
+pub(super) fn insert(
+    map: &mut Map,
+    request: &KeyFrameRequest,
+    settings: &Settings,
+) -> Option<(KeyFrameId, Vec<MapPointId>)> {
+    let frame = &request.frame;
+    let kf = map.add_keyframe(frame)?;
+    let mut made = Vec::new();
+    if request.first {
+        for i in 0..frame.len() {
+            if let Some(p) = frame.point_in_world(i) {
+                made.extend(map.add_point(p, kf, i));
+            }
+        }
+        return Some((kf, made));
+    }
+    let close = settings.close_depth_baselines * frame.baseline();
+    let mut by_depth: Vec<(f32, usize)> = frame
+        .depth
+        .iter()
+        .enumerate()
+        .filter_map(|(i, z)| z.map(|z| (z, i)))
+        .collect();
+    by_depth.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (rank, (z, i)) in by_depth.into_iter().enumerate() {
+        if frame.map_points[i].is_none()
+            && let Some(p) = frame.point_in_world(i)
+        {
+            made.extend(map.add_point(p, kf, i));
+        }
+        if !settings.far_points && f64::from(z) > close && rank >= 100 {
+            break;
+        }
+    }
+    Some((kf, made))
+}

@@ -1,0 +1,253 @@
+//! Local bundle adjustment (ORB-SLAM2's `Optimizer::LocalBundleAdjustment`): the new keyframe,
+//! its covisible keyframes and every point they see are refined together; the other keyframes
+//! that see those points hold them in place, fixed. The window is copied out of the map under a
+//! read guard, optimised without the lock (tracking goes on meanwhile), and written back under
+//! one short write guard, skipping what the map lost in the meantime.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use nalgebra::{Vector2, Vector3};
+use slam_optim::camera::{Measurement, StereoPinhole};
+use slam_optim::factors::Reprojection;
+use slam_optim::lie::Se3;
+use slam_optim::robust::RobustKernel;
+use slam_optim::variable::Key;
+use slam_optim::{FactorGraph, Solver, SolverOptions};
+
+use super::LocalMappingConfig;
+use super::triangulation::{CHI2_MONO, CHI2_STEREO};
+use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
+
+/// How a local BA ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LocalBaOutcome {
+    /// Nothing to optimise (no free keyframe), or the solver refused the problem.
+    Skipped,
+    /// Both rounds ran; the result is in the map.
+    Done,
+    /// A keyframe request came during the first round: the second was skipped, and the first
+    /// round's result is in the map.
+    Interrupted,
+}
+
+/// A keyframe of the window.
+struct WindowKeyFrame {
+    id: KeyFrameId,
+    t_cw: Se3,
+    camera: StereoPinhole,
+    fixed: bool,
+}
+
+/// One observation of a window point by a window keyframe.
+struct WindowObservation {
+    keyframe: usize,
+    point: usize,
+    /// The keypoint of the keyframe that sees the point.
+    keypoint: usize,
+    measurement: Measurement,
+    information: f64,
+}
+
+/// The copy of the map that local BA optimises.
+struct Window {
+    keyframes: Vec<WindowKeyFrame>,
+    points: Vec<(MapPointId, Vector3<f64>)>,
+    observations: Vec<WindowObservation>,
+}
+
+/// Runs local BA around keyframe `kf`: `config.ba_iterations.0` iterations with a Huber
+/// kernel, the observations outside the χ² gate (or behind their camera) dropped, then
+/// `config.ba_iterations.1` more; the outliers of the final estimate lose their observation.
+/// `interrupt` raised by a keyframe request skips the second round.
+pub(super) fn run(
+    store: &MapStore,
+    kf: KeyFrameId,
+    config: &LocalMappingConfig,
+    interrupt: &AtomicBool,
+) -> LocalBaOutcome {
+    let Some(mut window) = window(&store.read(), kf) else {
+        return LocalBaOutcome::Skipped;
+    };
+    let mut inliers: Vec<bool> = window
+        .observations
+        .iter()
+        .map(|o| chi2_ok(&window, o))
+        .collect();
+    if optimise(&mut window, &inliers, config.ba_iterations.0).is_none() {
+        return LocalBaOutcome::Skipped;
+    }
+    let interrupted = interrupt.load(Ordering::Acquire);
+    if !interrupted {
+        for (inlier, o) in inliers.iter_mut().zip(&window.observations) {
+            *inlier = *inlier && chi2_ok(&window, o);
+        }
+        if optimise(&mut window, &inliers, config.ba_iterations.1).is_none() {
+            return LocalBaOutcome::Skipped;
+        }
+    }
+    write_back(&mut store.write(), &window);
+    if interrupted {
+        LocalBaOutcome::Interrupted
+    } else {
+        LocalBaOutcome::Done
+    }
+}
+
+/// The window of `kf`: it and its covisible keyframes free (the map's first keyframe always
+/// fixed), their points, and the other keyframes that see those points fixed. `None` without
+/// a free keyframe.
+fn window(map: &Map, kf: KeyFrameId) -> Option<Window> {
+    let first = map.keyframes().next().map(|k| k.id());
+    let local: BTreeSet<KeyFrameId> = std::iter::once(kf)
+        .chain(map.covisibility().neighbours(kf).map(|n| n.0))
+        .filter(|k| map.keyframe(*k).is_some())
+        .collect();
+    if local.iter().all(|k| Some(*k) == first) {
+        return None;
+    }
+    let point_ids: BTreeSet<MapPointId> = local
+        .iter()
+        .filter_map(|k| map.keyframe(*k))
+        .flat_map(|k| k.map_points().iter().flatten().copied())
+        .collect();
+    let mut index: BTreeMap<KeyFrameId, usize> = BTreeMap::new();
+    let mut keyframes = Vec::new();
+    let mut points = Vec::new();
+    let mut observations = Vec::new();
+    for mp in point_ids {
+        let Some(point) = map.point(mp) else { continue };
+        let p = points.len();
+        points.push((mp, *point.position()));
+        for (&observer, &keypoint) in point.observations() {
+            let Some(keyframe) = map.keyframe(observer) else {
+                continue;
+            };
+            let k = *index.entry(observer).or_insert_with(|| {
+                keyframes.push(WindowKeyFrame {
+                    id: observer,
+                    t_cw: *keyframe.t_cw(),
+                    camera: *keyframe.camera(),
+                    fixed: !local.contains(&observer) || Some(observer) == first,
+                });
+                keyframes.len() - 1
+            });
+            let frame = keyframe.frame();
+            let key = &frame.keypoints[keypoint];
+            let (x, y) = (f64::from(key.x), f64::from(key.y));
+            let measurement = match frame.u_right[keypoint] {
+                Some(ur) => Measurement::Stereo(Vector3::new(x, y, f64::from(ur))),
+                None => Measurement::Mono(Vector2::new(x, y)),
+            };
+            let sigma = f64::from(frame.scale_factors[key.octave as usize]);
+            observations.push(WindowObservation {
+                keyframe: k,
+                point: p,
+                keypoint,
+                measurement,
+                information: 1.0 / (sigma * sigma),
+            });
+        }
+    }
+    Some(Window {
+        keyframes,
+        points,
+        observations,
+    })
+}
+
+/// Whether observation `o` is in front of its camera and within the χ² gate.
+fn chi2_ok(window: &Window, o: &WindowObservation) -> bool {
+    let kf = &window.keyframes[o.keyframe];
+    let pc = kf.t_cw.act(&window.points[o.point].1);
+    if pc.z.is_nan() || pc.z <= 0.0 {
+        return false;
+    }
+    let c = &kf.camera;
+    let u = c.fx * pc.x / pc.z + c.cx;
+    let v = c.fy * pc.y / pc.z + c.cy;
+    let (e2, gate) = match o.measurement {
+        Measurement::Mono(m) => ((m.x - u).powi(2) + (m.y - v).powi(2), CHI2_MONO),
+        Measurement::Stereo(m) => {
+            let ur = u - c.bf / pc.z;
+            let e2 = (m.x - u).powi(2) + (m.y - v).powi(2) + (m.z - ur).powi(2);
+            (e2, CHI2_STEREO)
+        }
+    };
+    e2 * o.information <= gate
+}
+
+/// `iterations` of Levenberg-Marquardt on the `inliers` of the window, Huber kernels at the
+/// χ² gates; the window takes the result. `None` when the solver fails.
+fn optimise(window: &mut Window, inliers: &[bool], iterations: usize) -> Option<()> {
+    let mut graph = FactorGraph::new();
+    let t_cw: Vec<Key<Se3>> = window
+        .keyframes
+        .iter()
+        .map(|k| {
+            let key = graph.add_variable(k.t_cw);
+            if k.fixed {
+                graph.fix(key);
+            }
+            key
+        })
+        .collect();
+    let points: Vec<Key<Vector3<f64>>> = window
+        .points
+        .iter()
+        .map(|(_, p)| graph.add_eliminated_variable(*p))
+        .collect();
+    for (o, _) in window.observations.iter().zip(inliers).filter(|(_, i)| **i) {
+        let camera = window.keyframes[o.keyframe].camera;
+        let gate = match o.measurement {
+            Measurement::Mono(_) => CHI2_MONO,
+            Measurement::Stereo(_) => CHI2_STEREO,
+        };
+        let factor = Reprojection::new(
+            t_cw[o.keyframe],
+            points[o.point],
+            camera,
+            o.measurement,
+            o.information,
+        );
+        graph
+            .add_robust_factor(factor, RobustKernel::Huber(gate.sqrt()))
+            .ok()?;
+    }
+    let solver = Solver::new(SolverOptions {
+        max_iterations: iterations,
+        ..SolverOptions::default()
+    });
+    solver.solve(&mut graph).ok()?;
+    for (k, key) in window.keyframes.iter_mut().zip(&t_cw) {
+        k.t_cw = *graph.value(*key)?;
+    }
+    for (p, key) in window.points.iter_mut().zip(&points) {
+        p.1 = *graph.value(*key)?;
+    }
+    Some(())
+}
+
+/// Writes the window's free poses and points into the map, and erases the observations that
+/// are outliers of the final estimate; what the map lost meanwhile is skipped.
+fn write_back(map: &mut Map, window: &Window) {
+    for k in window.keyframes.iter().filter(|k| !k.fixed) {
+        map.set_keyframe_pose(k.id, k.t_cw);
+    }
+    for o in &window.observations {
+        if chi2_ok(window, o) {
+            continue;
+        }
+        let kf = window.keyframes[o.keyframe].id;
+        let mp = window.points[o.point].0;
+        let still = map
+            .point(mp)
+            .is_some_and(|p| p.observations().get(&kf) == Some(&o.keypoint));
+        if still {
+            map.erase_observation(mp, kf);
+        }
+    }
+    for (mp, position) in &window.points {
+        map.set_point_position(*mp, *position);
+    }
+}

@@ -1,0 +1,203 @@
+//! Local mapping, ORB-SLAM2's second thread: it owns keyframe insertion and keeps the map
+//! around the newest keyframe good. For each keyframe tracking requests it
+//! 1. inserts it: the tracked points become its observations and its keypoints with depth make
+//!    new points ([`insertion`]);
+//! 2. culls the recent points that later frames do not find ([`culling`]);
+//! 3. triangulates new points against its best covisible keyframes ([`triangulation`]);
+//! 4. fuses duplicated points with its two-hop neighbourhood ([`fusion`]);
+//! 5. refines its covisible window by local bundle adjustment ([`local_ba`]), and
+//! 6. culls the neighbours whose points the others see ([`culling`]).
+//!
+//! Steps 4–6 wait while more requests are queued (tracking needs the keyframes first), and a
+//! new request interrupts the bundle adjustment. The same [`LocalMapping`] runs inline after
+//! each frame ([`LocalMapping::run`], the sequential mode: the same input gives the same map)
+//! or on its own thread ([`LocalMapping::spawn`]).
+
+mod culling;
+mod fusion;
+mod insertion;
+mod local_ba;
+mod thread;
+mod triangulation;
+
+pub use local_ba::LocalBaOutcome;
+pub use thread::LocalMappingThread;
+
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use crate::map::{KeyFrameId, MapPointId, MapStore};
+use crate::tracking::{KeyFrameQueue, KeyFrameRequest, Tracker, TrackerConfig, keyframe_channel};
+
+/// A tracker and local mapping on a new map, joined by a keyframe channel. Sequential mode:
+/// call [`LocalMapping::run`] after each [`Tracker::track`]; threaded: [`LocalMapping::spawn`].
+pub fn pipeline(tracker: TrackerConfig, mapping: LocalMappingConfig) -> (Tracker, LocalMapping) {
+    let map = Arc::new(MapStore::new());
+    let (sink, queue) = keyframe_channel();
+    let local_mapping = LocalMapping::new(Arc::clone(&map), queue, &tracker, mapping);
+    (Tracker::new(tracker, map, sink), local_mapping)
+}
+
+/// Settings of local mapping (ORB-SLAM2's values by default).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LocalMappingConfig {
+    /// Best covisible keyframes a new keyframe triangulates against (ORB-SLAM2: 10 for
+    /// stereo / RGB-D, 20 for monocular).
+    pub triangulation_neighbours: usize,
+    /// First-hop neighbours searched for duplicates (ORB-SLAM2: 10), each with this many of
+    /// its own (`fusion_second_hop`, 5).
+    pub fusion_neighbours: usize,
+    /// See `fusion_neighbours`.
+    pub fusion_second_hop: usize,
+    /// Whether to run local bundle adjustment.
+    pub local_ba: bool,
+    /// Iterations of local BA before the outliers are removed (ORB-SLAM2: 5) and after (10).
+    pub ba_iterations: (usize, usize),
+    /// Whether to cull redundant keyframes.
+    pub keyframe_culling: bool,
+    /// A keyframe goes when more than this fraction of its points are seen by at least three
+    /// other keyframes at the same or a finer scale (ORB-SLAM2: 0.9).
+    pub redundancy: f64,
+}
+
+impl Default for LocalMappingConfig {
+    fn default() -> Self {
+        Self {
+            triangulation_neighbours: 10,
+            fusion_neighbours: 10,
+            fusion_second_hop: 5,
+            local_ba: true,
+            ba_iterations: (5, 10),
+            keyframe_culling: true,
+            redundancy: 0.9,
+        }
+    }
+}
+
+/// What local mapping has done so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MappingStats {
+    /// Keyframes inserted.
+    pub keyframes: usize,
+    /// Points made from depth at insertion.
+    pub points_from_depth: usize,
+    /// Points triangulated between keyframes.
+    pub triangulated: usize,
+    /// Recent points culled.
+    pub culled_points: usize,
+    /// Points fused into another.
+    pub fused: usize,
+    /// Keyframes culled.
+    pub culled_keyframes: usize,
+    /// Wall-clock milliseconds of each local BA.
+    pub local_ba_ms: Vec<f64>,
+    /// Local BAs that a keyframe request interrupted.
+    pub interrupted: usize,
+}
+
+/// The local-mapping stage: takes tracking's keyframe requests from its queue and maps them.
+#[derive(Debug)]
+pub struct LocalMapping {
+    map: Arc<MapStore>,
+    requests: KeyFrameQueue,
+    config: LocalMappingConfig,
+    /// Points closer than this many baselines are "close" (`TrackerConfig::close_depth_baselines`).
+    close_depth_baselines: f64,
+    /// `TrackerConfig::far_points`.
+    far_points: bool,
+    /// Points made by the last keyframes, on probation until culling accepts them.
+    recent: Vec<MapPointId>,
+    stats: MappingStats,
+}
+
+impl LocalMapping {
+    /// Local mapping of `map` for the requests from `requests`, making points from depth as
+    /// `tracker` says.
+    pub fn new(
+        map: Arc<MapStore>,
+        requests: KeyFrameQueue,
+        tracker: &TrackerConfig,
+        config: LocalMappingConfig,
+    ) -> Self {
+        Self {
+            map,
+            requests,
+            config,
+            close_depth_baselines: tracker.close_depth_baselines,
+            far_points: tracker.far_points,
+            recent: Vec::new(),
+            stats: MappingStats::default(),
+        }
+    }
+
+    /// The map.
+    pub fn map(&self) -> &Arc<MapStore> {
+        &self.map
+    }
+
+    /// What it has done so far.
+    pub fn stats(&self) -> &MappingStats {
+        &self.stats
+    }
+
+    /// Maps every waiting request (not accepting new ones meanwhile); the keyframes inserted.
+    pub fn run(&mut self) -> Vec<KeyFrameId> {
+        self.requests.set_accepting(false);
+        let mut inserted = Vec::new();
+        while let Some(request) = self.requests.pop() {
+            inserted.extend(self.process(&request));
+        }
+        self.requests.set_accepting(true);
+        inserted
+    }
+
+    /// Maps one keyframe request, all six steps (the last three only when no other request
+    /// waits); the keyframe made, `None` when the frame has no pose.
+    pub fn process(&mut self, request: &KeyFrameRequest) -> Option<KeyFrameId> {
+        let settings = insertion::Settings {
+            close_depth_baselines: self.close_depth_baselines,
+            far_points: self.far_points,
+        };
+        let (kf, made) = insertion::insert(&mut self.map.write(), request, &settings)?;
+        self.stats.keyframes += 1;
+        self.stats.points_from_depth += made.len();
+        self.recent.extend(made);
+        let culled = culling::cull_recent_points(&mut self.map.write(), kf, &mut self.recent);
+        self.stats.culled_points += culled;
+        let new = triangulation::triangulate(&mut self.map.write(), kf, &self.config);
+        self.stats.triangulated += new.len();
+        self.recent.extend(new);
+        if self.requests.is_empty() {
+            self.stats.fused += fusion::fuse_neighbours(&mut self.map.write(), kf, &self.config);
+        }
+        if self.requests.is_empty() {
+            self.refine(kf);
+        }
+        Some(kf)
+    }
+
+    /// Local BA around `kf` and keyframe culling, unless a request interrupts.
+    fn refine(&mut self, kf: KeyFrameId) {
+        let interrupt = self.requests.interrupt();
+        interrupt.store(false, Ordering::Release);
+        if self.config.local_ba && self.map.read().keyframe_count() > 2 {
+            let start = Instant::now();
+            let outcome = local_ba::run(&self.map, kf, &self.config, interrupt);
+            if outcome == LocalBaOutcome::Interrupted {
+                self.stats.interrupted += 1;
+            }
+            if outcome != LocalBaOutcome::Skipped {
+                self.stats
+                    .local_ba_ms
+                    .push(start.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        if self.config.keyframe_culling && !interrupt.load(Ordering::Acquire) {
+            let close = self.close_depth_baselines;
+            let culled = culling::cull_keyframes(&mut self.map.write(), kf, close, &self.config);
+            self.stats.culled_keyframes += culled;
+        }
+    }
+}
