@@ -56,30 +56,28 @@ fn points_of(map: &Map, kf: KeyFrameId) -> Vec<MapPointId> {
 }
 
 /// Projects `points` into keyframe `kf` and fuses each with the keypoint it lands on; returns
-/// how many fused. The new observations are added together at the end (one update of the
-/// covisibility graph); a keypoint two points land on takes the first.
+/// how many fused.
 fn fuse(map: &mut Map, kf: KeyFrameId, points: &[MapPointId]) -> usize {
-    let mut replaced = 0;
-    let mut observations = Vec::new();
+    let mut fused = 0;
     for &mp in points {
         let Some(target) = best_keypoint(map, kf, mp) else {
             continue;
         };
-        match map.keyframe(kf).and_then(|k| k.map_point(target)) {
-            Some(other) if other == mp => {}
+        let done = match map.keyframe(kf).and_then(|k| k.map_point(target)) {
+            Some(other) if other == mp => false,
             Some(other) => {
                 let weight = |id| map.point(id).map_or(0, |p| p.observation_weight());
-                let done = if weight(other) > weight(mp) {
+                if weight(other) > weight(mp) {
                     map.replace_point(mp, other)
                 } else {
                     map.replace_point(other, mp)
-                };
-                replaced += usize::from(done);
+                }
             }
-            None => observations.push((mp, kf, target)),
-        }
+            None => map.add_observation(mp, kf, target),
+        };
+        fused += usize::from(done);
     }
-    replaced + map.add_observations(&observations)
+    fused
 }
 
 /// The keypoint of `kf` that point `mp` fuses with: inside the projection's window on the

@@ -45,14 +45,12 @@ pub(super) fn triangulate(
             .into_iter()
             .filter_map(|(i1, i2)| Some((i1, i2, checked_point(k1, i1, k2, i2)?)))
             .collect();
-        let mut observations = Vec::with_capacity(points.len());
         for (i1, i2, position) in points {
             if let Some(mp) = map.add_point(position, kf, i1) {
-                observations.push((mp, other, i2));
+                map.add_observation(mp, other, i2);
                 made.push(mp);
             }
         }
-        map.add_observations(&observations);
     }
     made
 }

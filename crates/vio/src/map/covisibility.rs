@@ -2,12 +2,13 @@
 //! many they share, and a spanning tree of parents links every keyframe to the one it shared
 //! most with when it was inserted (the tree that loop closing's essential graph will follow).
 //!
-//! The [`Map`](super::Map) recomputes a keyframe's edges from its shared points whenever its
-//! observations change ([`CovisibilityGraph::connect`]), which keeps four properties: the
-//! edges are symmetric; an edge's weight is the number of points the two keyframes share (never
-//! 0); every pair sharing at least [`COVISIBILITY_THRESHOLD`] points is an edge; a keyframe that
-//! shares any point has at least one edge (the best neighbour when none reaches the threshold,
-//! as ORB-SLAM2's `UpdateConnections`).
+//! The [`Map`](super::Map) counts the points each pair of keyframes shares as observations come
+//! and go ([`CovisibilityGraph::share`], [`CovisibilityGraph::unshare`]: a change costs the
+//! point's observers, not a recount of the keyframe's points), and the edges follow from the
+//! counts with four properties: they are symmetric; an edge's weight is the number of points
+//! the two keyframes share (never 0); every pair sharing at least [`COVISIBILITY_THRESHOLD`]
+//! points is an edge; a keyframe that shares any point has at least one edge (the best
+//! neighbour when none reaches the threshold, as ORB-SLAM2's `UpdateConnections`).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -19,7 +20,13 @@ pub const COVISIBILITY_THRESHOLD: usize = 15;
 /// Covisibility weights and the spanning tree.
 #[derive(Debug, Clone, Default)]
 pub struct CovisibilityGraph {
-    weights: BTreeMap<KeyFrameId, BTreeMap<KeyFrameId, usize>>,
+    /// Points shared by each pair of keyframes that shares any (both directions).
+    shared: BTreeMap<KeyFrameId, BTreeMap<KeyFrameId, usize>>,
+    /// For a keyframe sharing points but with no pair at the threshold: its best neighbour
+    /// (most points, then lowest id), which is an edge of both.
+    fallback: BTreeMap<KeyFrameId, KeyFrameId>,
+    /// Keyframes whose fallback is the key (the reverse of `fallback`).
+    fallback_of: BTreeMap<KeyFrameId, BTreeSet<KeyFrameId>>,
     parents: BTreeMap<KeyFrameId, KeyFrameId>,
     children: BTreeMap<KeyFrameId, BTreeSet<KeyFrameId>>,
 }
@@ -27,19 +34,26 @@ pub struct CovisibilityGraph {
 impl CovisibilityGraph {
     /// The weight of the edge between `a` and `b` (0 when they are not neighbours).
     pub fn weight(&self, a: KeyFrameId, b: KeyFrameId) -> usize {
-        self.weights
-            .get(&a)
-            .and_then(|w| w.get(&b))
-            .copied()
-            .unwrap_or(0)
+        let w = self.count(a, b);
+        let edge = w >= COVISIBILITY_THRESHOLD
+            || self.fallback.get(&a) == Some(&b)
+            || self.fallback.get(&b) == Some(&a);
+        if w > 0 && edge { w } else { 0 }
     }
 
     /// The neighbours of `kf` and their weights, in id order.
     pub fn neighbours(&self, kf: KeyFrameId) -> impl Iterator<Item = (KeyFrameId, usize)> + '_ {
-        self.weights
+        let fallback = self.fallback.get(&kf).copied();
+        let fallback_of = self.fallback_of.get(&kf);
+        self.shared
             .get(&kf)
             .into_iter()
             .flat_map(|w| w.iter().map(|(k, n)| (*k, *n)))
+            .filter(move |(k, n)| {
+                *n >= COVISIBILITY_THRESHOLD
+                    || fallback == Some(*k)
+                    || fallback_of.is_some_and(|f| f.contains(k))
+            })
     }
 
     /// The neighbours of `kf`, most shared points first (ties by id), at most `n`.
@@ -59,51 +73,102 @@ impl CovisibilityGraph {
         self.children.get(&kf).into_iter().flatten().copied()
     }
 
-    /// Sets the edges of `kf` from `shared` (keyframe → points shared with `kf`, without `kf`
-    /// itself): its old edges take their new weights or go when nothing is shared any more,
-    /// every pair reaching the threshold becomes an edge, and a keyframe left without an edge
-    /// gets its best neighbour (most points, then lowest id). With `first`, that best
-    /// neighbour also becomes its spanning-tree parent.
-    pub(super) fn connect(
-        &mut self,
-        kf: KeyFrameId,
-        shared: &BTreeMap<KeyFrameId, usize>,
-        first: bool,
-    ) {
-        let old: Vec<KeyFrameId> = self.neighbours(kf).map(|(k, _)| k).collect();
-        for other in old {
-            match shared.get(&other) {
-                Some(&w) => self.set(kf, other, w),
-                None => self.remove(kf, other),
+    /// Points `a` and `b` share (edge or not).
+    fn count(&self, a: KeyFrameId, b: KeyFrameId) -> usize {
+        self.shared
+            .get(&a)
+            .and_then(|w| w.get(&b))
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// `kf` now sees a point that `others` see too.
+    pub(super) fn share(&mut self, kf: KeyFrameId, others: impl IntoIterator<Item = KeyFrameId>) {
+        self.change(kf, others, true);
+    }
+
+    /// `kf` no longer sees a point that `others` see.
+    pub(super) fn unshare(&mut self, kf: KeyFrameId, others: impl IntoIterator<Item = KeyFrameId>) {
+        self.change(kf, others, false);
+    }
+
+    fn change(&mut self, kf: KeyFrameId, others: impl IntoIterator<Item = KeyFrameId>, add: bool) {
+        let mut touched = vec![kf];
+        for other in others.into_iter().filter(|o| *o != kf) {
+            for (x, y) in [(kf, other), (other, kf)] {
+                let row = self.shared.entry(x).or_default();
+                let n = row.entry(y).or_insert(0);
+                *n = if add { *n + 1 } else { n.saturating_sub(1) };
+                if *n == 0 {
+                    row.remove(&y);
+                }
             }
+            touched.push(other);
         }
-        for (&other, &w) in shared {
-            if w >= COVISIBILITY_THRESHOLD {
-                self.set(kf, other, w);
-            }
+        for k in touched {
+            self.update_fallback(k);
         }
-        let best = shared
-            .iter()
-            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-            .map(|(k, w)| (*k, *w));
-        let Some((best, w)) = best else { return };
-        if self.neighbours(kf).next().is_none() {
-            self.set(kf, best, w);
+    }
+
+    /// Recomputes the fallback edge of `kf` from its counts.
+    fn update_fallback(&mut self, kf: KeyFrameId) {
+        let row = self.shared.get(&kf);
+        let strong = row.is_some_and(|w| w.values().any(|n| *n >= COVISIBILITY_THRESHOLD));
+        let best = if strong {
+            None
+        } else {
+            row.and_then(|w| {
+                w.iter()
+                    .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                    .map(|(k, _)| *k)
+            })
+        };
+        if let Some(old) = self.fallback.remove(&kf)
+            && let Some(set) = self.fallback_of.get_mut(&old)
+        {
+            set.remove(&kf);
         }
-        if first && best != kf && !self.parents.contains_key(&kf) {
+        if let Some(best) = best {
+            self.fallback.insert(kf, best);
+            self.fallback_of.entry(best).or_default().insert(kf);
+        }
+    }
+
+    /// Makes the neighbour `kf` shares most points with its spanning-tree parent, if it has no
+    /// parent yet (a keyframe's first connection, at insertion).
+    pub(super) fn set_parent_to_best(&mut self, kf: KeyFrameId) {
+        if self.parents.contains_key(&kf) {
+            return;
+        }
+        let best = self.shared.get(&kf).and_then(|w| {
+            w.iter()
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                .map(|(k, _)| *k)
+        });
+        if let Some(best) = best {
             self.adopt(kf, best);
         }
     }
 
-    /// Removes `kf`: its edges go, and its children are re-parented as ORB-SLAM2's
-    /// `KeyFrame::SetBadFlag` does: starting from `kf`'s parent, the child with the heaviest
-    /// edge to a keyframe already in the tree takes that keyframe as parent and joins the
-    /// candidates, until none is left; children with no edge to the tree take `kf`'s parent.
+    /// Removes `kf` (its points must be detached first, so it shares none): its
+    /// children are re-parented as ORB-SLAM2's `KeyFrame::SetBadFlag` does: starting from
+    /// `kf`'s parent, the child with the heaviest edge to a keyframe already in the tree takes
+    /// that keyframe as parent and joins the candidates, until none is left; children with no
+    /// edge to the tree take `kf`'s parent.
     pub(super) fn remove_keyframe(&mut self, kf: KeyFrameId) {
-        for (other, _) in self.neighbours(kf).collect::<Vec<_>>() {
-            self.remove(kf, other);
-        }
-        self.weights.remove(&kf);
+        let others: Vec<KeyFrameId> = self
+            .shared
+            .get(&kf)
+            .map(|w| {
+                w.iter()
+                    .flat_map(|(k, n)| std::iter::repeat_n(*k, *n))
+                    .collect()
+            })
+            .unwrap_or_default();
+        self.unshare(kf, others);
+        self.shared.remove(&kf);
+        self.fallback.remove(&kf);
+        self.fallback_of.remove(&kf);
         let parent = self.parents.remove(&kf);
         if let Some(p) = parent
             && let Some(siblings) = self.children.get_mut(&p)
@@ -144,45 +209,64 @@ impl CovisibilityGraph {
         self.parents.insert(child, parent);
         self.children.entry(parent).or_default().insert(child);
     }
-
-    fn set(&mut self, a: KeyFrameId, b: KeyFrameId, w: usize) {
-        self.weights.entry(a).or_default().insert(b, w);
-        self.weights.entry(b).or_default().insert(a, w);
-    }
-
-    fn remove(&mut self, a: KeyFrameId, b: KeyFrameId) {
-        for (x, y) in [(a, b), (b, a)] {
-            if let Some(w) = self.weights.get_mut(&x) {
-                w.remove(&y);
-            }
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn shared(pairs: &[(u64, usize)]) -> BTreeMap<KeyFrameId, usize> {
-        pairs.iter().map(|(k, w)| (KeyFrameId(*k), *w)).collect()
+    /// `kf` sees `n` more points that `others` see too.
+    fn share(g: &mut CovisibilityGraph, kf: u64, others: &[u64], n: usize) {
+        for _ in 0..n {
+            g.share(KeyFrameId(kf), others.iter().map(|k| KeyFrameId(*k)));
+        }
     }
 
     #[test]
     fn edges_are_symmetric_thresholded_and_fall_back_to_the_best() {
         let mut g = CovisibilityGraph::default();
         let (a, b, c) = (KeyFrameId(0), KeyFrameId(1), KeyFrameId(2));
-        g.connect(b, &shared(&[(0, 20)]), true);
+        share(&mut g, 1, &[0], 20);
+        g.set_parent_to_best(b);
         assert_eq!((g.weight(a, b), g.weight(b, a)), (20, 20));
         assert_eq!(g.parent(b), Some(a));
         // Below the threshold with both: only the best (ties: lowest id).
-        g.connect(c, &shared(&[(0, 10), (1, 10)]), true);
+        share(&mut g, 2, &[0, 1], 10);
+        g.set_parent_to_best(c);
         assert_eq!(g.neighbours(c).collect::<Vec<_>>(), vec![(a, 10)]);
         assert_eq!(g.best_covisible(a, 5), vec![b, c]);
         assert_eq!(g.children(a).collect::<Vec<_>>(), vec![b, c]);
-        // c's points change: the edge to a goes, b is the best now; the tree stays.
-        g.connect(c, &shared(&[(1, 4)]), false);
+        // c loses the points it shared with a: the edge to a goes, b is the best now; the
+        // tree stays.
+        for _ in 0..10 {
+            g.unshare(c, [a]);
+        }
+        for _ in 0..6 {
+            g.unshare(c, [b]);
+        }
         assert_eq!(g.weight(a, c), 0);
         assert_eq!(g.weight(b, c), 4);
         assert_eq!(g.parent(c), Some(a));
+    }
+
+    #[test]
+    fn removing_a_keyframe_reparents_its_children() {
+        let mut g = CovisibilityGraph::default();
+        // 0 ← 1 ← {2, 3}; 2 and 3 share with 0 and with each other.
+        share(&mut g, 1, &[0], 30);
+        g.set_parent_to_best(KeyFrameId(1));
+        share(&mut g, 2, &[1], 40);
+        share(&mut g, 2, &[0], 20);
+        g.set_parent_to_best(KeyFrameId(2));
+        share(&mut g, 3, &[1], 50);
+        share(&mut g, 3, &[2], 25);
+        g.set_parent_to_best(KeyFrameId(3));
+        assert_eq!(g.parent(KeyFrameId(3)), Some(KeyFrameId(1)));
+        g.remove_keyframe(KeyFrameId(1));
+        assert_eq!(g.weight(KeyFrameId(1), KeyFrameId(2)), 0);
+        // 2 joins the tree at 0 (its edge to it), then 3 at 2.
+        assert_eq!(g.parent(KeyFrameId(2)), Some(KeyFrameId(0)));
+        assert_eq!(g.parent(KeyFrameId(3)), Some(KeyFrameId(2)));
+        assert_eq!(g.parent(KeyFrameId(1)), None);
     }
 }

@@ -6,7 +6,7 @@
 //! observations; each point's descriptor, viewing direction and distances are those of its
 //! observations; the covisibility graph keeps the properties its module states.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::ops::{Deref, DerefMut};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
@@ -131,8 +131,7 @@ impl Map {
                 self.refresh_point(*mp);
             }
         }
-        let shared = self.shared_points(id);
-        self.covisibility.connect(id, &shared, true);
+        self.covisibility.set_parent_to_best(id);
         Some(id)
     }
 
@@ -162,26 +161,15 @@ impl Map {
     /// Records that keypoint `index` of keyframe `kf` sees point `mp`. `false` (and no change)
     /// if either is missing, the keypoint has another point or `kf` sees `mp` already.
     pub fn add_observation(&mut self, mp: MapPointId, kf: KeyFrameId, index: usize) -> bool {
-        self.add_observations(&[(mp, kf, index)]) == 1
-    }
-
-    /// [`Map::add_observation`] for many observations, with the covisibility graph updated
-    /// once at the end; how many were added.
-    pub fn add_observations(&mut self, observations: &[(MapPointId, KeyFrameId, usize)]) -> usize {
-        let mut changed = BTreeSet::new();
-        for &(mp, kf, index) in observations {
-            let free = self
-                .keyframes
-                .get(&kf)
-                .is_some_and(|k| index < k.keypoints().len() && k.map_point(index).is_none());
-            if free && self.attach(mp, kf, index) {
-                self.refresh_point(mp);
-                changed.insert((kf, mp));
-            }
+        let free = self
+            .keyframes
+            .get(&kf)
+            .is_some_and(|k| index < k.keypoints().len() && k.map_point(index).is_none());
+        if !free || !self.attach(mp, kf, index) {
+            return false;
         }
-        let added = changed.len();
-        self.reconnect(changed.into_iter().map(|(kf, _)| kf));
-        added
+        self.refresh_point(mp);
+        true
     }
 
     /// Removes the observation of `mp` by `kf`; a point left without observations is erased.
@@ -189,13 +177,11 @@ impl Map {
         if self.detach(mp, kf).is_none() {
             return;
         }
-        let others = self.observers(mp);
-        if others.is_empty() {
+        if self.observers(mp).is_empty() {
             self.points.remove(&mp);
         } else {
             self.refresh_point(mp);
         }
-        self.reconnect(others.into_iter().chain([kf]));
     }
 
     /// Erases a point and all its observations.
@@ -204,9 +190,7 @@ impl Map {
         for kf in &observers {
             self.detach(mp, *kf);
         }
-        if self.points.remove(&mp).is_some() {
-            self.reconnect(observers);
-        }
+        self.points.remove(&mp);
     }
 
     /// Replaces point `old` by `new` (e.g. when fusion finds them the same): each keyframe that
@@ -233,8 +217,6 @@ impl Map {
             p.add_found(found);
         }
         self.refresh_point(new);
-        let affected = self.observers(new);
-        self.reconnect(affected.into_iter().chain(observations.iter().map(|o| o.0)));
         true
     }
 
@@ -273,10 +255,8 @@ impl Map {
         let points: Vec<MapPointId> = frame.map_points().iter().flatten().copied().collect();
         let t_cw = *frame.t_cw();
         let parent = self.covisibility.parent(kf);
-        let mut affected = BTreeSet::new();
         for mp in &points {
             self.detach(*mp, kf);
-            affected.extend(self.observers(*mp));
         }
         self.keyframes.remove(&kf);
         self.covisibility.remove_keyframe(kf);
@@ -290,7 +270,6 @@ impl Map {
                 self.refresh_point(mp);
             }
         }
-        self.reconnect(affected);
         true
     }
 
@@ -306,17 +285,20 @@ impl Map {
         {
             return false;
         }
-        frame.set_map_point(index, Some(mp))
+        frame.set_map_point(index, Some(mp));
+        self.covisibility
+            .share(kf, point.observations().keys().copied());
+        true
     }
 
     /// Removes both directions of an observation, returning its keypoint index.
     fn detach(&mut self, mp: MapPointId, kf: KeyFrameId) -> Option<usize> {
         let frame = self.keyframes.get_mut(&kf)?;
-        let index = self
-            .points
-            .get_mut(&mp)?
-            .detach(kf, |i| frame.observation_weight(i))?;
+        let point = self.points.get_mut(&mp)?;
+        let index = point.detach(kf, |i| frame.observation_weight(i))?;
         frame.set_map_point(index, None);
+        self.covisibility
+            .unshare(kf, point.observations().keys().copied());
         Some(index)
     }
 
@@ -331,33 +313,6 @@ impl Map {
     fn refresh_point(&mut self, mp: MapPointId) {
         if let Some(p) = self.points.get_mut(&mp) {
             p.refresh(&self.keyframes);
-        }
-    }
-
-    /// Points `kf` shares with each other keyframe.
-    fn shared_points(&self, kf: KeyFrameId) -> BTreeMap<KeyFrameId, usize> {
-        let mut shared: BTreeMap<KeyFrameId, usize> = BTreeMap::new();
-        let Some(frame) = self.keyframes.get(&kf) else {
-            return shared;
-        };
-        for mp in frame.map_points().iter().flatten() {
-            if let Some(p) = self.points.get(mp) {
-                for other in p.observations().keys().filter(|o| **o != kf) {
-                    *shared.entry(*other).or_default() += 1;
-                }
-            }
-        }
-        shared
-    }
-
-    /// Recomputes the edges of the keyframes whose shared points changed.
-    fn reconnect(&mut self, keyframes: impl IntoIterator<Item = KeyFrameId>) {
-        let keyframes: BTreeSet<KeyFrameId> = keyframes.into_iter().collect();
-        for kf in keyframes {
-            if self.keyframes.contains_key(&kf) {
-                let shared = self.shared_points(kf);
-                self.covisibility.connect(kf, &shared, false);
-            }
         }
     }
 }
