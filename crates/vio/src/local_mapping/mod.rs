@@ -17,6 +17,8 @@ mod culling;
 mod fusion;
 mod insertion;
 mod local_ba;
+#[cfg(test)]
+mod tests;
 mod thread;
 mod triangulation;
 

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
-use slam_optim::lie::Se3;
+use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::KeyPoint;
 
 use super::*;
@@ -150,6 +150,34 @@ fn insertion_builds_covisibility_tree_and_point_statistics() {
     assert!(p0.normal().z > 0.9 && p0.normal().x < 0.0);
     assert!(p0.max_distance() > p0.min_distance() && p0.min_distance() > 0.0);
     assert_eq!(map.latest_keyframe().map(KeyFrame::id), Some(c));
+}
+
+#[test]
+fn erasing_a_keyframe_keeps_the_map_consistent_and_its_frames_placed() {
+    let mut map = Map::new();
+    let ([a, b, c], points) = three_keyframes(&mut map);
+    // d, child of b (it shares most with b), sees points 0..20 as b does.
+    let mut fd = frame(40, 1.5);
+    for (i, p) in points.iter().take(20).enumerate() {
+        fd.map_points[i] = Some(*p);
+    }
+    let d = map.add_keyframe(&fd).unwrap();
+    let t_bw = *map.keyframe(b).unwrap().t_cw();
+    assert!(map.erase_keyframe(b));
+    assert!(!map.erase_keyframe(b));
+    check_consistent(&map);
+    assert!(map.keyframe(b).is_none());
+    assert_eq!(map.point_count(), points.len(), "a still sees every point");
+    // b's child went to a keyframe it shares points with.
+    assert!(map.covisibility().parent(d).is_some_and(|p| p == a || p == c));
+    // b's pose is still known through its parent, and follows when the parent moves.
+    let close = |x: &Se3, y: &Se3| (x.inverse().compose(y)).log().norm() < 1e-12;
+    assert!(close(&map.keyframe_pose(b).unwrap(), &t_bw));
+    let moved = Se3::from_translation(Vector3::new(0.0, 0.1, 0.0));
+    let t_aw = *map.keyframe(a).unwrap().t_cw();
+    assert!(map.set_keyframe_pose(a, moved.compose(&t_aw)));
+    let expected = t_bw.compose(&t_aw.inverse()).compose(&moved.compose(&t_aw));
+    assert!(close(&map.keyframe_pose(b).unwrap(), &expected));
 }
 
 #[test]
