@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
-use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::lie::Se3;
 use slam_orb::{Descriptor, FeatureGrid, KeyPoint};
 
 use super::*;
