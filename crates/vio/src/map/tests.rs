@@ -169,7 +169,11 @@ fn erasing_a_keyframe_keeps_the_map_consistent_and_its_frames_placed() {
     assert!(map.keyframe(b).is_none());
     assert_eq!(map.point_count(), points.len(), "a still sees every point");
     // b's child went to a keyframe it shares points with.
-    assert!(map.covisibility().parent(d).is_some_and(|p| p == a || p == c));
+    assert!(
+        map.covisibility()
+            .parent(d)
+            .is_some_and(|p| p == a || p == c)
+    );
     // b's pose is still known through its parent, and follows when the parent moves.
     let close = |x: &Se3, y: &Se3| (x.inverse().compose(y)).log().norm() < 1e-12;
     assert!(close(&map.keyframe_pose(b).unwrap(), &t_bw));

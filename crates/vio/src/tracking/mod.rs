@@ -367,12 +367,9 @@ impl Tracker {
     }
 
     /// Stage 3: ORB-SLAM2's `NeedNewKeyFrame` for stereo / RGB-D. The reference keyframe's
-    /// established points are those with ORB-SLAM2's minimum of observations or matched by a
-    /// later frame: without local mapping (which fuses a new keyframe's points into its
-    /// neighbours at once) a point made by the latest keyframe would have one observation
-    /// until the next keyframe, the reference count would hold only the points it re-observed,
-    /// and the frame could track its new points until they covered a thin strip of the image
-    /// before a keyframe came.
+    /// established points are those with ORB-SLAM2's minimum of observations (3, counting one
+    /// with depth twice; 2 while the map has at most two keyframes): local mapping gives a new
+    /// keyframe's points their further observations by fusion and triangulation.
     fn need_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
         let map = self.map.read();
         let keyframes = map.keyframe_count();
@@ -386,7 +383,7 @@ impl Tracker {
                     .flatten()
                     .filter(|id| {
                         map.point(**id)
-                            .is_some_and(|p| p.observation_weight() >= min_obs || p.found() >= 2)
+                            .is_some_and(|p| p.observation_weight() >= min_obs)
                     })
                     .count()
             });
