@@ -2,19 +2,25 @@
 //! words. The first frame with enough depth starts the map; every later frame goes through three
 //! stages, each under one read guard of the map: the motion model (predicted by constant
 //! velocity, matched to the previous frame's points by projection, rotation consistent,
-//! pose-optimised), the local map (matched to the points of the keyframes that share its points
-//! and their covisible neighbours, optimised again) and the keyframe decision (ORB-SLAM2's, with
+//! pose-optimised; without a velocity, or when it fails, the reference keyframe matched by
+//! descriptor, see [`reference`]), the local map (matched to the points of the keyframes that
+//! share its points and their covisible neighbours, optimised again, and accepted only when the
+//! inliers pin the pose down, see [`support`]) and the keyframe decision (ORB-SLAM2's, with
 //! whether the other end accepts keyframes as an input). Tracking never changes the map: a
 //! keyframe is a [`KeyFrameRequest`] sent on a channel, and the frame after it finds the
 //! keyframe (and its new points) in the map.
 //!
-//! When a frame cannot be tracked the state is `Lost`; the following frames are searched from
-//! the last tracked pose with wide windows against the local map of the last keyframe (a
-//! stand-in for ORB-SLAM2's relocalisation, which needs a vocabulary), and tracking resumes when
-//! that succeeds.
+//! When a frame cannot be tracked the state is `Lost`; the following frames are matched to the
+//! reference keyframe by descriptor from the last tracked pose, then, failing that, searched
+//! with wide windows against the local map of the last keyframe (a stand-in for ORB-SLAM2's
+//! relocalisation, which needs a vocabulary), and tracking resumes when that succeeds.
 
 mod keyframe_request;
 mod local_map;
+mod reference;
+mod support;
+#[cfg(test)]
+mod tests;
 
 pub use keyframe_request::{KeyFrameQueue, KeyFrameRequest, KeyFrameSink, keyframe_channel};
 
@@ -59,8 +65,18 @@ pub struct TrackerConfig {
     pub recovery_window: f32,
     /// Matches the motion-model search needs before its pose optimisation.
     pub min_motion_matches: usize,
+    /// Matches the reference-keyframe search needs before its pose optimisation.
+    pub min_reference_matches: usize,
     /// Inliers a frame needs after the local-map optimisation to count as tracked.
     pub min_inliers: usize,
+    /// Largest standard deviation of a tracked frame's position, baselines (see
+    /// [`support`]): a pose its inliers do not pin down to within the rig's own baseline is
+    /// `Lost`. Measured on real and simulated sequences: at most 0.054 baselines; only far
+    /// points (no parallax) give tens of baselines.
+    pub max_position_sigma_baselines: f64,
+    /// Largest standard deviation of a tracked frame's orientation, radians (measured: at
+    /// most 0.0011; points on one line leave the rotation about it free).
+    pub max_rotation_sigma: f64,
     /// Whether a keyframe makes map points of all its keypoints with depth, not only the close
     /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`. ORB-SLAM2's local
     /// mapping later triangulates the far keypoints between keyframes; without local mapping the
@@ -87,7 +103,10 @@ impl Default for TrackerConfig {
             local_window: 1.0,
             recovery_window: 5.0,
             min_motion_matches: 20,
+            min_reference_matches: 15,
             min_inliers: 30,
+            max_position_sigma_baselines: 1.0,
+            max_rotation_sigma: 0.01,
             far_points: true,
             max_frames_between_keyframes: 20,
             covisible_per_keyframe: 10,
@@ -192,7 +211,8 @@ impl Tracker {
         }
         let tracked = if self.track_motion_model(&mut frame) {
             let (matches, inliers) = self.track_local_map(&mut frame);
-            (inliers >= self.config.min_inliers).then_some((matches, inliers))
+            (inliers >= self.config.min_inliers && self.pose_supported(&frame))
+                .then_some((matches, inliers))
         } else {
             None
         };
@@ -277,9 +297,10 @@ impl Tracker {
         self.requested = None;
     }
 
-    /// Stage 1: the motion model (or, after a loss or when it fails, a wide search of the
-    /// reference keyframe's local map around the last pose), then a pose optimisation.
-    /// Whether enough matches and inliers remain.
+    /// Stage 1: the motion model; without one (the second frame, after a loss) or when it
+    /// fails, the reference keyframe by descriptor ([`reference`]); when that fails too, a wide
+    /// search of the reference keyframe's local map around the last pose. Each ends in a pose
+    /// optimisation. Whether enough matches and inliers remain.
     fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
         let store = Arc::clone(&self.map);
         let map = store.read();
@@ -288,30 +309,31 @@ impl Tracker {
             return false;
         };
         let Some(t_lw) = last.t_cw else { return false };
-        let lost = self.state == TrackingState::Lost;
-        frame.t_cw = Some(match (&self.t_cl, lost) {
-            (Some(t_cl), false) => t_cl.compose(&t_lw),
-            _ => t_lw,
-        });
-        let window = self.config.motion_window;
-        let mut matched = 0;
-        if !lost {
-            matched = search_from_last_frame(frame, last, &map, window);
+        if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
+            frame.t_cw = Some(t_cl.compose(&t_lw));
+            let window = self.config.motion_window;
+            let mut matched = search_from_last_frame(frame, last, &map, window);
             if matched < self.config.min_motion_matches {
                 frame.map_points.fill(None);
                 matched = search_from_last_frame(frame, last, &map, 2.0 * window);
             }
+            if matched >= self.config.min_motion_matches
+                && optimize(frame, &map, &self.config.pose) >= self.config.pose.min_inliers
+            {
+                return true;
+            }
         }
-        if matched < self.config.min_motion_matches {
-            // The motion model failed (or tracking was lost): search the last keyframe's local
-            // map around the last pose with wide windows.
-            frame.map_points.fill(None);
-            frame.t_cw = Some(t_lw);
-            let seeds: Vec<KeyFrameId> = self.reference.into_iter().collect();
-            let points = self.local_map_points(&map, &seeds);
-            let projections = project(&map, frame, &points);
-            matched = search_local_points(frame, &projections, &map, self.config.recovery_window);
+        if self.track_reference_keyframe(frame, &map, t_lw) {
+            return true;
         }
+        // The reference keyframe failed too: search its local map around the last pose with
+        // wide windows.
+        frame.map_points.fill(None);
+        frame.t_cw = Some(t_lw);
+        let seeds: Vec<KeyFrameId> = self.reference.into_iter().collect();
+        let points = self.local_map_points(&map, &seeds);
+        let projections = project(&map, frame, &points);
+        let matched = search_local_points(frame, &projections, &map, self.config.recovery_window);
         matched >= self.config.min_motion_matches
             && optimize(frame, &map, &self.config.pose) >= self.config.pose.min_inliers
     }

@@ -1,0 +1,157 @@
+//! Tracking on constructed frames: exact projections of known points with distinct descriptors,
+//! so that what decides the outcome is the geometry, not the feature extraction.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use slam_optim::camera::StereoPinhole;
+use slam_optim::lie::{LieGroup, Se3, So3};
+use slam_orb::{Descriptor, Features, KeyPoint};
+
+use super::*;
+use crate::sequential;
+
+const CAMERA: StereoPinhole = StereoPinhole {
+    fx: 500.0,
+    fy: 500.0,
+    cx: 320.0,
+    cy: 240.0,
+    bf: 50.0,
+};
+
+/// A pseudo-random descriptor per point (xorshift): distinct points are ~128 bits apart.
+fn descriptor(seed: u64) -> Descriptor {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    std::array::from_fn(|_| {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s as u8
+    })
+}
+
+/// Uniform in `[0, 1)` from a counter.
+fn uniform(i: u64) -> f64 {
+    (descriptor(i)[0] as f64 + descriptor(i)[1] as f64 * 256.0) / 65536.0
+}
+
+/// The frame seeing `points` from `t_cw`: a level-0 keypoint (angle 0) at each projection
+/// inside the 640x480 image, with its stereo depth and right column.
+fn observe(id: u64, t_cw: &Se3, points: &[Vector3<f64>]) -> Frame {
+    let (mut keypoints, mut descriptors, mut u_right, mut depth) = (vec![], vec![], vec![], vec![]);
+    for (k, p) in points.iter().enumerate() {
+        let pc = t_cw.act(p);
+        let u = CAMERA.fx * pc.x / pc.z + CAMERA.cx;
+        let v = CAMERA.fy * pc.y / pc.z + CAMERA.cy;
+        if pc.z <= 0.1 || !(0.0..640.0).contains(&u) || !(0.0..480.0).contains(&v) {
+            continue;
+        }
+        keypoints.push(KeyPoint {
+            x: u as f32,
+            y: v as f32,
+            size: 31.0,
+            angle: 0.0,
+            response: 1.0,
+            octave: 0,
+        });
+        descriptors.push(descriptor(k as u64));
+        u_right.push(Some((u - CAMERA.bf / pc.z) as f32));
+        depth.push(Some(pc.z as f32));
+    }
+    let features = Features {
+        keypoints,
+        descriptors,
+    };
+    let scales = (0..8).map(|l| 1.2f32.powi(l)).collect();
+    Frame::assemble(
+        id,
+        id as f64 * 0.1,
+        CAMERA,
+        features,
+        u_right,
+        depth,
+        [0.0, 640.0, 0.0, 480.0],
+        scales,
+    )
+}
+
+/// `T_cw` of a camera at `centre` turned by `yaw_deg` about its y axis.
+fn camera(centre: Vector3<f64>, yaw_deg: f64) -> Se3 {
+    let r = So3::from_quaternion(UnitQuaternion::from_euler_angles(
+        0.0,
+        yaw_deg.to_radians(),
+        0.0,
+    ));
+    Se3::new(r, centre).inverse()
+}
+
+/// Tracks the frames of `points` seen from `poses` (the first starts the map); the results.
+fn track(points: &[Vector3<f64>], poses: &[Se3], config: TrackerConfig) -> Vec<TrackingResult> {
+    let (mut tracker, mut inserter) = sequential(config);
+    poses
+        .iter()
+        .enumerate()
+        .map(|(i, t_cw)| {
+            let result = tracker.track(observe(i as u64, t_cw, points));
+            inserter.run();
+            result
+        })
+        .collect()
+}
+
+/// Points spread over the view, 3 to 20 m deep.
+fn scene(n: u64) -> Vec<Vector3<f64>> {
+    (0..n)
+        .map(|i| {
+            let z = 3.0 + 17.0 * uniform(3 * i);
+            let x = (uniform(3 * i + 1) - 0.5) * 1.2 * z;
+            let y = (uniform(3 * i + 2) - 0.5) * 0.9 * z;
+            Vector3::new(x, y, z)
+        })
+        .collect()
+}
+
+#[test]
+fn reference_keyframe_tracks_a_large_jump_without_motion_model() {
+    let points = scene(600);
+    // The second frame has no motion model; the camera moved 0.5 m and turned 8°: the points
+    // moved 70 pixels and more in the image, far outside any projection window around the
+    // first pose.
+    let truth = camera(Vector3::new(0.2, 0.0, 0.5), 8.0);
+    let results = track(&points, &[Se3::identity(), truth], TrackerConfig::default());
+    assert_eq!(results[0].state, TrackingState::Ok);
+    assert_eq!(results[1].state, TrackingState::Ok);
+    let error = truth.between(&results[1].t_cw.unwrap());
+    assert!(error.translation.norm() < 1e-3, "{error:?}");
+    assert!(error.rotation.angle() < 1e-4, "{error:?}");
+    assert!(results[1].inliers > 300, "{}", results[1].inliers);
+}
+
+#[test]
+fn only_points_at_infinity_leave_the_position_unobservable() {
+    // Points 5 to 20 km away: the rotation is seen, the 0.5 m the camera moved is not.
+    let points: Vec<Vector3<f64>> = scene(600)
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| p.normalize() * (5000.0 + 15000.0 * uniform(7919 + i as u64)))
+        .collect();
+    let poses = [Se3::identity(), camera(Vector3::new(0.1, 0.0, 0.5), 3.0)];
+    let results = track(&points, &poses, TrackerConfig::default());
+    assert_eq!(results[0].state, TrackingState::Ok);
+    assert_eq!(results[1].state, TrackingState::Lost);
+    assert_eq!(results[1].t_cw, None);
+}
+
+#[test]
+fn points_on_one_line_leave_the_rotation_about_it_unobservable() {
+    let direction = Vector3::new(1.0, 0.2, 0.5).normalize();
+    let points: Vec<Vector3<f64>> = (0..400)
+        .map(|i| Vector3::new(-2.0, 0.3, 8.0) + direction * (i as f64 * 0.01))
+        .collect();
+    let config = TrackerConfig {
+        min_init_keypoints: 100,
+        ..TrackerConfig::default()
+    };
+    let poses = [Se3::identity(), camera(Vector3::new(0.1, 0.0, 0.3), 2.0)];
+    let results = track(&points, &poses, config);
+    assert_eq!(results[0].state, TrackingState::Ok);
+    assert_eq!(results[1].state, TrackingState::Lost);
+}
