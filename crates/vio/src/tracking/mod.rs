@@ -71,11 +71,11 @@ pub struct TrackerConfig {
     pub min_inliers: usize,
     /// Largest standard deviation of a tracked frame's position, baselines (see
     /// [`support`]): a pose its inliers do not pin down to within the rig's own baseline is
-    /// `Lost`. Measured on real and simulated sequences: at most 0.054 baselines; only far
+    /// `Lost`. Measured on the real and simulated sequences: at most 0.08 baselines; only far
     /// points (no parallax) give tens of baselines.
     pub max_position_sigma_baselines: f64,
     /// Largest standard deviation of a tracked frame's orientation, radians (measured: at
-    /// most 0.0011; points on one line leave the rotation about it free).
+    /// most 0.0017; points on one line leave the rotation about it free).
     pub max_rotation_sigma: f64,
     /// Whether a keyframe makes map points of all its keypoints with depth, not only the close
     /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`. ORB-SLAM2's local
