@@ -155,3 +155,30 @@ fn points_on_one_line_leave_the_rotation_about_it_unobservable() {
     assert_eq!(results[0].state, TrackingState::Ok);
     assert_eq!(results[1].state, TrackingState::Lost);
 }
+
+#[test]
+fn reference_search_keeps_unambiguous_rotation_consistent_matches() {
+    let points = scene(600);
+    let (mut tracker, mut inserter) = sequential(TrackerConfig::default());
+    let first = observe(0, &Se3::identity(), &points);
+    assert_eq!(tracker.track(first.clone()).state, TrackingState::Ok);
+    inserter.run();
+    let map = tracker.map().read();
+    let kf = map.keyframes().next().unwrap();
+    // The same keypoints again, but: keypoint 1's descriptor also on keypoint 2 (ambiguous for
+    // keyframe point 1, and keypoint 2's own point finds no copy of itself), and keypoint 3
+    // turned by 90° against all others.
+    let mut frame = first;
+    frame.descriptors[2] = frame.descriptors[1];
+    frame.keypoints[3].angle = 90.0;
+    frame.map_points.fill(None);
+    let found = reference::search_reference_keyframe(&mut frame, kf, &map);
+    assert_eq!(found, frame.len() - 3);
+    for (i, mp) in frame.map_points.iter().enumerate() {
+        if (1..=3).contains(&i) {
+            assert_eq!(*mp, None, "keypoint {i}");
+        } else {
+            assert_eq!(*mp, kf.map_point(i), "keypoint {i}");
+        }
+    }
+}
