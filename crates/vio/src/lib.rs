@@ -8,6 +8,8 @@ pub mod geometry;
 pub mod local_mapping;
 pub mod map;
 pub mod matcher;
+#[cfg(test)]
+mod test_scene;
 pub mod tracking;
 
 pub use error::{Error, Result};

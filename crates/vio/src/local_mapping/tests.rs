@@ -4,11 +4,11 @@
 use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::Se3;
-use slam_orb::{Descriptor, FeatureGrid, KeyPoint};
 
 use super::*;
 use crate::frame::Frame;
 use crate::map::Map;
+use crate::test_scene;
 
 const CAMERA: StereoPinhole = StereoPinhole {
     fx: 400.0,
@@ -17,17 +17,6 @@ const CAMERA: StereoPinhole = StereoPinhole {
     cy: 240.0,
     bf: 40.0,
 };
-
-/// The descriptor of world point `i`: far (Hamming ≥ 64) from every other point's.
-fn descriptor(i: usize) -> Descriptor {
-    let mut state = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    std::array::from_fn(|_| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state as u8
-    })
-}
 
 /// A grid of world points on a wall 4 m ahead of the origin, `n × n`, 2 m wide.
 fn wall(n: usize) -> Vec<Vector3<f64>> {
@@ -52,45 +41,26 @@ fn pose(x: f64) -> Se3 {
     Se3::from_translation(Vector3::new(-x, 0.0, 0.0))
 }
 
-/// The frame `id` at `t_cw` seeing `points` (those listed in `visible`) as exact keypoints
-/// on level 0, each with its point's descriptor; with depth when `depth`.
-fn frame(id: u64, t_cw: Se3, points: &[Vector3<f64>], visible: &[usize], depth: bool) -> Frame {
-    let mut keypoints = Vec::new();
-    let mut descriptors = Vec::new();
-    let mut u_right = Vec::new();
-    let mut depths = Vec::new();
-    for &i in visible {
-        let pc = t_cw.act(&points[i]);
-        let u = CAMERA.fx * pc.x / pc.z + CAMERA.cx;
-        let v = CAMERA.fy * pc.y / pc.z + CAMERA.cy;
-        keypoints.push(KeyPoint {
-            x: u as f32,
-            y: v as f32,
-            size: 31.0,
-            angle: 0.0,
-            response: 1.0,
-            octave: 0,
-        });
-        descriptors.push(descriptor(i));
-        u_right.push(depth.then(|| (u - CAMERA.bf / pc.z) as f32));
-        depths.push(depth.then_some(pc.z as f32));
-    }
-    let n = keypoints.len();
-    Frame {
-        id,
-        stamp: id as f64 * 0.1,
-        camera: CAMERA,
-        grid: FeatureGrid::new(&keypoints, (0.0, 640.0), (0.0, 480.0), 64, 48),
-        keypoints,
-        descriptors,
-        u_right,
-        depth: depths,
-        bounds: [0.0, 640.0, 0.0, 480.0],
-        scale_factors: (0..8).map(|l| 1.2f32.powi(l)).collect(),
-        t_cw: Some(t_cw),
-        map_points: vec![None; n],
-        outliers: vec![false; n],
-    }
+/// The frame `id` at `t_cw` seeing every point of `points` (all in view), with depth when
+/// `depth`: keypoint `i` sees point `i`.
+fn frame(id: u64, t_cw: Se3, points: &[Vector3<f64>], depth: bool) -> Frame {
+    let frame = test_scene::observe(id, CAMERA, &t_cw, points, depth);
+    assert_eq!(frame.len(), points.len(), "every point in view");
+    frame
+}
+
+/// The map's first keyframe, at the origin seeing every point with depth, and the points it
+/// made (keypoint `i`: point `i`).
+fn first_keyframe(map: &mut Map, points: &[Vector3<f64>]) -> (KeyFrameId, Vec<Option<MapPointId>>) {
+    let k0 = add(
+        map,
+        frame(0, pose(0.0), points, true),
+        &vec![None; points.len()],
+    );
+    let ids = (0..points.len())
+        .map(|i| map.add_point(points[i], k0, i))
+        .collect();
+    (k0, ids)
 }
 
 /// Adds `frame` as a keyframe whose keypoint `k` sees `ids[k]` where given.
@@ -105,17 +75,16 @@ fn a_point_seen_from_known_poses_is_triangulated_at_its_true_position() {
     let mut map = Map::new();
     // Keyframe 0 sees all with depth; keyframe 1, 0.5 m to the right, sees the first half
     // through keyframe 0's points and the second half as keypoints without depth or point.
-    let all: Vec<usize> = (0..points.len()).collect();
     let k0 = add(
         &mut map,
-        frame(0, pose(0.0), &points, &all, true),
-        &vec![None; all.len()],
+        frame(0, pose(0.0), &points, true),
+        &vec![None; points.len()],
     );
     let half = points.len() / 2;
     let ids: Vec<Option<MapPointId>> = (0..half).map(|i| map.add_point(points[i], k0, i)).collect();
     let mut seen = ids.clone();
     seen.resize(points.len(), None);
-    let k1 = add(&mut map, frame(1, pose(0.5), &points, &all, false), &seen);
+    let k1 = add(&mut map, frame(1, pose(0.5), &points, false), &seen);
     let made = triangulation::triangulate(&mut map, k1, &LocalMappingConfig::default());
     assert_eq!(
         made.len(),
@@ -141,21 +110,12 @@ fn a_point_seen_from_known_poses_is_triangulated_at_its_true_position() {
 #[test]
 fn a_duplicated_point_is_fused() {
     let points = wall(6);
-    let all: Vec<usize> = (0..points.len()).collect();
     let mut map = Map::new();
-    let k0 = add(
-        &mut map,
-        frame(0, pose(0.0), &points, &all, true),
-        &vec![None; all.len()],
-    );
-    let ids: Vec<Option<MapPointId>> = all
-        .iter()
-        .map(|&i| map.add_point(points[i], k0, i))
-        .collect();
+    let (k0, ids) = first_keyframe(&mut map, &points);
     // Keyframe 1 tracked all but point 0, which it made again (slightly off).
     let mut seen = ids.clone();
     seen[0] = None;
-    let k1 = add(&mut map, frame(1, pose(0.3), &points, &all, true), &seen);
+    let k1 = add(&mut map, frame(1, pose(0.3), &points, true), &seen);
     let twin = map
         .add_point(points[0] + Vector3::new(0.002, 0.0, 0.0), k1, 0)
         .unwrap();
@@ -172,24 +132,15 @@ fn a_duplicated_point_is_fused() {
 #[test]
 fn a_keyframe_whose_points_three_others_see_is_culled() {
     let points = wall(6);
-    let all: Vec<usize> = (0..points.len()).collect();
     let mut map = Map::new();
-    let k0 = add(
-        &mut map,
-        frame(0, pose(0.0), &points, &all, true),
-        &vec![None; all.len()],
-    );
-    let ids: Vec<Option<MapPointId>> = all
-        .iter()
-        .map(|&i| map.add_point(points[i], k0, i))
-        .collect();
+    let (k0, ids) = first_keyframe(&mut map, &points);
     // Keyframes 1–3 see every point; keyframe 4 sees them all too: every point of 1 is seen by
     // three others (0, 2, 3, 4), so 1 is redundant; so would be any of them but the first.
     let keyframes: Vec<KeyFrameId> = (1..5)
         .map(|k| {
             add(
                 &mut map,
-                frame(k, pose(0.1 * k as f64), &points, &all, true),
+                frame(k, pose(0.1 * k as f64), &points, true),
                 &ids,
             )
         })
@@ -203,25 +154,9 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
     assert_eq!(map.point_count(), points.len());
     // With only two other keyframes seeing its points, a keyframe stays.
     let mut lone = Map::new();
-    let l0 = add(
-        &mut lone,
-        frame(0, pose(0.0), &points, &all, true),
-        &vec![None; all.len()],
-    );
-    let lone_ids: Vec<Option<MapPointId>> = all
-        .iter()
-        .map(|&i| lone.add_point(points[i], l0, i))
-        .collect();
-    let l1 = add(
-        &mut lone,
-        frame(1, pose(0.1), &points, &all, true),
-        &lone_ids,
-    );
-    let l2 = add(
-        &mut lone,
-        frame(2, pose(0.2), &points, &all, true),
-        &lone_ids,
-    );
+    let (_, lone_ids) = first_keyframe(&mut lone, &points);
+    let l1 = add(&mut lone, frame(1, pose(0.1), &points, true), &lone_ids);
+    let l2 = add(&mut lone, frame(2, pose(0.2), &points, true), &lone_ids);
     assert_eq!(
         culling::cull_keyframes(&mut lone, l2, CLOSE, &LocalMappingConfig::default()),
         0
@@ -232,16 +167,14 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
 #[test]
 fn recent_points_that_frames_do_not_find_are_culled() {
     let points = wall(4);
-    let all: Vec<usize> = (0..points.len()).collect();
     let mut map = Map::new();
     let k0 = add(
         &mut map,
-        frame(0, pose(0.0), &points, &all, false),
-        &vec![None; all.len()],
+        frame(0, pose(0.0), &points, false),
+        &vec![None; points.len()],
     );
-    let ids: Vec<MapPointId> = all
-        .iter()
-        .filter_map(|&i| map.add_point(points[i], k0, i))
+    let ids: Vec<MapPointId> = (0..points.len())
+        .filter_map(|i| map.add_point(points[i], k0, i))
         .collect();
     // Point 0 was predicted in view by 10 frames and found by none; the others were found.
     for _ in 0..10 {

@@ -4,10 +4,10 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::{LieGroup, Se3, So3};
-use slam_orb::{Descriptor, Features, KeyPoint};
 
 use super::*;
 use crate::pipeline;
+use crate::test_scene::{self, descriptor};
 
 const CAMERA: StereoPinhole = StereoPinhole {
     fx: 500.0,
@@ -17,60 +17,16 @@ const CAMERA: StereoPinhole = StereoPinhole {
     bf: 50.0,
 };
 
-/// A pseudo-random descriptor per point (xorshift): distinct points are ~128 bits apart.
-fn descriptor(seed: u64) -> Descriptor {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    std::array::from_fn(|_| {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        s as u8
-    })
-}
-
 /// Uniform in `[0, 1)` from a counter.
 fn uniform(i: u64) -> f64 {
     (descriptor(i)[0] as f64 + descriptor(i)[1] as f64 * 256.0) / 65536.0
 }
 
-/// The frame seeing `points` from `t_cw`: a level-0 keypoint (angle 0) at each projection
-/// inside the 640x480 image, with its stereo depth and right column.
+/// The frame seeing `points` from `t_cw` with depth, not yet tracked.
 fn observe(id: u64, t_cw: &Se3, points: &[Vector3<f64>]) -> Frame {
-    let (mut keypoints, mut descriptors, mut u_right, mut depth) = (vec![], vec![], vec![], vec![]);
-    for (k, p) in points.iter().enumerate() {
-        let pc = t_cw.act(p);
-        let u = CAMERA.fx * pc.x / pc.z + CAMERA.cx;
-        let v = CAMERA.fy * pc.y / pc.z + CAMERA.cy;
-        if pc.z <= 0.1 || !(0.0..640.0).contains(&u) || !(0.0..480.0).contains(&v) {
-            continue;
-        }
-        keypoints.push(KeyPoint {
-            x: u as f32,
-            y: v as f32,
-            size: 31.0,
-            angle: 0.0,
-            response: 1.0,
-            octave: 0,
-        });
-        descriptors.push(descriptor(k as u64));
-        u_right.push(Some((u - CAMERA.bf / pc.z) as f32));
-        depth.push(Some(pc.z as f32));
-    }
-    let features = Features {
-        keypoints,
-        descriptors,
-    };
-    let scales = (0..8).map(|l| 1.2f32.powi(l)).collect();
-    Frame::assemble(
-        id,
-        id as f64 * 0.1,
-        CAMERA,
-        features,
-        u_right,
-        depth,
-        [0.0, 640.0, 0.0, 480.0],
-        scales,
-    )
+    let mut frame = test_scene::observe(id, CAMERA, t_cw, points, true);
+    frame.t_cw = None;
+    frame
 }
 
 /// `T_cw` of a camera at `centre` turned by `yaw_deg` about its y axis.
