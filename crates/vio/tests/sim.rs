@@ -1,9 +1,9 @@
-//! Tracking on simulated sequences with exact ground truth (slam-sim): never lost, ATE RMSE
-//! under 5 cm (SE(3) alignment, slam_eval) without local BA. Rendered without supersampling
-//! (rendering dominates the time). The short runs are CI's; the 30 s runs on three
-//! seeds, stereo and RGB-D, take about a minute of CPU each and are ignored tests (CI runs them
-//! with `--include-ignored`). Measured: stereo ATE 1.86 / 3.70 / 2.97 cm, RGB-D 0.52 / 0.84 /
-//! 0.94 cm for seeds 0 / 3 / 7.
+//! Tracking with local mapping (sequential) on simulated sequences with exact ground truth
+//! (slam-sim): never lost, ATE RMSE of the poses as tracked under 5 cm (SE(3) alignment,
+//! slam_eval). Rendered without supersampling (rendering dominates the time). The short runs are
+//! CI's; the 30 s runs on three seeds, stereo and RGB-D, take about a minute of CPU each and are
+//! ignored tests (CI runs them with `--include-ignored`). The figures of the examples (final
+//! trajectories, supersampled renders) are in `docs/BENCHMARKS.md`.
 
 mod common;
 
