@@ -326,6 +326,16 @@ pub struct MapStore {
     version: AtomicU64,
 }
 
+impl From<Map> for MapStore {
+    /// A store holding `map` (a copy to work on, a map loaded from elsewhere).
+    fn from(map: Map) -> Self {
+        Self {
+            map: RwLock::new(map),
+            version: AtomicU64::new(0),
+        }
+    }
+}
+
 impl MapStore {
     /// A store holding an empty map.
     pub fn new() -> Self {
