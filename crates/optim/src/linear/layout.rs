@@ -1,7 +1,7 @@
 //! Where every entry of the Hessian's upper triangle lives in the value array, computed once per
 //! problem so that each iteration only scatters numbers.
 
-use super::dot;
+use super::{Columns, dot};
 use crate::graph::FactorGraph;
 use crate::variable::VariableId;
 use std::collections::BTreeSet;
@@ -321,30 +321,86 @@ impl Layout {
         hessian: &mut [f64],
         gradient: &mut [f64],
     ) {
-        let rows = factor.residual_dim;
-        // The columns of a variable's Jacobian block, each `rows` long.
-        let columns = |key: &KeyLayout| {
-            jacobian[key.column * rows..(key.column + key.dim) * rows].chunks_exact(rows)
+        // Monocular and stereo reprojections: the row count known at compile time.
+        let rows = match factor.residual_dim {
+            2 => {
+                return self.scatter_sized(
+                    factor,
+                    residual,
+                    Columns::new(jacobian, 2),
+                    hessian,
+                    gradient,
+                );
+            }
+            3 => {
+                return self.scatter_sized(
+                    factor,
+                    residual,
+                    Columns::new(jacobian, 3),
+                    hessian,
+                    gradient,
+                );
+            }
+            rows => rows,
         };
+        self.scatter_sized(
+            factor,
+            residual,
+            Columns::new(jacobian, rows),
+            hessian,
+            gradient,
+        );
+    }
+
+    /// [`scatter`](Self::scatter), inlined so that constant sizes unroll it.
+    #[inline(always)]
+    fn scatter_sized(
+        &self,
+        factor: &FactorLayout,
+        residual: &[f64],
+        columns: Columns<'_>,
+        hessian: &mut [f64],
+        gradient: &mut [f64],
+    ) {
         for key in &factor.keys {
             if let Some(o) = key.offset {
-                for (g, column) in gradient[o..o + key.dim].iter_mut().zip(columns(key)) {
-                    *g += dot(column, residual);
+                let target = &mut gradient[o..o + key.dim];
+                for (i, g) in target.iter_mut().enumerate() {
+                    *g += dot(columns.get(key.column + i), residual);
                 }
             }
         }
         for block in &factor.blocks {
             let a = &factor.keys[block.ka];
             let b = &factor.keys[block.kb];
-            let ob = b.offset.unwrap_or(0);
-            let diagonal = block.ka == block.kb;
-            for (j, jb) in columns(b).enumerate() {
-                let start = self.col_start[ob + j] + block.base;
-                let rows_in_block = if diagonal { j + 1 } else { a.dim };
-                let target = &mut hessian[start..start + rows_in_block];
-                for (h, ja) in target.iter_mut().zip(columns(a)) {
-                    *h += dot(ja, jb);
-                }
+            match (a.dim, b.dim) {
+                // A pose's own block.
+                (6, 6) => self.add_block(block, a, b, [6, 6], columns, hessian),
+                dims => self.add_block(block, a, b, dims.into(), columns, hessian),
+            }
+        }
+    }
+
+    /// Adds `J_aᵀ J_b` to its block of `hessian`, `[a.dim, b.dim] = dims`.
+    #[inline(always)]
+    fn add_block(
+        &self,
+        block: &BlockEntry,
+        a: &KeyLayout,
+        b: &KeyLayout,
+        [a_dim, b_dim]: [usize; 2],
+        columns: Columns<'_>,
+        hessian: &mut [f64],
+    ) {
+        let ob = b.offset.unwrap_or(0);
+        let diagonal = block.ka == block.kb;
+        for j in 0..b_dim {
+            let jb = columns.get(b.column + j);
+            let start = self.col_start[ob + j] + block.base;
+            let rows_in_block = if diagonal { j + 1 } else { a_dim };
+            let target = &mut hessian[start..start + rows_in_block];
+            for (i, h) in target.iter_mut().enumerate() {
+                *h += dot(columns.get(a.column + i), jb);
             }
         }
     }

@@ -23,3 +23,25 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
         _ => x.iter().zip(y).map(|(a, b)| a * b).sum(),
     }
 }
+
+/// A factor's column-major Jacobian with `rows`-long columns. Kernels that take one are
+/// inlined where the row count is a constant (2 or 3 for reprojections), so that the columns'
+/// bounds and the inner products unroll.
+#[derive(Clone, Copy)]
+pub(crate) struct Columns<'a> {
+    jacobian: &'a [f64],
+    rows: usize,
+}
+
+impl<'a> Columns<'a> {
+    #[inline(always)]
+    pub fn new(jacobian: &'a [f64], rows: usize) -> Self {
+        Self { jacobian, rows }
+    }
+
+    /// Column `c`.
+    #[inline(always)]
+    pub fn get(&self, c: usize) -> &'a [f64] {
+        &self.jacobian[c * self.rows..(c + 1) * self.rows]
+    }
+}

@@ -13,8 +13,8 @@
 //! per column block of the system matrix, each column summing its terms in a fixed order, so the
 //! parallel result equals the serial one bit for bit.
 
-use super::dot;
-use super::layout::Layout;
+use super::layout::{KeyLayout, Layout};
+use super::{Columns, dot};
 use crate::linearization::Linearization;
 use crate::parallel::{for_each, map};
 use std::ops::Range;
@@ -40,10 +40,11 @@ struct Point {
     /// the slot of every key (`None` for fixed keys and the point itself).
     factors: Vec<(usize, usize, Vec<Option<usize>>)>,
     slots: Vec<Slot>,
-    /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor.
+    /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor
+    /// (and the back substitution's right-hand side).
     hpp: Vec<f64>,
     inverse: Vec<f64>,
-    cholesky_scratch: Vec<f64>,
+    scratch: Vec<f64>,
     /// Where its slots' blocks lie in [`Schur::hcp`] and [`Schur::e`].
     arena: Range<usize>,
     /// The point's part of the step.
@@ -86,7 +87,9 @@ pub(crate) struct Schur {
 }
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
-/// major, overwritten by its inverse); false if it is not positive definite.
+/// major, overwritten by its inverse); false if it is not positive definite. Inlined so that a
+/// constant `dim` unrolls it.
+#[inline(always)]
 pub(crate) fn invert_spd(a: &mut [f64], dim: usize, l: &mut [f64]) -> bool {
     l.iter_mut().for_each(|x| *x = 0.0);
     for j in 0..dim {
@@ -149,7 +152,7 @@ impl Schur {
                     slots: Vec::new(),
                     hpp: vec![0.0; dim * dim],
                     inverse: vec![0.0; dim * dim],
-                    cholesky_scratch: vec![0.0; dim * dim],
+                    scratch: vec![0.0; dim * dim],
                     arena: 0..0,
                     step: vec![0.0; dim],
                 });
@@ -332,30 +335,50 @@ impl Schur {
 /// scaled column additions (contiguous slices, so the compiler vectorises them).
 fn subtract_terms(layout: &Layout, e: &[f64], hcp: &[f64], column: &Column, chunk: &mut [f64]) {
     for term in &column.terms {
-        let (a_dim, b_dim, d) = (term.a_dim as usize, column.dim, term.point_dim as usize);
-        let e = &e[term.e_start..term.e_start + a_dim * d];
-        let h = &hcp[term.h_start..term.h_start + b_dim * d];
-        for j in 0..b_dim {
-            let start =
-                layout.col_start[column.offset + j] - column.values.start + term.base as usize;
-            let rows = if term.diagonal { j + 1 } else { a_dim };
-            let target = &mut chunk[start..start + rows];
-            if d == 3 {
-                // Landmarks: one pass over the target column instead of three.
-                let (g0, g1, g2) = (h[j], h[b_dim + j], h[2 * b_dim + j]);
-                let (f0, rest) = e.split_at(a_dim);
-                let (f1, f2) = rest.split_at(a_dim);
-                for (((s, x), y), z) in target.iter_mut().zip(f0).zip(f1).zip(f2) {
-                    *s -= x * g0 + y * g1 + z * g2;
-                }
-                continue;
+        match (term.a_dim, column.dim, term.point_dim) {
+            // A landmark between two poses: the sizes known at compile time.
+            (6, 6, 3) => subtract_term(layout, e, hcp, column, term, chunk, [6, 6, 3]),
+            (a, b, d) => {
+                let dims = [a as usize, b, d as usize];
+                subtract_term(layout, e, hcp, column, term, chunk, dims)
             }
-            for k in 0..d {
-                let g = h[k * b_dim + j];
-                let f = &e[k * a_dim..k * a_dim + rows];
-                for (s, f) in target.iter_mut().zip(f) {
-                    *s -= f * g;
-                }
+        }
+    }
+}
+
+/// One term of [`subtract_terms`], `[a_dim, b_dim, point_dim] = dims`; inlined so that
+/// constant dimensions unroll its loops.
+#[inline(always)]
+fn subtract_term(
+    layout: &Layout,
+    e: &[f64],
+    hcp: &[f64],
+    column: &Column,
+    term: &Term,
+    chunk: &mut [f64],
+    [a_dim, b_dim, d]: [usize; 3],
+) {
+    let e = &e[term.e_start..term.e_start + a_dim * d];
+    let h = &hcp[term.h_start..term.h_start + b_dim * d];
+    for j in 0..b_dim {
+        let start = layout.col_start[column.offset + j] - column.values.start + term.base as usize;
+        let rows = if term.diagonal { j + 1 } else { a_dim };
+        let target = &mut chunk[start..start + rows];
+        if d == 3 {
+            // Landmarks: one pass over the target column instead of three.
+            let (g0, g1, g2) = (h[j], h[b_dim + j], h[2 * b_dim + j]);
+            let (f0, rest) = e.split_at(a_dim);
+            let (f1, f2) = rest.split_at(a_dim);
+            for (((s, x), y), z) in target.iter_mut().zip(f0).zip(f1).zip(f2) {
+                *s -= x * g0 + y * g1 + z * g2;
+            }
+            continue;
+        }
+        for k in 0..d {
+            let g = h[k * b_dim + j];
+            let f = &e[k * a_dim..k * a_dim + rows];
+            for (s, f) in target.iter_mut().zip(f) {
+                *s -= f * g;
             }
         }
     }
@@ -364,55 +387,50 @@ fn subtract_terms(layout: &Layout, e: &[f64], hcp: &[f64], column: &Column, chun
 impl Point {
     /// Sums `H_pp` and the slots' `H_cp` (into `hcp`, the point's blocks).
     fn assemble(&mut self, layout: &Layout, lin: &Linearization, hcp: &mut [f64]) {
-        let d = self.dim;
-        self.hpp.iter_mut().for_each(|x| *x = 0.0);
+        let (hpp, slots) = (&mut self.hpp[..], &self.slots[..]);
+        hpp.iter_mut().for_each(|x| *x = 0.0);
         hcp.iter_mut().for_each(|x| *x = 0.0);
         for (f, point_column, key_slots) in &self.factors {
-            let rows = layout.factors[*f].residual_dim;
+            let factor = &layout.factors[*f];
             let jacobian = lin.jacobian(*f);
-            // Columns `first..first + dim` of the factor's Jacobian, each `rows` long.
-            let columns = |first: usize, dim: usize| {
-                jacobian[first * rows..(first + dim) * rows].chunks_exact(rows)
+            let terms = FactorTerms {
+                keys: &factor.keys,
+                key_slots,
+                point_column: *point_column,
             };
-            for (j, pj) in columns(*point_column, d).enumerate() {
-                let target = &mut self.hpp[j * d..(j + 1) * d];
-                for (h, pi) in target.iter_mut().zip(columns(*point_column, d)) {
-                    *h += dot(pi, pj);
-                }
-            }
-            for (key, slot) in layout.factors[*f].keys.iter().zip(key_slots) {
-                let Some(slot) = slot.map(|s| &self.slots[s]) else {
-                    continue;
-                };
-                let blocks = hcp[slot.start..slot.start + slot.dim * d].chunks_exact_mut(slot.dim);
-                for (target, pk) in blocks.zip(columns(*point_column, d)) {
-                    for (h, ki) in target.iter_mut().zip(columns(key.column, key.dim)) {
-                        *h += dot(ki, pk);
-                    }
-                }
+            // Monocular and stereo reprojections of a landmark: sizes known at compile time.
+            match (factor.residual_dim, self.dim) {
+                (2, 3) => add_factor(hpp, slots, terms, Columns::new(jacobian, 2), 3, hcp),
+                (3, 3) => add_factor(hpp, slots, terms, Columns::new(jacobian, 3), 3, hcp),
+                (rows, d) => add_factor(hpp, slots, terms, Columns::new(jacobian, rows), d, hcp),
             }
         }
     }
 
     /// Inverts the damped `H_pp` and forms `E` of every slot (the point's blocks `hcp`, `e`).
     fn invert(&mut self, lambda: f64, hcp: &[f64], e: &mut [f64]) -> bool {
-        let d = self.dim;
+        match self.dim {
+            3 => self.invert_sized(lambda, hcp, e, 3),
+            d => self.invert_sized(lambda, hcp, e, d),
+        }
+    }
+
+    /// [`invert`](Self::invert) for `d = self.dim`, inlined so that a constant `d` unrolls it.
+    #[inline(always)]
+    fn invert_sized(&mut self, lambda: f64, hcp: &[f64], e: &mut [f64], d: usize) -> bool {
         self.inverse.copy_from_slice(&self.hpp);
         for i in 0..d {
             self.inverse[i * d + i] += damping(lambda, self.hpp[i * d + i]);
         }
-        if !invert_spd(&mut self.inverse, d, &mut self.cholesky_scratch) {
+        if !invert_spd(&mut self.inverse, d, &mut self.scratch) {
             return false;
         }
+        let inverse = &self.inverse[..d * d];
         for slot in &self.slots {
-            for k in 0..d {
-                for i in 0..slot.dim {
-                    let mut sum = 0.0;
-                    for m in 0..d {
-                        sum += hcp[slot.start + m * slot.dim + i] * self.inverse[k * d + m];
-                    }
-                    e[slot.start + k * slot.dim + i] = sum;
-                }
+            let range = slot.start..slot.start + slot.dim * d;
+            match slot.dim {
+                6 => multiply_by_inverse(&hcp[range.clone()], inverse, &mut e[range], 6, d),
+                n => multiply_by_inverse(&hcp[range.clone()], inverse, &mut e[range], n, d),
             }
         }
         true
@@ -421,7 +439,8 @@ impl Point {
     /// `δp = −(H_pp + λD)⁻¹ (g_p + H_pc δc)`.
     fn back_substitute(&mut self, gradient: &[f64], step: &[f64], hcp: &[f64]) {
         let d = self.dim;
-        let mut t: Vec<f64> = gradient[self.offset..self.offset + d].to_vec();
+        let t = &mut self.scratch[..d];
+        t.copy_from_slice(&gradient[self.offset..self.offset + d]);
         for slot in &self.slots {
             let dc = &step[slot.offset..slot.offset + slot.dim];
             for (k, t) in t.iter_mut().enumerate() {
@@ -429,7 +448,85 @@ impl Point {
             }
         }
         for (k, s) in self.step.iter_mut().enumerate() {
-            *s = -dot(&self.inverse[k * d..(k + 1) * d], &t);
+            *s = -dot(&self.inverse[k * d..(k + 1) * d], t);
+        }
+    }
+}
+
+/// What [`add_factor`] needs of one factor besides its Jacobian.
+#[derive(Clone, Copy)]
+struct FactorTerms<'a> {
+    keys: &'a [KeyLayout],
+    /// The slot of every key, see [`Point::factors`].
+    key_slots: &'a [Option<usize>],
+    /// The point's first column in the factor's Jacobian.
+    point_column: usize,
+}
+
+/// Adds one factor's share to a point's `H_pp` and its slots' `H_cp` (`d` the point's
+/// dimension); inlined so that constant sizes unroll it.
+#[inline(always)]
+fn add_factor(
+    hpp: &mut [f64],
+    slots: &[Slot],
+    terms: FactorTerms<'_>,
+    columns: Columns<'_>,
+    d: usize,
+    hcp: &mut [f64],
+) {
+    add_gram(hpp, columns, terms.point_column, d);
+    for (key, slot) in terms.keys.iter().zip(terms.key_slots) {
+        let Some(slot) = slot.map(|s| &slots[s]) else {
+            continue;
+        };
+        let block = &mut hcp[slot.start..slot.start + slot.dim * d];
+        match slot.dim {
+            6 => add_cross(block, columns, key.column, 6, terms.point_column, d),
+            n => add_cross(block, columns, key.column, n, terms.point_column, d),
+        }
+    }
+}
+
+/// Adds `JᵀJ` of the `d` columns from `first` to the column-major `d × d` block `hpp`.
+#[inline(always)]
+fn add_gram(hpp: &mut [f64], columns: Columns<'_>, first: usize, d: usize) {
+    for j in 0..d {
+        let pj = columns.get(first + j);
+        for (i, h) in hpp[j * d..(j + 1) * d].iter_mut().enumerate() {
+            *h += dot(columns.get(first + i), pj);
+        }
+    }
+}
+
+/// Adds `J_kᵀ J_p` (the `n` columns from `key` against the `d` columns from `point`) to the
+/// column-major `n × d` block.
+#[inline(always)]
+fn add_cross(
+    block: &mut [f64],
+    columns: Columns<'_>,
+    key: usize,
+    n: usize,
+    point: usize,
+    d: usize,
+) {
+    for k in 0..d {
+        let pk = columns.get(point + k);
+        for (i, h) in block[k * n..(k + 1) * n].iter_mut().enumerate() {
+            *h += dot(columns.get(key + i), pk);
+        }
+    }
+}
+
+/// `E = H_cp (H_pp + λD)⁻¹` of one slot: `hcp` and `e` column-major `n × d`, `inverse` `d × d`.
+#[inline(always)]
+fn multiply_by_inverse(hcp: &[f64], inverse: &[f64], e: &mut [f64], n: usize, d: usize) {
+    for k in 0..d {
+        for i in 0..n {
+            let mut sum = 0.0;
+            for m in 0..d {
+                sum += hcp[m * n + i] * inverse[k * d + m];
+            }
+            e[k * n + i] = sum;
         }
     }
 }
