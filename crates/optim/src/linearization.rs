@@ -92,30 +92,37 @@ impl Linearization {
         values: &Values,
         parallel: bool,
     ) -> Result<f64, FactorFailure> {
-        let with_jacobian = layout.is_some();
-        let mut tasks = Vec::with_capacity(self.costs.len());
+        let factors = graph.factors();
+        let layouts = layout.map(|l| &l.factors[..]);
+        let tasks = self.buffers(layout.is_some());
+        let run = |(i, r, j, cost): (usize, &mut [f64], &mut [f64], &mut f64)| {
+            evaluate_one(factors, layouts, values, i, r, j, cost)
+        };
+        crate::parallel::try_for_each(tasks, parallel, run)?;
+        Ok(self.costs.iter().sum())
+    }
+
+    /// Every factor's index with its residual, Jacobian (empty without `with_jacobian`) and
+    /// cost buffers.
+    fn buffers(
+        &mut self,
+        with_jacobian: bool,
+    ) -> impl Iterator<Item = (usize, &mut [f64], &mut [f64], &mut f64)> + Send {
         let (mut residuals, mut jacobians) = (&mut self.residuals[..], &mut self.jacobians[..]);
-        for (i, cost) in self.costs.iter_mut().enumerate() {
-            let (r, rest) =
-                residuals.split_at_mut(self.residual_offsets[i + 1] - self.residual_offsets[i]);
+        let (residual_offsets, jacobian_offsets) = (&self.residual_offsets, &self.jacobian_offsets);
+        self.costs.iter_mut().enumerate().map(move |(i, cost)| {
+            let rlen = residual_offsets[i + 1] - residual_offsets[i];
+            let (r, rest) = std::mem::take(&mut residuals).split_at_mut(rlen);
             residuals = rest;
             let jlen = if with_jacobian {
-                self.jacobian_offsets[i + 1] - self.jacobian_offsets[i]
+                jacobian_offsets[i + 1] - jacobian_offsets[i]
             } else {
                 0
             };
-            let (j, rest) = jacobians.split_at_mut(jlen);
+            let (j, rest) = std::mem::take(&mut jacobians).split_at_mut(jlen);
             jacobians = rest;
-            tasks.push((i, r, j, cost));
-        }
-        let factors = graph.factors();
-        let layouts = layout.map(|l| &l.factors[..]);
-        let run = |(i, r, j, cost): &mut (usize, &mut [f64], &mut [f64], &mut f64)| {
-            evaluate_one(factors, layouts, values, *i, r, j, cost)
-        };
-        let results = crate::parallel::map(&mut tasks, parallel, run);
-        results.into_iter().collect::<Result<(), _>>()?;
-        Ok(self.costs.iter().sum())
+            (i, r, j, cost)
+        })
     }
 }
 

@@ -4,7 +4,7 @@
 use super::{Columns, dot};
 use crate::graph::FactorGraph;
 use crate::variable::VariableId;
-use std::collections::BTreeSet;
+use std::ops::Range;
 
 /// Dense column-major or sparse compressed-column storage of the upper triangle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,16 +57,17 @@ impl KeyLayout {
     }
 }
 
-/// Per-factor data for assembly.
+/// Per-factor data for assembly. Its keys and blocks lie in the layout's shared arrays
+/// ([`Layout::keys`], [`Layout::blocks`]): one allocation for all factors.
 #[derive(Debug, Clone)]
 pub(crate) struct FactorLayout {
     pub residual_dim: usize,
     /// Columns of the factor's Jacobian (all its variables, fixed ones included).
     pub jacobian_cols: usize,
-    pub keys: Vec<KeyLayout>,
+    keys: Range<usize>,
     /// Blocks of the system matrix (between kept variables) the factor adds to.
-    pub blocks: Vec<BlockEntry>,
-    /// Position in `keys` of the factor's eliminated variable, if it has one.
+    blocks: Range<usize>,
+    /// Position in the keys of the factor's eliminated variable, if it has one.
     pub eliminated_key: Option<usize>,
 }
 
@@ -85,6 +86,9 @@ pub(crate) struct Layout {
     /// Whether each variable is eliminated.
     pub eliminated: Vec<bool>,
     pub factors: Vec<FactorLayout>,
+    /// The keys and the blocks of all factors, one factor after the other.
+    factor_keys: Vec<KeyLayout>,
+    factor_blocks: Vec<BlockEntry>,
     /// Index in the value array of the first stored entry of each column.
     pub col_start: Vec<usize>,
     /// Index of each diagonal entry.
@@ -153,61 +157,67 @@ impl Layout {
         let kept = |v: usize| offsets[v].filter(|_| !eliminated[v]);
 
         // Cliques of kept variables that become dense blocks: each factor's kept variables,
-        // and the kept neighbours of each eliminated variable.
-        let mut neighbours: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
-        let mut cliques: Vec<Vec<usize>> = Vec::with_capacity(graph.num_factors());
+        // and the kept neighbours of each eliminated variable (from its `(eliminated, kept)`
+        // links, sorted and deduplicated).
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        let mut links: Vec<(usize, usize)> = Vec::new();
+        // Every `(b, a)` with `a`'s offset ≤ `b`'s of the kept variables of one clique.
+        let add_clique = |pairs: &mut Vec<(usize, usize)>, clique: &[usize]| {
+            for &a in clique {
+                pairs.extend(
+                    clique
+                        .iter()
+                        .filter(|&&b| kept(a) <= kept(b))
+                        .map(|&b| (b, a)),
+                );
+            }
+        };
+        let mut clique = Vec::new();
         for (index, f) in graph.factors().iter().enumerate() {
-            let ids: Vec<usize> = f.factor.keys().iter().map(|id| id.0).collect();
-            let removed: Vec<usize> = ids.iter().copied().filter(|&v| eliminated[v]).collect();
-            if removed.len() > 1 {
+            let ids = f.factor.keys().iter().map(|id| id.0);
+            let mut removed = ids.clone().filter(|&v| eliminated[v]);
+            let point = removed.next();
+            if let (Some(first), Some(second)) = (point, removed.next()) {
                 return Err(crate::Error::InvalidFactor {
                     factor: index,
                     message: format!(
-                        "connects eliminated variables {} and {}: the Schur complement needs \
-                         eliminated variables that share no factor",
-                        removed[0], removed[1]
+                        "connects eliminated variables {first} and {second}: the Schur \
+                         complement needs eliminated variables that share no factor"
                     ),
                 });
             }
-            let clique: Vec<usize> = ids.iter().copied().filter(|&v| kept(v).is_some()).collect();
-            if let Some(&p) = removed.first() {
-                neighbours[p].extend(&clique);
+            clique.clear();
+            clique.extend(ids.filter(|&v| kept(v).is_some()));
+            if let Some(p) = point {
+                links.extend(clique.iter().map(|&v| (p, v)));
             }
-            cliques.push(clique);
+            add_clique(&mut pairs, &clique);
         }
-        cliques.extend(neighbours.into_iter().map(|s| s.into_iter().collect()));
-
+        links.sort_unstable();
+        links.dedup();
+        for neighbours in links.chunk_by(|x, y| x.0 == y.0) {
+            clique.clear();
+            clique.extend(neighbours.iter().map(|&(_, v)| v));
+            add_clique(&mut pairs, &clique);
+        }
         // Block pattern of the upper triangle: for each kept variable (column block), the kept
         // variables with a lower offset it shares a clique with, itself included.
-        let mut column_blocks: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n];
-        for clique in &cliques {
-            for &a in clique {
-                for &b in clique {
-                    if kept(a) <= kept(b) {
-                        column_blocks[b].insert(a);
-                    }
-                }
-            }
-        }
-        for (v, set) in column_blocks.iter_mut().enumerate() {
-            if kept(v).is_some() {
-                set.insert(v);
-            }
-        }
+        pairs.extend((0..n).filter(|&v| kept(v).is_some()).map(|v| (v, v)));
+        pairs.sort_unstable();
+        pairs.dedup();
         // Each block column's row blocks with the rows stored above them in every column.
-        let column_blocks: Vec<Vec<(usize, usize)>> = column_blocks
-            .into_iter()
-            .map(|set| {
-                let mut prefix = 0;
-                set.into_iter()
-                    .map(|a| {
-                        let entry = (a, prefix);
-                        prefix += dims[a];
-                        entry
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut column_blocks: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+        for column in pairs.chunk_by(|x, y| x.0 == y.0) {
+            let mut prefix = 0;
+            column_blocks[column[0].0] = column
+                .iter()
+                .map(|&(_, a)| {
+                    let entry = (a, prefix);
+                    prefix += dims[a];
+                    entry
+                })
+                .collect();
+        }
 
         let mut col_start = vec![0; reduced_dim];
         let mut diagonal = vec![0; reduced_dim];
@@ -242,27 +252,27 @@ impl Layout {
             }
         };
 
+        let mut factor_keys = Vec::new();
+        let mut factor_blocks = Vec::new();
         let factors = graph
             .factors()
             .iter()
             .map(|f| {
                 let ids = f.factor.keys();
+                let first_key = factor_keys.len();
                 let mut column = 0;
-                let keys: Vec<KeyLayout> = ids
-                    .iter()
-                    .map(|id| {
-                        let key = KeyLayout {
-                            var: id.0,
-                            column,
-                            dim: dims[id.0],
-                            offset: offsets[id.0],
-                            eliminated: eliminated[id.0],
-                        };
-                        column += dims[id.0];
-                        key
-                    })
-                    .collect();
-                let mut blocks = Vec::new();
+                factor_keys.extend(ids.iter().map(|id| {
+                    let key = KeyLayout {
+                        var: id.0,
+                        column,
+                        dim: dims[id.0],
+                        offset: offsets[id.0],
+                        eliminated: eliminated[id.0],
+                    };
+                    column += dims[id.0];
+                    key
+                }));
+                let first_block = factor_blocks.len();
                 for (ka, a) in ids.iter().enumerate() {
                     for (kb, b) in ids.iter().enumerate() {
                         let (Some(oa), Some(ob)) = (kept(a.0), kept(b.0)) else {
@@ -272,15 +282,18 @@ impl Layout {
                             continue;
                         }
                         let base = block_base(storage, &column_blocks, oa, a.0, b.0);
-                        blocks.push(BlockEntry { ka, kb, base });
+                        factor_blocks.push(BlockEntry { ka, kb, base });
                     }
                 }
+                let keys = first_key..factor_keys.len();
                 FactorLayout {
                     residual_dim: f.factor.residual_dim(),
                     jacobian_cols: column,
-                    eliminated_key: keys.iter().position(|k| k.eliminated && k.offset.is_some()),
+                    eliminated_key: factor_keys[keys.clone()]
+                        .iter()
+                        .position(|k| k.eliminated && k.offset.is_some()),
                     keys,
-                    blocks,
+                    blocks: first_block..factor_blocks.len(),
                 }
             })
             .collect();
@@ -293,6 +306,8 @@ impl Layout {
             dims,
             eliminated,
             factors,
+            factor_keys,
+            factor_blocks,
             col_start,
             diagonal,
             len,
@@ -300,6 +315,16 @@ impl Layout {
             row_idx,
             column_blocks,
         })
+    }
+
+    /// The keys of a factor of this layout, in the order of the factor's keys.
+    pub fn keys(&self, factor: &FactorLayout) -> &[KeyLayout] {
+        &self.factor_keys[factor.keys.clone()]
+    }
+
+    /// The blocks of the system matrix a factor of this layout adds to.
+    fn blocks(&self, factor: &FactorLayout) -> &[BlockEntry] {
+        &self.factor_blocks[factor.blocks.clone()]
     }
 
     /// Where block `(a, b)` of the system matrix (kept variables, `a`'s offset ≤ `b`'s) starts,
@@ -362,7 +387,8 @@ impl Layout {
         hessian: &mut [f64],
         gradient: &mut [f64],
     ) {
-        for key in &factor.keys {
+        let keys = self.keys(factor);
+        for key in keys {
             if let Some(o) = key.offset {
                 let target = &mut gradient[o..o + key.dim];
                 for (i, g) in target.iter_mut().enumerate() {
@@ -370,9 +396,8 @@ impl Layout {
                 }
             }
         }
-        for block in &factor.blocks {
-            let a = &factor.keys[block.ka];
-            let b = &factor.keys[block.kb];
+        for block in self.blocks(factor) {
+            let (a, b) = (&keys[block.ka], &keys[block.kb]);
             match (a.dim, b.dim) {
                 // A pose's own block.
                 (6, 6) => self.add_block(block, a, b, [6, 6], columns, hessian),

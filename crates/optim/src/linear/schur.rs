@@ -13,10 +13,11 @@
 //! per column block of the system matrix, each column summing its terms in a fixed order, so the
 //! parallel result equals the serial one bit for bit.
 
+use super::cholesky::NotPositiveDefinite;
 use super::layout::{KeyLayout, Layout};
 use super::{Columns, dot};
 use crate::linearization::Linearization;
-use crate::parallel::{for_each, map};
+use crate::parallel::{for_each, try_for_each};
 use std::ops::Range;
 
 /// A kept variable that shares factors with an eliminated one.
@@ -166,9 +167,9 @@ impl Schur {
             let Some(kp) = factor.eliminated_key else {
                 continue;
             };
-            let point = &mut points[index_of[factor.keys[kp].var]];
-            let key_slots = factor
-                .keys
+            let keys = layout.keys(factor);
+            let point = &mut points[index_of[keys[kp].var]];
+            let key_slots = keys
                 .iter()
                 .map(|key| {
                     let offset = key.kept()?;
@@ -184,7 +185,7 @@ impl Schur {
                     }))
                 })
                 .collect();
-            point.factors.push((f, factor.keys[kp].column, key_slots));
+            point.factors.push((f, keys[kp].column, key_slots));
         }
         let mut by_column: Vec<Vec<Term>> = vec![Vec::new(); layout.reduced_dim];
         let mut total = 0;
@@ -246,23 +247,21 @@ impl Schur {
 impl Schur {
     /// Accumulates every point's `H_pp` and `H_cp` from the linearised factors.
     pub fn assemble(&mut self, layout: &Layout, lin: &Linearization, parallel: bool) {
-        for_each(&mut self.with_blocks(), parallel, |(point, hcp, _)| {
+        for_each(self.with_blocks(), parallel, |(point, hcp, _)| {
             point.assemble(layout, lin, hcp)
         });
     }
 
     /// Every point with its own blocks of `hcp` and `e`, for work in parallel.
-    fn with_blocks(&mut self) -> Vec<(&mut Point, &mut [f64], &mut [f64])> {
-        let mut out = Vec::with_capacity(self.points.len());
+    fn with_blocks(&mut self) -> impl Iterator<Item = (&mut Point, &mut [f64], &mut [f64])> + Send {
         let (mut hcp, mut e) = (&mut self.hcp[..], &mut self.e[..]);
-        for point in &mut self.points {
+        self.points.iter_mut().map(move |point| {
             let n = point.arena.len();
             let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
             let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
             (hcp, e) = (h_rest, e_rest);
-            out.push((point, h, x));
-        }
-        out
+            (point, h, x)
+        })
     }
 
     /// Writes the diagonal of every `H_pp` into `diagonal` (indexed by δ).
@@ -285,10 +284,13 @@ impl Schur {
         rhs: &mut [f64],
         parallel: bool,
     ) -> bool {
-        let ok = map(&mut self.with_blocks(), parallel, |(point, hcp, e)| {
-            point.invert(lambda, hcp, e)
+        let inverted = try_for_each(self.with_blocks(), parallel, |(point, hcp, e)| {
+            point
+                .invert(lambda, hcp, e)
+                .then_some(())
+                .ok_or(NotPositiveDefinite)
         });
-        if !ok.into_iter().all(|x| x) {
+        if inverted.is_err() {
             return false;
         }
         for point in &self.points {
@@ -302,18 +304,17 @@ impl Schur {
                 }
             }
         }
-        let mut chunks = Vec::with_capacity(self.columns.len());
         let mut rest = matrix;
         let mut consumed = 0;
-        for column in &self.columns {
+        let chunks = self.columns.iter().map(|column| {
             let (_, tail) = std::mem::take(&mut rest).split_at_mut(column.values.start - consumed);
             let (chunk, tail) = tail.split_at_mut(column.values.len());
             consumed = column.values.end;
             rest = tail;
-            chunks.push((column, chunk));
-        }
+            (column, chunk)
+        });
         let (e, hcp) = (&self.e[..], &self.hcp[..]);
-        for_each(&mut chunks, parallel, |(column, chunk)| {
+        for_each(chunks, parallel, |(column, chunk)| {
             subtract_terms(layout, e, hcp, column, chunk)
         });
         true
@@ -322,7 +323,7 @@ impl Schur {
     /// Fills the eliminated part of `step` from its kept part (after the reduced solve).
     pub fn back_substitute(&mut self, gradient: &[f64], step: &mut [f64], parallel: bool) {
         let (kept, hcp) = (&step[..], &self.hcp[..]);
-        for_each(&mut self.points, parallel, |point| {
+        for_each(self.points.iter_mut(), parallel, |point| {
             point.back_substitute(gradient, kept, &hcp[point.arena.clone()])
         });
         for point in &self.points {
@@ -394,7 +395,7 @@ impl Point {
             let factor = &layout.factors[*f];
             let jacobian = lin.jacobian(*f);
             let terms = FactorTerms {
-                keys: &factor.keys,
+                keys: layout.keys(factor),
                 key_slots,
                 point_column: *point_column,
             };
