@@ -10,6 +10,7 @@ pub use summary::{IterationSummary, SolverSummary, Termination};
 use crate::error::{Error, Result};
 use crate::graph::FactorGraph;
 use state::SolveState;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// The solver; holds only settings, so one can be reused for many problems.
@@ -28,6 +29,19 @@ impl Solver {
     /// Minimises the graph's objective, leaving the solution in the graph's values. Fails if a
     /// factor cannot be evaluated at the initial values or an initial value is not finite.
     pub fn solve(&self, graph: &mut FactorGraph) -> Result<SolverSummary> {
+        self.solve_with_stop(graph, &AtomicBool::new(false))
+    }
+
+    /// [`solve`](Self::solve) that checks `stop` before each iteration, as g2o's force-stop
+    /// flag: local mapping raises it from the tracking thread when a new keyframe is needed, and
+    /// the bundle adjustment ends at once with [`Termination::Interrupted`] and the values of
+    /// its last accepted step (the lowest cost so far; the initial values before any). A flag
+    /// raised before the call runs no iteration.
+    pub fn solve_with_stop(
+        &self,
+        graph: &mut FactorGraph,
+        stop: &AtomicBool,
+    ) -> Result<SolverSummary> {
         let start = Instant::now();
         check_initial_values(graph)?;
         let mut state = SolveState::new(&self.options, graph)?;
@@ -45,6 +59,10 @@ impl Solver {
         }
         summary.termination = Termination::MaxIterations;
         for iteration in 0..self.options.max_iterations {
+            if stop.load(Ordering::Relaxed) {
+                summary.termination = Termination::Interrupted;
+                break;
+            }
             if let Some(termination) = state.iterate(iteration, &mut summary.iterations)? {
                 summary.termination = termination;
                 break;

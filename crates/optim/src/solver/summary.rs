@@ -17,6 +17,9 @@ pub enum Termination {
     NoProgress,
     /// Nothing to optimise (no free variable or no factor).
     NothingToDo,
+    /// The stop flag of [`Solver::solve_with_stop`](super::Solver::solve_with_stop) was
+    /// raised.
+    Interrupted,
 }
 
 /// One iteration as the caller can read it.
