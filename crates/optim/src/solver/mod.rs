@@ -63,7 +63,7 @@ impl Solver {
                 summary.termination = Termination::Interrupted;
                 break;
             }
-            if let Some(termination) = state.iterate(iteration, &mut summary.iterations)? {
+            if let Some(termination) = state.iterate(iteration, &mut summary.iterations) {
                 summary.termination = termination;
                 break;
             }

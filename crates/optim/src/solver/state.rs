@@ -33,7 +33,14 @@ pub(super) struct SolveState<'a> {
     options: &'a SolverOptions,
     graph: &'a FactorGraph,
     layout: Layout,
+    /// The linearisation at `current`.
     lin: Linearization,
+    /// The linearisation at `candidate`, made with its cost so that an accepted step needs no
+    /// second evaluation of the factors; valid when `trial_linearized`.
+    trial: Linearization,
+    trial_linearized: bool,
+    /// Cost at `candidate`.
+    candidate_cost: f64,
     equations: NormalEquations,
     /// The point the normal equations were assembled at.
     current: Values,
@@ -57,6 +64,7 @@ impl<'a> SolveState<'a> {
             options.linear_solver.storage(dim)
         })?;
         let mut lin = Linearization::new(&layout);
+        let trial = Linearization::new(&layout);
         let cost = lin.linearize(graph, &layout, graph.values(), options.parallel)?;
         let iterative = options.linear_solver == LinearSolver::Iterative;
         let mut equations = NormalEquations::new(&layout, iterative)?;
@@ -74,6 +82,9 @@ impl<'a> SolveState<'a> {
             graph,
             layout,
             lin,
+            trial,
+            trial_linearized: false,
+            candidate_cost: cost,
             equations,
             current,
             candidate,
@@ -106,11 +117,11 @@ impl<'a> SolveState<'a> {
         &mut self,
         iteration: usize,
         records: &mut Vec<IterationSummary>,
-    ) -> Result<Option<Termination>> {
+    ) -> Option<Termination> {
         let iter_start = Instant::now();
         let gradient_max_norm = max_abs(&self.equations.gradient);
         if gradient_max_norm <= self.options.gradient_tolerance {
-            return Ok(Some(Termination::GradientTolerance));
+            return Some(Termination::GradientTolerance);
         }
         let mut record = IterationSummary {
             iteration,
@@ -134,23 +145,23 @@ impl<'a> SolveState<'a> {
             if solved {
                 record.step_max_norm = max_abs(&self.step);
                 if record.step_max_norm <= self.options.parameter_tolerance {
-                    return Ok(Some(Termination::ParameterTolerance));
+                    return Some(Termination::ParameterTolerance);
                 }
                 predicted = self.predicted_decrease();
                 if self.evaluate_step(&mut record, predicted) {
                     record.time = iter_start.elapsed();
                     records.push(record);
-                    return Ok(Some(Termination::FunctionTolerance));
+                    return Some(Termination::FunctionTolerance);
                 }
             }
             if record.accepted {
-                self.relinearize(&mut record)?;
+                self.adopt_trial_linearization(&mut record);
             }
             self.update_damping(&mut record, predicted, solved)
         };
         record.time = iter_start.elapsed();
         records.push(record);
-        Ok(termination)
+        termination
     }
 
     /// The last step of a converging solve, solved with the previous factorisation (see
@@ -173,7 +184,7 @@ impl<'a> SolveState<'a> {
         record.factorized = false;
         record.linear_solver_time = solve_start.elapsed();
         record.step_max_norm = max_abs(&self.step);
-        if let Some(new_cost) = self.trial_cost()
+        if let Some(new_cost) = self.trial_cost(false)
             && new_cost < self.cost
         {
             record.cost_change = self.cost - new_cost;
@@ -218,7 +229,7 @@ impl<'a> SolveState<'a> {
     /// accepted step that decreased the cost within the function tolerance, whose point then
     /// needs no linearisation.
     fn evaluate_step(&mut self, record: &mut IterationSummary, predicted: f64) -> bool {
-        let Some(new_cost) = self.trial_cost() else {
+        let Some(new_cost) = self.trial_cost(true) else {
             return false;
         };
         record.cost_change = self.cost - new_cost;
@@ -236,34 +247,40 @@ impl<'a> SolveState<'a> {
     }
 
     /// Writes `current ⊕ step` into `candidate` and returns its cost, `None` where a factor
-    /// cannot be evaluated there (which rejects the step).
-    fn trial_cost(&mut self) -> Option<f64> {
+    /// cannot be evaluated there (which rejects the step). With `linearize`, the factors'
+    /// Jacobians there go into `trial` as well (when they are finite).
+    fn trial_cost(&mut self, linearize: bool) -> Option<f64> {
         self.candidate
             .assign_retracted(&self.current, &self.layout.offsets, &self.step);
-        self.lin
-            .cost(self.graph, &self.candidate, self.options.parallel)
-            .ok()
+        let (graph, parallel) = (self.graph, self.options.parallel);
+        let linearized = linearize
+            && self
+                .trial
+                .linearize(graph, &self.layout, &self.candidate, parallel)
+                .map(|cost| self.candidate_cost = cost)
+                .is_ok();
+        self.trial_linearized = linearized;
+        if !linearized {
+            self.candidate_cost = self.trial.cost(graph, &self.candidate, parallel).ok()?;
+        }
+        Some(self.candidate_cost)
     }
 
-    /// Linearises at the accepted point and assembles the next normal equations. A point with
-    /// a cost but no usable Jacobian cannot be stepped from: back to the previous point, and
-    /// the step counts as rejected.
-    fn relinearize(&mut self, record: &mut IterationSummary) -> Result<()> {
-        let parallel = self.options.parallel;
-        match self
-            .lin
-            .linearize(self.graph, &self.layout, &self.current, parallel)
-        {
-            Ok(new_cost) => self.cost = new_cost,
-            Err(_) => {
-                std::mem::swap(&mut self.current, &mut self.candidate);
-                self.lin
-                    .linearize(self.graph, &self.layout, &self.current, parallel)?;
-                record.accepted = false;
-            }
+    /// Moves to the accepted point (now `current`) the linearisation made with its cost, and
+    /// assembles the next normal equations. A point with a cost but no usable Jacobian cannot
+    /// be stepped from: back to the previous point, whose equations still stand, and the step
+    /// counts as rejected.
+    fn adopt_trial_linearization(&mut self, record: &mut IterationSummary) {
+        if !self.trial_linearized {
+            std::mem::swap(&mut self.current, &mut self.candidate);
+            record.accepted = false;
+            return;
         }
+        std::mem::swap(&mut self.lin, &mut self.trial);
+        self.trial_linearized = false;
+        self.cost = self.candidate_cost;
+        let parallel = self.options.parallel;
         self.equations.assemble(&self.layout, &self.lin, parallel);
-        Ok(())
     }
 
     /// Nielsen's damping update: after an accepted step `λ` shrinks by how well the model
