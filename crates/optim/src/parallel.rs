@@ -9,7 +9,7 @@ const MIN_ITEMS_PER_TASK: usize = 64;
 /// `f` run on every item, on rayon's pool when `parallel`; the first error in item order.
 /// The serial path stops at that error, the parallel one runs every item.
 pub(crate) fn try_for_each<T: Send, E: Send>(
-    items: impl Iterator<Item = T>,
+    mut items: impl Iterator<Item = T>,
     parallel: bool,
     f: impl Fn(T) -> Result<(), E> + Sync + Send,
 ) -> Result<(), E> {
@@ -25,7 +25,7 @@ pub(crate) fn try_for_each<T: Send, E: Send>(
         return results.into_iter().collect();
     }
     let _ = (parallel, MIN_ITEMS_PER_TASK);
-    items.map(f).collect()
+    items.try_for_each(f)
 }
 
 /// `f` run on every item, on rayon's pool when `parallel`.

@@ -64,7 +64,8 @@ pub(crate) struct FactorLayout {
     pub residual_dim: usize,
     /// Columns of the factor's Jacobian (all its variables, fixed ones included).
     pub jacobian_cols: usize,
-    keys: Range<usize>,
+    /// Where its keys lie in the layout's array of all factors' keys.
+    pub keys: Range<usize>,
     /// Blocks of the system matrix (between kept variables) the factor adds to.
     blocks: Range<usize>,
     /// Position in the keys of the factor's eliminated variable, if it has one.
@@ -161,8 +162,12 @@ impl Layout {
         // links, sorted and deduplicated).
         let mut pairs: Vec<(usize, usize)> = Vec::new();
         let mut links: Vec<(usize, usize)> = Vec::new();
-        // Every `(b, a)` with `a`'s offset ≤ `b`'s of the kept variables of one clique.
+        // Every `(b, a)` with `a`'s offset ≤ `b`'s of the kept variables of one clique (none for
+        // a single variable: every kept variable's own block is added below).
         let add_clique = |pairs: &mut Vec<(usize, usize)>, clique: &[usize]| {
+            if clique.len() < 2 {
+                return;
+            }
             for &a in clique {
                 pairs.extend(
                     clique

@@ -14,12 +14,16 @@ pub(crate) use schur::damping;
 pub(crate) use system::NormalEquations;
 
 /// The inner product of two equally long slices. Jacobian columns of reprojections have two or
-/// three rows: those lengths skip the loop.
+/// three rows, and poses six coordinates: those lengths skip the loop (summing in the same
+/// order as it).
 #[inline]
 pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     match (x, y) {
         ([x0, x1], [y0, y1]) => x0 * y0 + x1 * y1,
         ([x0, x1, x2], [y0, y1, y2]) => x0 * y0 + x1 * y1 + x2 * y2,
+        ([x0, x1, x2, x3, x4, x5], [y0, y1, y2, y3, y4, y5]) => {
+            x0 * y0 + x1 * y1 + x2 * y2 + x3 * y3 + x4 * y4 + x5 * y5
+        }
         _ => x.iter().zip(y).map(|(a, b)| a * b).sum(),
     }
 }

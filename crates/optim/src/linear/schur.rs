@@ -37,9 +37,8 @@ struct Slot {
 struct Point {
     offset: usize,
     dim: usize,
-    /// Factors touching it: index, the point's first column in the factor's Jacobian, and
-    /// the slot of every key (`None` for fixed keys and the point itself).
-    factors: Vec<(usize, usize, Vec<Option<usize>>)>,
+    /// Factors touching it: index and the point's first column in the factor's Jacobian.
+    factors: Vec<(usize, usize)>,
     slots: Vec<Slot>,
     /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor
     /// (and the back substitution's right-hand side).
@@ -85,6 +84,9 @@ pub(crate) struct Schur {
     /// that the accumulation of `S` walks them forwards.
     hcp: Vec<f64>,
     e: Vec<f64>,
+    /// The slot of every key of every factor, laid out as the layout's keys (`None` for fixed
+    /// keys, for eliminated ones, and for the keys of factors without an eliminated variable).
+    key_slots: Vec<Option<usize>>,
 }
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
@@ -163,29 +165,30 @@ impl Schur {
             return None;
         }
         // Each point's slots in the order its factors first mention them.
+        let mut key_slots = vec![None; layout.factors.last().map_or(0, |f| f.keys.end)];
         for (f, factor) in layout.factors.iter().enumerate() {
             let Some(kp) = factor.eliminated_key else {
                 continue;
             };
             let keys = layout.keys(factor);
             let point = &mut points[index_of[keys[kp].var]];
-            let key_slots = keys
-                .iter()
-                .map(|key| {
-                    let offset = key.kept()?;
-                    let existing = point.slots.iter().position(|s| s.var == key.var);
-                    Some(existing.unwrap_or_else(|| {
-                        point.slots.push(Slot {
-                            var: key.var,
-                            offset,
-                            dim: key.dim,
-                            start: 0,
-                        });
-                        point.slots.len() - 1
-                    }))
-                })
-                .collect();
-            point.factors.push((f, keys[kp].column, key_slots));
+            let slots = keys.iter().map(|key| {
+                let offset = key.kept()?;
+                let existing = point.slots.iter().position(|s| s.var == key.var);
+                Some(existing.unwrap_or_else(|| {
+                    point.slots.push(Slot {
+                        var: key.var,
+                        offset,
+                        dim: key.dim,
+                        start: 0,
+                    });
+                    point.slots.len() - 1
+                }))
+            });
+            for (slot, target) in slots.zip(&mut key_slots[factor.keys.clone()]) {
+                *target = slot;
+            }
+            point.factors.push((f, keys[kp].column));
         }
         let mut by_column: Vec<Vec<Term>> = vec![Vec::new(); layout.reduced_dim];
         let mut total = 0;
@@ -240,6 +243,7 @@ impl Schur {
             columns,
             hcp: vec![0.0; total],
             e: vec![0.0; total],
+            key_slots,
         })
     }
 }
@@ -247,21 +251,11 @@ impl Schur {
 impl Schur {
     /// Accumulates every point's `H_pp` and `H_cp` from the linearised factors.
     pub fn assemble(&mut self, layout: &Layout, lin: &Linearization, parallel: bool) {
-        for_each(self.with_blocks(), parallel, |(point, hcp, _)| {
-            point.assemble(layout, lin, hcp)
+        let key_slots = &self.key_slots;
+        let points = with_blocks(&mut self.points, &mut self.hcp, &mut self.e);
+        for_each(points, parallel, |(point, hcp, _)| {
+            point.assemble(layout, lin, key_slots, hcp)
         });
-    }
-
-    /// Every point with its own blocks of `hcp` and `e`, for work in parallel.
-    fn with_blocks(&mut self) -> impl Iterator<Item = (&mut Point, &mut [f64], &mut [f64])> + Send {
-        let (mut hcp, mut e) = (&mut self.hcp[..], &mut self.e[..]);
-        self.points.iter_mut().map(move |point| {
-            let n = point.arena.len();
-            let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
-            let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
-            (hcp, e) = (h_rest, e_rest);
-            (point, h, x)
-        })
     }
 
     /// Writes the diagonal of every `H_pp` into `diagonal` (indexed by δ).
@@ -284,7 +278,8 @@ impl Schur {
         rhs: &mut [f64],
         parallel: bool,
     ) -> bool {
-        let inverted = try_for_each(self.with_blocks(), parallel, |(point, hcp, e)| {
+        let points = with_blocks(&mut self.points, &mut self.hcp, &mut self.e);
+        let inverted = try_for_each(points, parallel, |(point, hcp, e)| {
             point
                 .invert(lambda, hcp, e)
                 .then_some(())
@@ -330,6 +325,23 @@ impl Schur {
             step[point.offset..point.offset + point.dim].copy_from_slice(&point.step);
         }
     }
+}
+
+/// Every point with its own blocks of `hcp` and `e` (see [`Schur::hcp`]), for work in
+/// parallel.
+fn with_blocks<'a>(
+    points: &'a mut [Point],
+    hcp: &'a mut [f64],
+    e: &'a mut [f64],
+) -> impl Iterator<Item = (&'a mut Point, &'a mut [f64], &'a mut [f64])> + Send {
+    let (mut hcp, mut e) = (hcp, e);
+    points.iter_mut().map(move |point| {
+        let n = point.arena.len();
+        let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
+        let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
+        (hcp, e) = (h_rest, e_rest);
+        (point, h, x)
+    })
 }
 
 /// Subtracts `E_a H_bᵀ` of every term of one column block of `S`, one column at a time as
@@ -387,17 +399,24 @@ fn subtract_term(
 
 impl Point {
     /// Sums `H_pp` and the slots' `H_cp` (into `hcp`, the point's blocks).
-    fn assemble(&mut self, layout: &Layout, lin: &Linearization, hcp: &mut [f64]) {
+    /// `key_slots`: [`Schur::key_slots`].
+    fn assemble(
+        &mut self,
+        layout: &Layout,
+        lin: &Linearization,
+        key_slots: &[Option<usize>],
+        hcp: &mut [f64],
+    ) {
         let (hpp, slots) = (&mut self.hpp[..], &self.slots[..]);
         hpp.iter_mut().for_each(|x| *x = 0.0);
         hcp.iter_mut().for_each(|x| *x = 0.0);
-        for (f, point_column, key_slots) in &self.factors {
-            let factor = &layout.factors[*f];
-            let jacobian = lin.jacobian(*f);
+        for &(f, point_column) in &self.factors {
+            let factor = &layout.factors[f];
+            let jacobian = lin.jacobian(f);
             let terms = FactorTerms {
                 keys: layout.keys(factor),
-                key_slots,
-                point_column: *point_column,
+                key_slots: &key_slots[factor.keys.clone()],
+                point_column,
             };
             // Monocular and stereo reprojections of a landmark: sizes known at compile time.
             match (factor.residual_dim, self.dim) {
@@ -458,7 +477,7 @@ impl Point {
 #[derive(Clone, Copy)]
 struct FactorTerms<'a> {
     keys: &'a [KeyLayout],
-    /// The slot of every key, see [`Point::factors`].
+    /// The slot of every key, see [`Schur::key_slots`].
     key_slots: &'a [Option<usize>],
     /// The point's first column in the factor's Jacobian.
     point_column: usize,
@@ -488,13 +507,18 @@ fn add_factor(
     }
 }
 
-/// Adds `JᵀJ` of the `d` columns from `first` to the column-major `d × d` block `hpp`.
+/// Adds `JᵀJ` of the `d` columns from `first` to the column-major `d × d` block `hpp`, each
+/// product below the diagonal copied from above it (the same number).
 #[inline(always)]
 fn add_gram(hpp: &mut [f64], columns: Columns<'_>, first: usize, d: usize) {
     for j in 0..d {
         let pj = columns.get(first + j);
-        for (i, h) in hpp[j * d..(j + 1) * d].iter_mut().enumerate() {
-            *h += dot(columns.get(first + i), pj);
+        for i in 0..=j {
+            let product = dot(columns.get(first + i), pj);
+            hpp[j * d + i] += product;
+            if i != j {
+                hpp[i * d + j] += product;
+            }
         }
     }
 }
