@@ -151,7 +151,8 @@ fn evaluate_one(
         });
     }
     *cost = 0.5 * s;
-    if layouts.is_some() && !jacobian.iter().all(|x| x.is_finite()) {
+    // Without short-circuit, so that the check is vectorised.
+    if layouts.is_some() && !jacobian.iter().fold(true, |ok, x| ok & x.is_finite()) {
         return Err(FactorFailure {
             factor: i,
             error: EvalError("Jacobian is not finite".into()),

@@ -395,9 +395,23 @@ impl Layout {
         let keys = self.keys(factor);
         for key in keys {
             if let Some(o) = key.offset {
-                let target = &mut gradient[o..o + key.dim];
-                for (i, g) in target.iter_mut().enumerate() {
-                    *g += dot(columns.get(key.column + i), residual);
+                // Poses and landmarks: the sizes known at compile time.
+                match key.dim {
+                    6 => add_gradient(
+                        &mut gradient[o..o + 6],
+                        columns.block(key.column, 6),
+                        residual,
+                    ),
+                    3 => add_gradient(
+                        &mut gradient[o..o + 3],
+                        columns.block(key.column, 3),
+                        residual,
+                    ),
+                    n => add_gradient(
+                        &mut gradient[o..o + n],
+                        columns.block(key.column, n),
+                        residual,
+                    ),
                 }
             }
         }
@@ -424,14 +438,25 @@ impl Layout {
     ) {
         let ob = b.offset.unwrap_or(0);
         let diagonal = block.ka == block.kb;
+        let (ja, jb) = (
+            columns.block(a.column, a_dim),
+            columns.block(b.column, b_dim),
+        );
         for j in 0..b_dim {
-            let jb = columns.get(b.column + j);
             let start = self.col_start[ob + j] + block.base;
             let rows_in_block = if diagonal { j + 1 } else { a_dim };
             let target = &mut hessian[start..start + rows_in_block];
             for (i, h) in target.iter_mut().enumerate() {
-                *h += dot(columns.get(a.column + i), jb);
+                *h += dot(ja.get(i), jb.get(j));
             }
         }
+    }
+}
+
+/// Adds `Jᵀr` of one key (its columns `block`) to its part of the gradient.
+#[inline(always)]
+fn add_gradient(gradient: &mut [f64], block: Columns<'_>, residual: &[f64]) {
+    for (i, g) in gradient.iter_mut().enumerate() {
+        *g += dot(block.get(i), residual);
     }
 }

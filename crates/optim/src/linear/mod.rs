@@ -48,4 +48,14 @@ impl<'a> Columns<'a> {
     pub fn get(&self, c: usize) -> &'a [f64] {
         &self.jacobian[c * self.rows..(c + 1) * self.rows]
     }
+
+    /// The `n` columns from `first`, sliced once: with constant sizes, taking columns of the
+    /// block needs no bounds check.
+    #[inline(always)]
+    pub fn block(&self, first: usize, n: usize) -> Self {
+        Self::new(
+            &self.jacobian[first * self.rows..(first + n) * self.rows],
+            self.rows,
+        )
+    }
 }

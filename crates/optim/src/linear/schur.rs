@@ -511,10 +511,11 @@ fn add_factor(
 /// product below the diagonal copied from above it (the same number).
 #[inline(always)]
 fn add_gram(hpp: &mut [f64], columns: Columns<'_>, first: usize, d: usize) {
+    let point = columns.block(first, d);
     for j in 0..d {
-        let pj = columns.get(first + j);
+        let pj = point.get(j);
         for i in 0..=j {
-            let product = dot(columns.get(first + i), pj);
+            let product = dot(point.get(i), pj);
             hpp[j * d + i] += product;
             if i != j {
                 hpp[i * d + j] += product;
@@ -534,10 +535,11 @@ fn add_cross(
     point: usize,
     d: usize,
 ) {
+    let (key, point) = (columns.block(key, n), columns.block(point, d));
     for k in 0..d {
-        let pk = columns.get(point + k);
+        let pk = point.get(k);
         for (i, h) in block[k * n..(k + 1) * n].iter_mut().enumerate() {
-            *h += dot(columns.get(key + i), pk);
+            *h += dot(key.get(i), pk);
         }
     }
 }
