@@ -87,6 +87,9 @@ pub(crate) struct Schur {
     /// The slot of every key of every factor, laid out as the layout's keys (`None` for fixed
     /// keys, for eliminated ones, and for the keys of factors without an eliminated variable).
     key_slots: Vec<Option<usize>>,
+    /// Whether the last [`reduce`](Self::reduce) succeeded: `inverse` and `e` of every point
+    /// are then the damped ones of its factorisation (the assembly does not change them).
+    reduced: bool,
 }
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
@@ -244,6 +247,7 @@ impl Schur {
             hcp: vec![0.0; total],
             e: vec![0.0; total],
             key_slots,
+            reduced: false,
         })
     }
 }
@@ -285,20 +289,11 @@ impl Schur {
                 .then_some(())
                 .ok_or(NotPositiveDefinite)
         });
-        if inverted.is_err() {
+        self.reduced = inverted.is_ok();
+        if !self.reduced {
             return false;
         }
-        for point in &self.points {
-            let g = &gradient[point.offset..point.offset + point.dim];
-            for slot in &point.slots {
-                for (k, g) in g.iter().enumerate() {
-                    let e = &self.e[point.arena.start + slot.start + k * slot.dim..][..slot.dim];
-                    for (r, e) in rhs[slot.offset..slot.offset + slot.dim].iter_mut().zip(e) {
-                        *r += e * g;
-                    }
-                }
-            }
-        }
+        self.reduce_rhs(gradient, rhs);
         let mut rest = matrix;
         let mut consumed = 0;
         let chunks = self.columns.iter().map(|column| {
@@ -313,6 +308,45 @@ impl Schur {
             subtract_terms(layout, e, hcp, column, chunk)
         });
         true
+    }
+
+    /// Adds `E g_p` of every point to `rhs`: `−g_c` becomes the reduced right-hand side.
+    fn reduce_rhs(&self, gradient: &[f64], rhs: &mut [f64]) {
+        for point in &self.points {
+            let g = &gradient[point.offset..point.offset + point.dim];
+            for slot in &point.slots {
+                for (k, g) in g.iter().enumerate() {
+                    let e = &self.e[point.arena.start + slot.start + k * slot.dim..][..slot.dim];
+                    for (r, e) in rhs[slot.offset..slot.offset + slot.dim].iter_mut().zip(e) {
+                        *r += e * g;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The reduced right-hand side of `gradient` (added to `rhs`, `−g_c`) with the blocks of
+    /// the last [`reduce`](Self::reduce), for a step with its factorisation; `false`, with
+    /// `rhs` untouched, when the last reduction failed.
+    pub fn reduce_rhs_with_last(&self, gradient: &[f64], rhs: &mut [f64]) -> bool {
+        if self.reduced {
+            self.reduce_rhs(gradient, rhs);
+        }
+        self.reduced
+    }
+
+    /// The eliminated part of `step` from its kept part with the blocks of the last
+    /// [`reduce`](Self::reduce): `δp = −(H_pp + λD)⁻¹ g_p − Eᵀ δc`, the same as
+    /// [`back_substitute`](Self::back_substitute) without the `H_cp` that the assembly since
+    /// replaced.
+    pub fn back_substitute_with_last(&mut self, gradient: &[f64], step: &mut [f64]) {
+        let e = &self.e[..];
+        for point in &mut self.points {
+            point.step_with_last(gradient, step, &e[point.arena.clone()]);
+        }
+        for point in &self.points {
+            step[point.offset..point.offset + point.dim].copy_from_slice(&point.step);
+        }
     }
 
     /// Fills the eliminated part of `step` from its kept part (after the reduced solve).
@@ -454,6 +488,20 @@ impl Point {
             }
         }
         true
+    }
+
+    /// `δp = −(H_pp + λD)⁻¹ g_p − Eᵀ δc` with the last reduction's inverse and `E` (the
+    /// point's blocks `e`).
+    fn step_with_last(&mut self, gradient: &[f64], step: &[f64], e: &[f64]) {
+        let d = self.dim;
+        let g = &gradient[self.offset..self.offset + d];
+        for (k, s) in self.step.iter_mut().enumerate() {
+            *s = -dot(&self.inverse[k * d..(k + 1) * d], g);
+            for slot in &self.slots {
+                let e = &e[slot.start + k * slot.dim..][..slot.dim];
+                *s -= dot(e, &step[slot.offset..slot.offset + slot.dim]);
+            }
+        }
     }
 
     /// `δp = −(H_pp + λD)⁻¹ (g_p + H_pc δc)`.

@@ -81,21 +81,30 @@ impl NormalEquations {
         }
     }
 
-    /// Solves `F δ = −Jᵀr` with the factor `F` of the last [`solve`](Self::solve), without
-    /// factorising the current matrix. `false`, with `step` untouched, without such a factor or
-    /// when the Schur complement or conjugate gradients solve the system (their reduction and
-    /// iterations need the current matrix).
-    pub fn solve_with_last_factor(&mut self, step: &mut [f64]) -> bool {
+    /// Solves `F δ = −Jᵀr` into `step` with the factor `F` of the last [`solve`](Self::solve),
+    /// without factorising the current matrix (the Schur complement takes the blocks of the
+    /// last reduction instead of reducing it again). `false` without such a factor or when
+    /// conjugate gradients solve the system (their iterations need the current matrix).
+    pub fn solve_with_last_factor(&mut self, layout: &Layout, step: &mut [f64]) -> bool {
         let MatrixSolver::Cholesky(cholesky) = &mut self.solver else {
             return false;
         };
-        if self.schur.is_some() || !cholesky.is_factored() {
+        if !cholesky.is_factored() {
             return false;
         }
         for (s, g) in step.iter_mut().zip(&self.gradient) {
             *s = -g;
         }
-        cholesky.solve_in_place(step);
+        let reduced = layout.reduced_dim;
+        if let Some(schur) = &self.schur
+            && !schur.reduce_rhs_with_last(&self.gradient, &mut step[..reduced])
+        {
+            return false;
+        }
+        cholesky.solve_in_place(&mut step[..reduced]);
+        if let Some(schur) = &mut self.schur {
+            schur.back_substitute_with_last(&self.gradient, step);
+        }
         true
     }
 

@@ -172,7 +172,9 @@ impl<'a> SolveState<'a> {
         let tolerance = self.options.function_tolerance;
         if !(self.last_decrease <= tolerance.sqrt()
             && self.lambda <= LAST_STEP_MAX_LAMBDA
-            && self.equations.solve_with_last_factor(&mut self.step))
+            && self
+                .equations
+                .solve_with_last_factor(&self.layout, &mut self.step))
         {
             return false;
         }
