@@ -13,10 +13,11 @@
 //! per column block of the system matrix, each column summing its terms in a fixed order, so the
 //! parallel result equals the serial one bit for bit.
 
-use super::dot;
-use super::layout::Layout;
+use super::cholesky::NotPositiveDefinite;
+use super::layout::{KeyLayout, Layout};
+use super::{Columns, dot};
 use crate::linearization::Linearization;
-use crate::parallel::{for_each, map};
+use crate::parallel::{for_each, try_for_each};
 use std::ops::Range;
 
 /// A kept variable that shares factors with an eliminated one.
@@ -36,14 +37,14 @@ struct Slot {
 struct Point {
     offset: usize,
     dim: usize,
-    /// Factors touching it: index, the point's first column in the factor's Jacobian, and
-    /// the slot of every key (`None` for fixed keys and the point itself).
-    factors: Vec<(usize, usize, Vec<Option<usize>>)>,
+    /// Factors touching it: index and the point's first column in the factor's Jacobian.
+    factors: Vec<(usize, usize)>,
     slots: Vec<Slot>,
-    /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor.
+    /// `H_pp` (column-major `dim × dim`), its damped inverse, and room for the Cholesky factor
+    /// (and the back substitution's right-hand side).
     hpp: Vec<f64>,
     inverse: Vec<f64>,
-    cholesky_scratch: Vec<f64>,
+    scratch: Vec<f64>,
     /// Where its slots' blocks lie in [`Schur::hcp`] and [`Schur::e`].
     arena: Range<usize>,
     /// The point's part of the step.
@@ -83,10 +84,18 @@ pub(crate) struct Schur {
     /// that the accumulation of `S` walks them forwards.
     hcp: Vec<f64>,
     e: Vec<f64>,
+    /// The slot of every key of every factor, laid out as the layout's keys (`None` for fixed
+    /// keys, for eliminated ones, and for the keys of factors without an eliminated variable).
+    key_slots: Vec<Option<usize>>,
+    /// Whether the last [`reduce`](Self::reduce) succeeded: `inverse` and `e` of every point
+    /// are then the damped ones of its factorisation (the assembly does not change them).
+    reduced: bool,
 }
 
 /// `dim²` Cholesky factorisation and inverse of the symmetric positive definite `a` (column
-/// major, overwritten by its inverse); false if it is not positive definite.
+/// major, overwritten by its inverse); false if it is not positive definite. Inlined so that a
+/// constant `dim` unrolls it.
+#[inline(always)]
 pub(crate) fn invert_spd(a: &mut [f64], dim: usize, l: &mut [f64]) -> bool {
     l.iter_mut().for_each(|x| *x = 0.0);
     for j in 0..dim {
@@ -149,7 +158,7 @@ impl Schur {
                     slots: Vec::new(),
                     hpp: vec![0.0; dim * dim],
                     inverse: vec![0.0; dim * dim],
-                    cholesky_scratch: vec![0.0; dim * dim],
+                    scratch: vec![0.0; dim * dim],
                     arena: 0..0,
                     step: vec![0.0; dim],
                 });
@@ -159,29 +168,30 @@ impl Schur {
             return None;
         }
         // Each point's slots in the order its factors first mention them.
+        let mut key_slots = vec![None; layout.factors.last().map_or(0, |f| f.keys.end)];
         for (f, factor) in layout.factors.iter().enumerate() {
             let Some(kp) = factor.eliminated_key else {
                 continue;
             };
-            let point = &mut points[index_of[factor.keys[kp].var]];
-            let key_slots = factor
-                .keys
-                .iter()
-                .map(|key| {
-                    let offset = key.kept()?;
-                    let existing = point.slots.iter().position(|s| s.var == key.var);
-                    Some(existing.unwrap_or_else(|| {
-                        point.slots.push(Slot {
-                            var: key.var,
-                            offset,
-                            dim: key.dim,
-                            start: 0,
-                        });
-                        point.slots.len() - 1
-                    }))
-                })
-                .collect();
-            point.factors.push((f, factor.keys[kp].column, key_slots));
+            let keys = layout.keys(factor);
+            let point = &mut points[index_of[keys[kp].var]];
+            let slots = keys.iter().map(|key| {
+                let offset = key.kept()?;
+                let existing = point.slots.iter().position(|s| s.var == key.var);
+                Some(existing.unwrap_or_else(|| {
+                    point.slots.push(Slot {
+                        var: key.var,
+                        offset,
+                        dim: key.dim,
+                        start: 0,
+                    });
+                    point.slots.len() - 1
+                }))
+            });
+            for (slot, target) in slots.zip(&mut key_slots[factor.keys.clone()]) {
+                *target = slot;
+            }
+            point.factors.push((f, keys[kp].column));
         }
         let mut by_column: Vec<Vec<Term>> = vec![Vec::new(); layout.reduced_dim];
         let mut total = 0;
@@ -236,6 +246,8 @@ impl Schur {
             columns,
             hcp: vec![0.0; total],
             e: vec![0.0; total],
+            key_slots,
+            reduced: false,
         })
     }
 }
@@ -243,23 +255,11 @@ impl Schur {
 impl Schur {
     /// Accumulates every point's `H_pp` and `H_cp` from the linearised factors.
     pub fn assemble(&mut self, layout: &Layout, lin: &Linearization, parallel: bool) {
-        for_each(&mut self.with_blocks(), parallel, |(point, hcp, _)| {
-            point.assemble(layout, lin, hcp)
+        let key_slots = &self.key_slots;
+        let points = with_blocks(&mut self.points, &mut self.hcp, &mut self.e);
+        for_each(points, parallel, |(point, hcp, _)| {
+            point.assemble(layout, lin, key_slots, hcp)
         });
-    }
-
-    /// Every point with its own blocks of `hcp` and `e`, for work in parallel.
-    fn with_blocks(&mut self) -> Vec<(&mut Point, &mut [f64], &mut [f64])> {
-        let mut out = Vec::with_capacity(self.points.len());
-        let (mut hcp, mut e) = (&mut self.hcp[..], &mut self.e[..]);
-        for point in &mut self.points {
-            let n = point.arena.len();
-            let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
-            let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
-            (hcp, e) = (h_rest, e_rest);
-            out.push((point, h, x));
-        }
-        out
     }
 
     /// Writes the diagonal of every `H_pp` into `diagonal` (indexed by δ).
@@ -282,12 +282,36 @@ impl Schur {
         rhs: &mut [f64],
         parallel: bool,
     ) -> bool {
-        let ok = map(&mut self.with_blocks(), parallel, |(point, hcp, e)| {
-            point.invert(lambda, hcp, e)
+        let points = with_blocks(&mut self.points, &mut self.hcp, &mut self.e);
+        let inverted = try_for_each(points, parallel, |(point, hcp, e)| {
+            point
+                .invert(lambda, hcp, e)
+                .then_some(())
+                .ok_or(NotPositiveDefinite)
         });
-        if !ok.into_iter().all(|x| x) {
+        self.reduced = inverted.is_ok();
+        if !self.reduced {
             return false;
         }
+        self.reduce_rhs(gradient, rhs);
+        let mut rest = matrix;
+        let mut consumed = 0;
+        let chunks = self.columns.iter().map(|column| {
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(column.values.start - consumed);
+            let (chunk, tail) = tail.split_at_mut(column.values.len());
+            consumed = column.values.end;
+            rest = tail;
+            (column, chunk)
+        });
+        let (e, hcp) = (&self.e[..], &self.hcp[..]);
+        for_each(chunks, parallel, |(column, chunk)| {
+            subtract_terms(layout, e, hcp, column, chunk)
+        });
+        true
+    }
+
+    /// Adds `E g_p` of every point to `rhs`: `−g_c` becomes the reduced right-hand side.
+    fn reduce_rhs(&self, gradient: &[f64], rhs: &mut [f64]) {
         for point in &self.points {
             let g = &gradient[point.offset..point.offset + point.dim];
             for slot in &point.slots {
@@ -299,27 +323,36 @@ impl Schur {
                 }
             }
         }
-        let mut chunks = Vec::with_capacity(self.columns.len());
-        let mut rest = matrix;
-        let mut consumed = 0;
-        for column in &self.columns {
-            let (_, tail) = std::mem::take(&mut rest).split_at_mut(column.values.start - consumed);
-            let (chunk, tail) = tail.split_at_mut(column.values.len());
-            consumed = column.values.end;
-            rest = tail;
-            chunks.push((column, chunk));
+    }
+
+    /// The reduced right-hand side of `gradient` (added to `rhs`, `−g_c`) with the blocks of
+    /// the last [`reduce`](Self::reduce), for a step with its factorisation; `false`, with
+    /// `rhs` untouched, when the last reduction failed.
+    pub fn reduce_rhs_with_last(&self, gradient: &[f64], rhs: &mut [f64]) -> bool {
+        if self.reduced {
+            self.reduce_rhs(gradient, rhs);
         }
-        let (e, hcp) = (&self.e[..], &self.hcp[..]);
-        for_each(&mut chunks, parallel, |(column, chunk)| {
-            subtract_terms(layout, e, hcp, column, chunk)
-        });
-        true
+        self.reduced
+    }
+
+    /// The eliminated part of `step` from its kept part with the blocks of the last
+    /// [`reduce`](Self::reduce): `δp = −(H_pp + λD)⁻¹ g_p − Eᵀ δc`, the same as
+    /// [`back_substitute`](Self::back_substitute) without the `H_cp` that the assembly since
+    /// replaced.
+    pub fn back_substitute_with_last(&mut self, gradient: &[f64], step: &mut [f64]) {
+        let e = &self.e[..];
+        for point in &mut self.points {
+            point.step_with_last(gradient, step, &e[point.arena.clone()]);
+        }
+        for point in &self.points {
+            step[point.offset..point.offset + point.dim].copy_from_slice(&point.step);
+        }
     }
 
     /// Fills the eliminated part of `step` from its kept part (after the reduced solve).
     pub fn back_substitute(&mut self, gradient: &[f64], step: &mut [f64], parallel: bool) {
         let (kept, hcp) = (&step[..], &self.hcp[..]);
-        for_each(&mut self.points, parallel, |point| {
+        for_each(self.points.iter_mut(), parallel, |point| {
             point.back_substitute(gradient, kept, &hcp[point.arena.clone()])
         });
         for point in &self.points {
@@ -328,34 +361,71 @@ impl Schur {
     }
 }
 
+/// Every point with its own blocks of `hcp` and `e` (see [`Schur::hcp`]), for work in
+/// parallel.
+fn with_blocks<'a>(
+    points: &'a mut [Point],
+    hcp: &'a mut [f64],
+    e: &'a mut [f64],
+) -> impl Iterator<Item = (&'a mut Point, &'a mut [f64], &'a mut [f64])> + Send {
+    let (mut hcp, mut e) = (hcp, e);
+    points.iter_mut().map(move |point| {
+        let n = point.arena.len();
+        let (h, h_rest) = std::mem::take(&mut hcp).split_at_mut(n);
+        let (x, e_rest) = std::mem::take(&mut e).split_at_mut(n);
+        (hcp, e) = (h_rest, e_rest);
+        (point, h, x)
+    })
+}
+
 /// Subtracts `E_a H_bᵀ` of every term of one column block of `S`, one column at a time as
 /// scaled column additions (contiguous slices, so the compiler vectorises them).
 fn subtract_terms(layout: &Layout, e: &[f64], hcp: &[f64], column: &Column, chunk: &mut [f64]) {
     for term in &column.terms {
-        let (a_dim, b_dim, d) = (term.a_dim as usize, column.dim, term.point_dim as usize);
-        let e = &e[term.e_start..term.e_start + a_dim * d];
-        let h = &hcp[term.h_start..term.h_start + b_dim * d];
-        for j in 0..b_dim {
-            let start =
-                layout.col_start[column.offset + j] - column.values.start + term.base as usize;
-            let rows = if term.diagonal { j + 1 } else { a_dim };
-            let target = &mut chunk[start..start + rows];
-            if d == 3 {
-                // Landmarks: one pass over the target column instead of three.
-                let (g0, g1, g2) = (h[j], h[b_dim + j], h[2 * b_dim + j]);
-                let (f0, rest) = e.split_at(a_dim);
-                let (f1, f2) = rest.split_at(a_dim);
-                for (((s, x), y), z) in target.iter_mut().zip(f0).zip(f1).zip(f2) {
-                    *s -= x * g0 + y * g1 + z * g2;
-                }
-                continue;
+        match (term.a_dim, column.dim, term.point_dim) {
+            // A landmark between two poses: the sizes known at compile time.
+            (6, 6, 3) => subtract_term(layout, e, hcp, column, term, chunk, [6, 6, 3]),
+            (a, b, d) => {
+                let dims = [a as usize, b, d as usize];
+                subtract_term(layout, e, hcp, column, term, chunk, dims)
             }
-            for k in 0..d {
-                let g = h[k * b_dim + j];
-                let f = &e[k * a_dim..k * a_dim + rows];
-                for (s, f) in target.iter_mut().zip(f) {
-                    *s -= f * g;
-                }
+        }
+    }
+}
+
+/// One term of [`subtract_terms`], `[a_dim, b_dim, point_dim] = dims`; inlined so that
+/// constant dimensions unroll its loops.
+#[inline(always)]
+fn subtract_term(
+    layout: &Layout,
+    e: &[f64],
+    hcp: &[f64],
+    column: &Column,
+    term: &Term,
+    chunk: &mut [f64],
+    [a_dim, b_dim, d]: [usize; 3],
+) {
+    let e = &e[term.e_start..term.e_start + a_dim * d];
+    let h = &hcp[term.h_start..term.h_start + b_dim * d];
+    for j in 0..b_dim {
+        let start = layout.col_start[column.offset + j] - column.values.start + term.base as usize;
+        let rows = if term.diagonal { j + 1 } else { a_dim };
+        let target = &mut chunk[start..start + rows];
+        if d == 3 {
+            // Landmarks: one pass over the target column instead of three.
+            let (g0, g1, g2) = (h[j], h[b_dim + j], h[2 * b_dim + j]);
+            let (f0, rest) = e.split_at(a_dim);
+            let (f1, f2) = rest.split_at(a_dim);
+            for (((s, x), y), z) in target.iter_mut().zip(f0).zip(f1).zip(f2) {
+                *s -= x * g0 + y * g1 + z * g2;
+            }
+            continue;
+        }
+        for k in 0..d {
+            let g = h[k * b_dim + j];
+            let f = &e[k * a_dim..k * a_dim + rows];
+            for (s, f) in target.iter_mut().zip(f) {
+                *s -= f * g;
             }
         }
     }
@@ -363,65 +433,82 @@ fn subtract_terms(layout: &Layout, e: &[f64], hcp: &[f64], column: &Column, chun
 
 impl Point {
     /// Sums `H_pp` and the slots' `H_cp` (into `hcp`, the point's blocks).
-    fn assemble(&mut self, layout: &Layout, lin: &Linearization, hcp: &mut [f64]) {
-        let d = self.dim;
-        self.hpp.iter_mut().for_each(|x| *x = 0.0);
+    /// `key_slots`: [`Schur::key_slots`].
+    fn assemble(
+        &mut self,
+        layout: &Layout,
+        lin: &Linearization,
+        key_slots: &[Option<usize>],
+        hcp: &mut [f64],
+    ) {
+        let (hpp, slots) = (&mut self.hpp[..], &self.slots[..]);
+        hpp.iter_mut().for_each(|x| *x = 0.0);
         hcp.iter_mut().for_each(|x| *x = 0.0);
-        for (f, point_column, key_slots) in &self.factors {
-            let rows = layout.factors[*f].residual_dim;
-            let jacobian = lin.jacobian(*f);
-            // Columns `first..first + dim` of the factor's Jacobian, each `rows` long.
-            let columns = |first: usize, dim: usize| {
-                jacobian[first * rows..(first + dim) * rows].chunks_exact(rows)
+        for &(f, point_column) in &self.factors {
+            let factor = &layout.factors[f];
+            let jacobian = lin.jacobian(f);
+            let terms = FactorTerms {
+                keys: layout.keys(factor),
+                key_slots: &key_slots[factor.keys.clone()],
+                point_column,
             };
-            for (j, pj) in columns(*point_column, d).enumerate() {
-                let target = &mut self.hpp[j * d..(j + 1) * d];
-                for (h, pi) in target.iter_mut().zip(columns(*point_column, d)) {
-                    *h += dot(pi, pj);
-                }
-            }
-            for (key, slot) in layout.factors[*f].keys.iter().zip(key_slots) {
-                let Some(slot) = slot.map(|s| &self.slots[s]) else {
-                    continue;
-                };
-                let blocks = hcp[slot.start..slot.start + slot.dim * d].chunks_exact_mut(slot.dim);
-                for (target, pk) in blocks.zip(columns(*point_column, d)) {
-                    for (h, ki) in target.iter_mut().zip(columns(key.column, key.dim)) {
-                        *h += dot(ki, pk);
-                    }
-                }
+            // Monocular and stereo reprojections of a landmark: sizes known at compile time.
+            match (factor.residual_dim, self.dim) {
+                (2, 3) => add_factor(hpp, slots, terms, Columns::new(jacobian, 2), 3, hcp),
+                (3, 3) => add_factor(hpp, slots, terms, Columns::new(jacobian, 3), 3, hcp),
+                (rows, d) => add_factor(hpp, slots, terms, Columns::new(jacobian, rows), d, hcp),
             }
         }
     }
 
     /// Inverts the damped `H_pp` and forms `E` of every slot (the point's blocks `hcp`, `e`).
     fn invert(&mut self, lambda: f64, hcp: &[f64], e: &mut [f64]) -> bool {
-        let d = self.dim;
+        match self.dim {
+            3 => self.invert_sized(lambda, hcp, e, 3),
+            d => self.invert_sized(lambda, hcp, e, d),
+        }
+    }
+
+    /// [`invert`](Self::invert) for `d = self.dim`, inlined so that a constant `d` unrolls it.
+    #[inline(always)]
+    fn invert_sized(&mut self, lambda: f64, hcp: &[f64], e: &mut [f64], d: usize) -> bool {
         self.inverse.copy_from_slice(&self.hpp);
         for i in 0..d {
             self.inverse[i * d + i] += damping(lambda, self.hpp[i * d + i]);
         }
-        if !invert_spd(&mut self.inverse, d, &mut self.cholesky_scratch) {
+        if !invert_spd(&mut self.inverse, d, &mut self.scratch) {
             return false;
         }
+        let inverse = &self.inverse[..d * d];
         for slot in &self.slots {
-            for k in 0..d {
-                for i in 0..slot.dim {
-                    let mut sum = 0.0;
-                    for m in 0..d {
-                        sum += hcp[slot.start + m * slot.dim + i] * self.inverse[k * d + m];
-                    }
-                    e[slot.start + k * slot.dim + i] = sum;
-                }
+            let range = slot.start..slot.start + slot.dim * d;
+            match slot.dim {
+                6 => multiply_by_inverse(&hcp[range.clone()], inverse, &mut e[range], 6, d),
+                n => multiply_by_inverse(&hcp[range.clone()], inverse, &mut e[range], n, d),
             }
         }
         true
     }
 
+    /// `δp = −(H_pp + λD)⁻¹ g_p − Eᵀ δc` with the last reduction's inverse and `E` (the
+    /// point's blocks `e`).
+    fn step_with_last(&mut self, gradient: &[f64], step: &[f64], e: &[f64]) {
+        let d = self.dim;
+        let g = &gradient[self.offset..self.offset + d];
+        for (k, s) in self.step.iter_mut().enumerate() {
+            *s = -dot(&self.inverse[k * d..(k + 1) * d], g);
+            for slot in &self.slots {
+                let e = &e[slot.start + k * slot.dim..][..slot.dim];
+                *s -= dot(e, &step[slot.offset..slot.offset + slot.dim]);
+            }
+        }
+    }
+
     /// `δp = −(H_pp + λD)⁻¹ (g_p + H_pc δc)`.
     fn back_substitute(&mut self, gradient: &[f64], step: &[f64], hcp: &[f64]) {
         let d = self.dim;
-        let mut t: Vec<f64> = gradient[self.offset..self.offset + d].to_vec();
+        let t = &mut self.scratch[..d];
+        t.copy_from_slice(&gradient[self.offset..self.offset + d]);
         for slot in &self.slots {
             let dc = &step[slot.offset..slot.offset + slot.dim];
             for (k, t) in t.iter_mut().enumerate() {
@@ -429,7 +516,92 @@ impl Point {
             }
         }
         for (k, s) in self.step.iter_mut().enumerate() {
-            *s = -dot(&self.inverse[k * d..(k + 1) * d], &t);
+            *s = -dot(&self.inverse[k * d..(k + 1) * d], t);
+        }
+    }
+}
+
+/// What [`add_factor`] needs of one factor besides its Jacobian.
+#[derive(Clone, Copy)]
+struct FactorTerms<'a> {
+    keys: &'a [KeyLayout],
+    /// The slot of every key, see [`Schur::key_slots`].
+    key_slots: &'a [Option<usize>],
+    /// The point's first column in the factor's Jacobian.
+    point_column: usize,
+}
+
+/// Adds one factor's share to a point's `H_pp` and its slots' `H_cp` (`d` the point's
+/// dimension); inlined so that constant sizes unroll it.
+#[inline(always)]
+fn add_factor(
+    hpp: &mut [f64],
+    slots: &[Slot],
+    terms: FactorTerms<'_>,
+    columns: Columns<'_>,
+    d: usize,
+    hcp: &mut [f64],
+) {
+    add_gram(hpp, columns, terms.point_column, d);
+    for (key, slot) in terms.keys.iter().zip(terms.key_slots) {
+        let Some(slot) = slot.map(|s| &slots[s]) else {
+            continue;
+        };
+        let block = &mut hcp[slot.start..slot.start + slot.dim * d];
+        match slot.dim {
+            6 => add_cross(block, columns, key.column, 6, terms.point_column, d),
+            n => add_cross(block, columns, key.column, n, terms.point_column, d),
+        }
+    }
+}
+
+/// Adds `JᵀJ` of the `d` columns from `first` to the column-major `d × d` block `hpp`, each
+/// product below the diagonal copied from above it (the same number).
+#[inline(always)]
+fn add_gram(hpp: &mut [f64], columns: Columns<'_>, first: usize, d: usize) {
+    let point = columns.block(first, d);
+    for j in 0..d {
+        let pj = point.get(j);
+        for i in 0..=j {
+            let product = dot(point.get(i), pj);
+            hpp[j * d + i] += product;
+            if i != j {
+                hpp[i * d + j] += product;
+            }
+        }
+    }
+}
+
+/// Adds `J_kᵀ J_p` (the `n` columns from `key` against the `d` columns from `point`) to the
+/// column-major `n × d` block.
+#[inline(always)]
+fn add_cross(
+    block: &mut [f64],
+    columns: Columns<'_>,
+    key: usize,
+    n: usize,
+    point: usize,
+    d: usize,
+) {
+    let (key, point) = (columns.block(key, n), columns.block(point, d));
+    for k in 0..d {
+        let pk = point.get(k);
+        for (i, h) in block[k * n..(k + 1) * n].iter_mut().enumerate() {
+            *h += dot(key.get(i), pk);
+        }
+    }
+}
+
+/// `E = H_cp (H_pp + λD)⁻¹` of one slot: `hcp` and `e` column-major `n × d`, `inverse` `d × d`.
+#[inline(always)]
+fn multiply_by_inverse(hcp: &[f64], inverse: &[f64], e: &mut [f64], n: usize, d: usize) {
+    for k in 0..d {
+        for i in 0..n {
+            let mut sum = 0.0;
+            for m in 0..d {
+                sum += hcp[m * n + i] * inverse[k * d + m];
+            }
+            e[k * n + i] = sum;
         }
     }
 }
