@@ -26,8 +26,7 @@ pub enum LocalBaOutcome {
     Skipped,
     /// Both rounds ran; the result is in the map.
     Done,
-    /// A keyframe request came during the first round: the second was skipped, and the first
-    /// round's result is in the map.
+    /// A keyframe request cut it short: the values reached are in the map.
     Interrupted,
 }
 
@@ -59,7 +58,8 @@ struct Window {
 /// Runs local BA around keyframe `kf`: `config.ba_iterations.0` iterations with a Huber
 /// kernel, the observations outside the χ² gate (or behind their camera) dropped, then
 /// `config.ba_iterations.1` more; the outliers of the final estimate lose their observation.
-/// `interrupt` raised by a keyframe request skips the second round.
+/// `interrupt`, raised by a keyframe request, stops the solver at its next iteration (the
+/// values of its last accepted step are kept and written back) and skips the second round.
 pub(super) fn run(
     store: &MapStore,
     kf: KeyFrameId,
@@ -74,18 +74,18 @@ pub(super) fn run(
         .iter()
         .map(|o| chi2_ok(&window, o))
         .collect();
-    if optimise(&mut window, &inliers, config.ba_iterations.0).is_none() {
+    if optimise(&mut window, &inliers, config.ba_iterations.0, interrupt).is_none() {
         return LocalBaOutcome::Skipped;
     }
-    let interrupted = interrupt.load(Ordering::Acquire);
-    if !interrupted {
+    if !interrupt.load(Ordering::Acquire) {
         for (inlier, o) in inliers.iter_mut().zip(&window.observations) {
             *inlier = *inlier && chi2_ok(&window, o);
         }
-        if optimise(&mut window, &inliers, config.ba_iterations.1).is_none() {
+        if optimise(&mut window, &inliers, config.ba_iterations.1, interrupt).is_none() {
             return LocalBaOutcome::Skipped;
         }
     }
+    let interrupted = interrupt.load(Ordering::Acquire);
     write_back(&mut store.write(), &window);
     if interrupted {
         LocalBaOutcome::Interrupted
@@ -178,8 +178,13 @@ fn chi2_ok(window: &Window, o: &WindowObservation) -> bool {
 }
 
 /// `iterations` of Levenberg-Marquardt on the `inliers` of the window, Huber kernels at the
-/// χ² gates; the window takes the result. `None` when the solver fails.
-fn optimise(window: &mut Window, inliers: &[bool], iterations: usize) -> Option<()> {
+/// χ² gates, until `stop` is raised; the window takes the result. `None` when the solver fails.
+fn optimise(
+    window: &mut Window,
+    inliers: &[bool],
+    iterations: usize,
+    stop: &AtomicBool,
+) -> Option<()> {
     let mut graph = FactorGraph::new();
     let t_cw: Vec<Key<Se3>> = window
         .keyframes
@@ -218,7 +223,7 @@ fn optimise(window: &mut Window, inliers: &[bool], iterations: usize) -> Option<
         max_iterations: iterations,
         ..SolverOptions::default()
     });
-    solver.solve(&mut graph).ok()?;
+    solver.solve_with_stop(&mut graph, stop).ok()?;
     for (k, key) in window.keyframes.iter_mut().zip(&t_cw) {
         k.t_cw = *graph.value(*key)?;
     }
