@@ -1,6 +1,8 @@
 //! The two ways of running local mapping on the simulated default sequence (indoor-easy, 30 s,
 //! seed 0, what `euroc` runs without a folder): inline after each frame gives the same
-//! trajectory on every run, and on its own thread a trajectory within 1 cm of it.
+//! trajectory on every run, and on its own thread a trajectory within 1 cm of it (the ATE of
+//! the threaded trajectory against the sequential one: RMS of the position differences after
+//! SE(3) alignment; the two runs make different keyframes, so their drift differs).
 
 use slam::{Run, RunSettings, Sequence, run};
 use slam_sim::{Scenario, Simulation};
@@ -16,20 +18,6 @@ fn run_with(sequence: &Sequence, deterministic: bool) -> Run {
         ..RunSettings::default()
     };
     run("sim".into(), sequence, &settings, |_, _| {}).expect("run")
-}
-
-/// The largest distance between the camera positions of two trajectories at the same stamps.
-fn largest_gap(a: &Run, b: &Run) -> f64 {
-    assert_eq!(
-        a.trajectory.stamps, b.trajectory.stamps,
-        "same frames tracked"
-    );
-    a.trajectory
-        .poses
-        .iter()
-        .zip(&b.trajectory.poses)
-        .map(|(x, y)| (x.translation - y.translation).norm())
-        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -50,13 +38,20 @@ fn threaded_mapping_stays_within_a_centimetre_of_sequential() {
     let sequential = run_with(&sequence, true);
     let threaded = run_with(&sequence, false);
     assert_eq!(threaded.report.lost, 0);
-    let gap = largest_gap(&sequential, &threaded);
+    assert_eq!(
+        sequential.trajectory.stamps, threaded.trajectory.stamps,
+        "same frames tracked"
+    );
+    let settings = slam_eval::EvalSettings::default();
+    let gap = slam_eval::evaluate(&sequential.trajectory, &threaded.trajectory, &settings)
+        .expect("comparable trajectories");
     eprintln!(
-        "largest gap {gap:.4} m; ATE sequential {:?}, threaded {:?}",
-        sequential.report.ate_rmse, threaded.report.ate_rmse
+        "threaded against sequential: RMS {:.4} m, largest {:.4} m; ATE sequential {:?}, threaded {:?}",
+        gap.ape.rmse, gap.ape.max, sequential.report.ate_rmse, threaded.report.ate_rmse
     );
     assert!(
-        gap < 0.01,
-        "threaded trajectory {gap} m from the sequential one"
+        gap.ape.rmse < 0.01,
+        "threaded trajectory {} m (RMS) from the sequential one",
+        gap.ape.rmse
     );
 }

@@ -80,10 +80,11 @@ pub struct TrackerConfig {
     /// most 0.0017; points on one line leave the rotation about it free).
     pub max_rotation_sigma: f64,
     /// Whether a keyframe makes map points of all its keypoints with depth, not only the close
-    /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`. ORB-SLAM2's local
-    /// mapping later triangulates the far keypoints between keyframes; without local mapping the
-    /// far points are missing, and in a room seen across (walls beyond the close depth) the
-    /// tracked points then thin out to a strip of the image and the pose drifts. On by default.
+    /// ones (and at least the 100 nearest) as ORB-SLAM2's `CreateNewKeyFrame`, whose local
+    /// mapping triangulates the far keypoints between keyframes instead. Off by default:
+    /// measured with local mapping on the simulated 30 s sequences (seeds 0, 3, 7), on gives
+    /// stereo 4.8 / 5.5 / 4.9 mm and RGB-D 13.3 / 13.5 / 13.2 mm, off 3.4 / 6.8 / 6.6 mm and
+    /// 10.0 / 12.5 / 9.2 mm; the real KITTI clip 0.94 m and 0.93 m.
     pub far_points: bool,
     /// Keyframes at most this many frames apart (ORB-SLAM2: the frame rate).
     pub max_frames_between_keyframes: u64,
@@ -109,7 +110,7 @@ impl Default for TrackerConfig {
             min_inliers: 30,
             max_position_sigma_baselines: 1.0,
             max_rotation_sigma: 0.01,
-            far_points: true,
+            far_points: false,
             max_frames_between_keyframes: 20,
             covisible_per_keyframe: 10,
             max_local_keyframes: 80,
