@@ -1,4 +1,4 @@
-//! Stereo visual odometry on a EuRoC sequence, or without a folder on a freshly simulated
+//! Stereo SLAM (tracking and local mapping) on a EuRoC sequence, or without a folder on a freshly simulated
 //! `indoor-easy` sequence, with the ATE against the ground truth (body poses, SE3 and Sim3).
 //!
 //! `cargo run --release --example euroc -- ../shared/data/euroc/V1_01_easy_head/mav0 --output traj.txt`
@@ -17,7 +17,9 @@ use slam::{RunSettings, Sequence};
 use slam_dataset::Euroc;
 
 #[derive(Parser, Debug)]
-#[command(about = "Stereo visual odometry on a EuRoC sequence (or a simulated one)")]
+#[command(
+    about = "Stereo SLAM (tracking and local mapping) on a EuRoC sequence (or a simulated one)"
+)]
 struct Args {
     #[command(flatten)]
     run: RunFlags,

@@ -1,4 +1,4 @@
-//! Stereo visual odometry on a KITTI odometry sequence (`image_0`/`image_1` or
+//! Stereo SLAM (tracking and local mapping) on a KITTI odometry sequence (`image_0`/`image_1` or
 //! `image_l`/`image_r`, `calib.txt`, optional `times.txt` and `poses.txt`), with the ATE
 //! against `poses.txt` (or `--gt FILE`), SE3 and Sim3 aligned.
 //!
@@ -13,7 +13,7 @@ use slam::{RunSettings, Sequence};
 use slam_dataset::{Kitti, Trajectory, TrajectoryFormat};
 
 #[derive(Parser, Debug)]
-#[command(about = "Stereo visual odometry on a KITTI odometry sequence")]
+#[command(about = "Stereo SLAM (tracking and local mapping) on a KITTI odometry sequence")]
 struct Args {
     /// Ground truth to evaluate against instead of the folder's poses.txt (TUM, EuRoC or
     /// KITTI; KITTI rows take the sequence's stamps).

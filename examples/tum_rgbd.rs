@@ -1,4 +1,4 @@
-//! RGB-D visual odometry on a TUM RGB-D sequence, or without a folder on a freshly simulated
+//! RGB-D SLAM (tracking and local mapping) on a TUM RGB-D sequence, or without a folder on a freshly simulated
 //! `rgbd-easy` sequence, with the ATE against the ground truth (camera poses, SE3 and Sim3).
 //!
 //! `cargo run --release --example tum_rgbd -- rgbd_dataset_freiburg1_xyz --output traj.txt`
@@ -19,7 +19,9 @@ use slam_camera::Camera;
 use slam_dataset::TumRgbd;
 
 #[derive(Parser, Debug)]
-#[command(about = "RGB-D visual odometry on a TUM RGB-D sequence (or a simulated one)")]
+#[command(
+    about = "RGB-D SLAM (tracking and local mapping) on a TUM RGB-D sequence (or a simulated one)"
+)]
 struct Args {
     /// The sequence folder (rgb.txt, depth.txt, ...); without it, a simulated rgbd-easy one.
     dir: Option<PathBuf>,
