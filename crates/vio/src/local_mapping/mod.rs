@@ -1,12 +1,12 @@
 //! Local mapping, ORB-SLAM2's second thread: it owns keyframe insertion and keeps the map
 //! around the newest keyframe good. For each keyframe tracking requests it
 //! 1. inserts it: the tracked points become its observations and its keypoints with depth make
-//!    new points ([`insertion`]);
-//! 2. culls the recent points that later frames do not find ([`culling`]);
-//! 3. triangulates new points against its best covisible keyframes ([`triangulation`]);
-//! 4. fuses duplicated points with its two-hop neighbourhood ([`fusion`]);
-//! 5. refines its covisible window by local bundle adjustment ([`local_ba`]), and
-//! 6. culls the neighbours whose points the others see ([`culling`]).
+//!    new points (`insertion`);
+//! 2. culls the recent points that later frames do not find (`culling`);
+//! 3. triangulates new points against its best covisible keyframes (`triangulation`);
+//! 4. fuses duplicated points with its two-hop neighbourhood (`fusion`);
+//! 5. refines its covisible window by local bundle adjustment (`local_ba`), and
+//! 6. culls the neighbours whose points the others see (`culling`).
 //!
 //! Steps 4–6 wait while more requests are queued (tracking needs the keyframes first), and a
 //! new request interrupts the bundle adjustment. The same [`LocalMapping`] runs inline after

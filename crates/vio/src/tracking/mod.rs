@@ -3,9 +3,9 @@
 //! stages, each under one read guard of the map: the motion model (predicted by constant
 //! velocity, matched to the previous frame's points by projection, rotation consistent,
 //! pose-optimised; without a velocity, or when it fails, the reference keyframe matched by
-//! descriptor, see [`reference`]), the local map (matched to the points of the keyframes that
+//! descriptor, see `tracking/reference.rs`), the local map (matched to the points of the keyframes that
 //! share its points and their covisible neighbours, optimised again, and accepted only when the
-//! inliers pin the pose down, see [`support`]) and the keyframe decision (ORB-SLAM2's, with
+//! inliers pin the pose down, see `tracking/support.rs`) and the keyframe decision (ORB-SLAM2's, with
 //! whether the other end accepts keyframes as an input). Tracking never changes the map: a
 //! keyframe is a [`KeyFrameRequest`] sent on a channel, and the frame after it finds the
 //! keyframe (and its new points) in the map.
@@ -72,7 +72,7 @@ pub struct TrackerConfig {
     /// Inliers a frame needs after the local-map optimisation to count as tracked.
     pub min_inliers: usize,
     /// Largest standard deviation of a tracked frame's position, baselines (see
-    /// [`support`]): a pose its inliers do not pin down to within the rig's own baseline is
+    /// `tracking/support.rs`): a pose its inliers do not pin down to within the rig's own baseline is
     /// `Lost`. Measured on the real and simulated sequences: at most 0.08 baselines; only far
     /// points (no parallax) give tens of baselines.
     pub max_position_sigma_baselines: f64,
@@ -311,7 +311,7 @@ impl Tracker {
     }
 
     /// Stage 1: the motion model; without one (the second frame, after a loss) or when it
-    /// fails, the reference keyframe by descriptor ([`reference`]); when that fails too, a wide
+    /// fails, the reference keyframe by descriptor (`tracking/reference.rs`); when that fails too, a wide
     /// search of the reference keyframe's local map around the last pose. Each ends in a pose
     /// optimisation. Whether enough matches and inliers remain.
     fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
