@@ -55,8 +55,9 @@ pub(crate) fn residual(
 }
 
 /// `∂(u, v, u_right)/∂pc` of the projection at camera-frame point `pc` (rows for `u`, `v`,
-/// `u_right`).
-pub(crate) fn projection_jacobian(camera: &StereoPinhole, pc: &Vector3<f64>) -> Matrix3<f64> {
+/// `u_right`; a monocular observation uses the first two). Public for the covariance of a pose
+/// that its observations give (slam-vio's tracking).
+pub fn projection_jacobian(camera: &StereoPinhole, pc: &Vector3<f64>) -> Matrix3<f64> {
     let iz = 1.0 / pc.z;
     let iz2 = iz * iz;
     Matrix3::new(

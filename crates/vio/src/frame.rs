@@ -4,7 +4,7 @@
 
 use nalgebra::{Vector2, Vector3};
 use slam_camera::{CameraModel, Pinhole};
-use slam_optim::camera::StereoPinhole;
+use slam_optim::camera::{Measurement, StereoPinhole};
 use slam_optim::lie::Se3;
 use slam_orb::{Descriptor, FeatureGrid, Features, KeyPoint};
 
@@ -107,6 +107,19 @@ impl Frame {
             cx: self.camera.cx,
             cy: self.camera.cy,
         }
+    }
+
+    /// Keypoint `i` as the optimisers measure it: its pixel, with the right column where it has
+    /// one, and `1/σ²` of its pyramid level (σ = the level's scale, in pixels).
+    pub fn measurement(&self, i: usize) -> (Measurement, f64) {
+        let k = &self.keypoints[i];
+        let (x, y) = (f64::from(k.x), f64::from(k.y));
+        let measurement = match self.u_right[i] {
+            Some(ur) => Measurement::Stereo(Vector3::new(x, y, f64::from(ur))),
+            None => Measurement::Mono(Vector2::new(x, y)),
+        };
+        let s = f64::from(self.scale_factors[k.octave as usize]);
+        (measurement, 1.0 / (s * s))
     }
 
     /// Keypoint `i` in camera coordinates from its depth.

@@ -7,7 +7,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use slam_optim::camera::{Measurement, StereoPinhole};
 use slam_optim::factors::Reprojection;
 use slam_optim::lie::Se3;
@@ -16,7 +16,7 @@ use slam_optim::variable::Key;
 use slam_optim::{FactorGraph, Solver, SolverOptions};
 
 use super::LocalMappingConfig;
-use super::triangulation::{CHI2_MONO, CHI2_STEREO};
+use super::triangulation::{CHI2_MONO, CHI2_STEREO, within_gate};
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 
 /// How a local BA ended.
@@ -132,20 +132,13 @@ fn window(map: &Map, kf: KeyFrameId) -> Option<Window> {
                 });
                 keyframes.len() - 1
             });
-            let frame = keyframe.frame();
-            let key = &frame.keypoints[keypoint];
-            let (x, y) = (f64::from(key.x), f64::from(key.y));
-            let measurement = match frame.u_right[keypoint] {
-                Some(ur) => Measurement::Stereo(Vector3::new(x, y, f64::from(ur))),
-                None => Measurement::Mono(Vector2::new(x, y)),
-            };
-            let sigma = f64::from(frame.scale_factors[key.octave as usize]);
+            let (measurement, information) = keyframe.frame().measurement(keypoint);
             observations.push(WindowObservation {
                 keyframe: k,
                 point: p,
                 keypoint,
                 measurement,
-                information: 1.0 / (sigma * sigma),
+                information,
             });
         }
     }
@@ -159,22 +152,14 @@ fn window(map: &Map, kf: KeyFrameId) -> Option<Window> {
 /// Whether observation `o` is in front of its camera and within the χ² gate.
 fn chi2_ok(window: &Window, o: &WindowObservation) -> bool {
     let kf = &window.keyframes[o.keyframe];
-    let pc = kf.t_cw.act(&window.points[o.point].1);
-    if pc.z.is_nan() || pc.z <= 0.0 {
-        return false;
-    }
-    let c = &kf.camera;
-    let u = c.fx * pc.x / pc.z + c.cx;
-    let v = c.fy * pc.y / pc.z + c.cy;
-    let (e2, gate) = match o.measurement {
-        Measurement::Mono(m) => ((m.x - u).powi(2) + (m.y - v).powi(2), CHI2_MONO),
-        Measurement::Stereo(m) => {
-            let ur = u - c.bf / pc.z;
-            let e2 = (m.x - u).powi(2) + (m.y - v).powi(2) + (m.z - ur).powi(2);
-            (e2, CHI2_STEREO)
-        }
-    };
-    e2 * o.information <= gate
+    let position = &window.points[o.point].1;
+    within_gate(
+        &kf.camera,
+        &kf.t_cw,
+        position,
+        &o.measurement,
+        o.information,
+    )
 }
 
 /// `iterations` of Levenberg-Marquardt on the `inliers` of the window, Huber kernels at the

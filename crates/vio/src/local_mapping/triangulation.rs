@@ -5,6 +5,7 @@
 //! pyramid levels).
 
 use nalgebra::{Matrix3, Vector2, Vector3};
+use slam_optim::camera::{Measurement, StereoPinhole};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::{RotationHistogram, TH_LOW, hamming};
 
@@ -190,23 +191,32 @@ fn checked_point(k1: &KeyFrame, i1: usize, k2: &KeyFrame, i2: usize) -> Option<V
 /// Whether `position` is in front of keyframe `kf` and reprojects onto its keypoint `index`
 /// within the χ² gate of the keypoint's level (monocular, or stereo with the right column).
 pub(crate) fn reprojects(kf: &KeyFrame, index: usize, position: &Vector3<f64>) -> bool {
-    let f = kf.frame();
-    let pc = kf.t_cw().act(position);
+    let (measurement, information) = kf.frame().measurement(index);
+    within_gate(kf.camera(), kf.t_cw(), position, &measurement, information)
+}
+
+/// Whether `position` is in front of the camera at `t_cw` and its projection lies within the
+/// χ² gate (monocular or stereo) of `measurement` weighted by `information` (1/σ²).
+pub(crate) fn within_gate(
+    camera: &StereoPinhole,
+    t_cw: &Se3,
+    position: &Vector3<f64>,
+    measurement: &Measurement,
+    information: f64,
+) -> bool {
+    let pc = t_cw.act(position);
     if pc.z.is_nan() || pc.z <= 0.0 {
         return false;
     }
-    let c = &f.camera;
-    let k = &f.keypoints[index];
-    let u = c.fx * pc.x / pc.z + c.cx;
-    let v = c.fy * pc.y / pc.z + c.cy;
-    let mut e2 = (u - f64::from(k.x)).powi(2) + (v - f64::from(k.y)).powi(2);
-    let sigma2 = f64::from(f.scale_factors[k.octave as usize]).powi(2);
-    let gate = match f.u_right[index] {
-        Some(ur) => {
-            e2 += (u - c.bf / pc.z - f64::from(ur)).powi(2);
-            CHI2_STEREO
+    let u = camera.fx * pc.x / pc.z + camera.cx;
+    let v = camera.fy * pc.y / pc.z + camera.cy;
+    let (e2, gate) = match measurement {
+        Measurement::Mono(m) => ((m.x - u).powi(2) + (m.y - v).powi(2), CHI2_MONO),
+        Measurement::Stereo(m) => {
+            let ur = u - camera.bf / pc.z;
+            let e2 = (m.x - u).powi(2) + (m.y - v).powi(2) + (m.z - ur).powi(2);
+            (e2, CHI2_STEREO)
         }
-        None => CHI2_MONO,
     };
-    e2 <= gate * sigma2
+    e2 * information <= gate
 }

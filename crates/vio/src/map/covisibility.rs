@@ -110,19 +110,20 @@ impl CovisibilityGraph {
         }
     }
 
+    /// The keyframe `kf` shares most points with (ties: the lowest id).
+    fn most_shared(&self, kf: KeyFrameId) -> Option<KeyFrameId> {
+        self.shared.get(&kf).and_then(|w| {
+            w.iter()
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                .map(|(k, _)| *k)
+        })
+    }
+
     /// Recomputes the fallback edge of `kf` from its counts.
     fn update_fallback(&mut self, kf: KeyFrameId) {
         let row = self.shared.get(&kf);
         let strong = row.is_some_and(|w| w.values().any(|n| *n >= COVISIBILITY_THRESHOLD));
-        let best = if strong {
-            None
-        } else {
-            row.and_then(|w| {
-                w.iter()
-                    .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-                    .map(|(k, _)| *k)
-            })
-        };
+        let best = if strong { None } else { self.most_shared(kf) };
         if let Some(old) = self.fallback.remove(&kf)
             && let Some(set) = self.fallback_of.get_mut(&old)
         {
@@ -140,12 +141,7 @@ impl CovisibilityGraph {
         if self.parents.contains_key(&kf) {
             return;
         }
-        let best = self.shared.get(&kf).and_then(|w| {
-            w.iter()
-                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-                .map(|(k, _)| *k)
-        });
-        if let Some(best) = best {
+        if let Some(best) = self.most_shared(kf) {
             self.adopt(kf, best);
         }
     }

@@ -28,9 +28,8 @@ pub use keyframe_request::{
 
 use std::sync::Arc;
 
-use nalgebra::{Vector2, Vector3};
 use slam_optim::lie::{LieGroup, Se3};
-use slam_optim::pose_only::{Measurement, PoseObservation, PoseOnlyOptions, optimize_pose};
+use slam_optim::pose_only::{PoseObservation, PoseOnlyOptions, optimize_pose};
 
 use crate::frame::Frame;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
@@ -448,19 +447,12 @@ fn optimize(frame: &mut Frame, map: &Map, options: &PoseOnlyOptions) -> usize {
         let Some(point) = mp.and_then(|id| map.point(id)) else {
             continue;
         };
-        let k = &frame.keypoints[i];
-        let measurement = match frame.u_right[i] {
-            Some(ur) => {
-                Measurement::Stereo(Vector3::new(f64::from(k.x), f64::from(k.y), f64::from(ur)))
-            }
-            None => Measurement::Mono(Vector2::new(f64::from(k.x), f64::from(k.y))),
-        };
-        let s = f64::from(frame.scale_factors[k.octave as usize]);
+        let (measurement, information) = frame.measurement(i);
         index.push(i);
         observations.push(PoseObservation {
             point: *point.position(),
             measurement,
-            information: 1.0 / (s * s),
+            information,
         });
     }
     let Some(initial) = frame.t_cw else { return 0 };

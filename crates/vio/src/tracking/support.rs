@@ -8,7 +8,8 @@
 //! about it is free) agree with; the pose optimisation returns such a pose with as many inliers
 //! as a good one. The covariance says how far the pose could move without the inliers noticing.
 
-use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector6};
+use slam_optim::camera::projection_jacobian;
 
 use super::Tracker;
 use crate::frame::Frame;
@@ -45,22 +46,15 @@ pub(super) fn pose_support(frame: &Frame, map: &Map) -> PoseSupport {
         if pc.z.is_nan() || pc.z <= f64::EPSILON {
             continue;
         }
-        let (iz, iz2) = (1.0 / pc.z, 1.0 / (pc.z * pc.z));
-        // Rows ∂(u, v, u_right)/∂pc of the projection.
-        let du = Vector3::new(c.fx * iz, 0.0, -c.fx * pc.x * iz2);
-        let dv = Vector3::new(0.0, c.fy * iz, -c.fy * pc.y * iz2);
-        let dur = Vector3::new(c.fx * iz, 0.0, (c.bf - c.fx * pc.x) * iz2);
+        let d_projection = projection_jacobian(c, &pc);
+        let rows = if frame.u_right[i].is_some() { 3 } else { 2 };
         // The camera moved by T_wc ← T_wc · Exp(δ), δ = (ρ, φ) in the camera frame:
         // ∂pc/∂ρ = −I, ∂pc/∂φ = [pc]×.
         let skew = pc.cross_matrix();
         let s = f64::from(frame.scale_factors[frame.keypoints[i].octave as usize]);
         let weight = 1.0 / (s * s);
-        let rows: &[Vector3<f64>] = if frame.u_right[i].is_some() {
-            &[du, dv, dur]
-        } else {
-            &[du, dv]
-        };
-        for row in rows {
+        for r in 0..rows {
+            let row = d_projection.row(r).transpose();
             let j_rho = -row;
             let j_phi = skew.transpose() * row;
             let j = Vector6::new(j_rho.x, j_rho.y, j_rho.z, j_phi.x, j_phi.y, j_phi.z);
