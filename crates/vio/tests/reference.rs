@@ -6,17 +6,11 @@ mod common;
 
 use image::GrayImage;
 use slam_optim::lie::{LieGroup, Se3};
-use slam_sim::{Imaging, Scenario, Simulation};
 use slam_vio::{TrackerConfig, TrackingState};
 
 #[test]
 fn a_large_jump_without_motion_model_is_tracked() {
-    let scenario = Scenario::preset("indoor-easy", 4.0, 3).unwrap();
-    let sim = Simulation::new(&scenario).unwrap();
-    let Imaging::Stereo(rig) = &scenario.imaging else {
-        unreachable!()
-    };
-    let (front, size) = common::stereo_front_end(rig, &Default::default());
+    let (sim, front, size) = common::indoor_easy_stereo(4.0, 3);
     let truth =
         |i: usize| Se3::from_isometry(&sim.camera_pose(0, sim.camera_stamps[i]).unwrap()).inverse();
     // The first frame the camera has turned 6° or moved 25 cm from, at most 3 s on.
@@ -30,7 +24,12 @@ fn a_large_jump_without_motion_model_is_tracked() {
         let f = sim.frame(i).unwrap();
         let image = |k: usize| GrayImage::from_raw(size.0, size.1, f.images[k].clone()).unwrap();
         front
-            .frame(i as u64, scenario.seconds(f.stamp), &image(0), &image(1))
+            .frame(
+                i as u64,
+                sim.scenario.seconds(f.stamp),
+                &image(0),
+                &image(1),
+            )
             .unwrap()
     };
     let (mut tracker, mut mapping) =

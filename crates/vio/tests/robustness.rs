@@ -4,17 +4,11 @@
 mod common;
 
 use image::GrayImage;
-use slam_sim::{Imaging, Scenario, Simulation};
 use slam_vio::{RgbdFrontEnd, TrackerConfig, TrackingState};
 
 #[test]
 fn black_and_textureless_frames_are_lost_then_tracking_resumes() {
-    let scenario = Scenario::preset("indoor-easy", 0.5, 3).unwrap();
-    let sim = Simulation::new(&scenario).unwrap();
-    let Imaging::Stereo(rig) = &scenario.imaging else {
-        unreachable!()
-    };
-    let (front, size) = common::stereo_front_end(rig, &Default::default());
+    let (sim, front, size) = common::indoor_easy_stereo(0.5, 3);
     let (mut tracker, mut mapping) =
         slam_vio::pipeline(TrackerConfig::default(), Default::default());
     let mut track = |frame| {

@@ -49,14 +49,19 @@ fn frame(id: u64, t_cw: Se3, points: &[Vector3<f64>], depth: bool) -> Frame {
     frame
 }
 
+/// A keyframe at the origin whose keypoints see no point yet.
+fn origin_keyframe(map: &mut Map, points: &[Vector3<f64>], depth: bool) -> KeyFrameId {
+    add(
+        map,
+        frame(0, pose(0.0), points, depth),
+        &vec![None; points.len()],
+    )
+}
+
 /// The map's first keyframe, at the origin seeing every point with depth, and the points it
 /// made (keypoint `i`: point `i`).
 fn first_keyframe(map: &mut Map, points: &[Vector3<f64>]) -> (KeyFrameId, Vec<Option<MapPointId>>) {
-    let k0 = add(
-        map,
-        frame(0, pose(0.0), points, true),
-        &vec![None; points.len()],
-    );
+    let k0 = origin_keyframe(map, points, true);
     let ids = (0..points.len())
         .map(|i| map.add_point(points[i], k0, i))
         .collect();
@@ -75,11 +80,7 @@ fn a_point_seen_from_known_poses_is_triangulated_at_its_true_position() {
     let mut map = Map::new();
     // Keyframe 0 sees all with depth; keyframe 1, 0.5 m to the right, sees the first half
     // through keyframe 0's points and the second half as keypoints without depth or point.
-    let k0 = add(
-        &mut map,
-        frame(0, pose(0.0), &points, true),
-        &vec![None; points.len()],
-    );
+    let k0 = origin_keyframe(&mut map, &points, true);
     let half = points.len() / 2;
     let ids: Vec<Option<MapPointId>> = (0..half).map(|i| map.add_point(points[i], k0, i)).collect();
     let mut seen = ids.clone();
@@ -168,11 +169,7 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
 fn recent_points_that_frames_do_not_find_are_culled() {
     let points = wall(4);
     let mut map = Map::new();
-    let k0 = add(
-        &mut map,
-        frame(0, pose(0.0), &points, false),
-        &vec![None; points.len()],
-    );
+    let k0 = origin_keyframe(&mut map, &points, false);
     let ids: Vec<MapPointId> = (0..points.len())
         .filter_map(|i| map.add_point(points[i], k0, i))
         .collect();

@@ -24,6 +24,17 @@ pub fn stereo_front_end(
     (StereoFrontEnd::new(&rect, &l, &r, orb).unwrap(), size)
 }
 
+/// A rendered `indoor-easy` stereo sequence of `secs` seconds and its front end.
+pub fn indoor_easy_stereo(secs: f64, seed: u64) -> (Simulation, StereoFrontEnd, (u32, u32)) {
+    let scenario = Scenario::preset("indoor-easy", secs, seed).unwrap();
+    let sim = Simulation::new(&scenario).unwrap();
+    let Imaging::Stereo(rig) = &scenario.imaging else {
+        unreachable!("indoor-easy is a stereo preset")
+    };
+    let (front, size) = stereo_front_end(rig, &Default::default());
+    (sim, front, size)
+}
+
 /// Outcome of a simulated run.
 #[derive(Debug)]
 pub struct Run {
