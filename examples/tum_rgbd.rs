@@ -6,7 +6,8 @@
 //!
 //! TUM folders carry no calibration: `--intrinsics fx,fy,cx,cy` and `--distortion k1,k2,p1,p2,k3`
 //! (default: the ROS Kinect model 525, 525, 319.5, 239.5 without distortion, which the simulator
-//! uses too); `--bf` is ORB-SLAM2's virtual `fx · baseline` (40 for the Kinect). Depth PNGs are
+//! uses too); `--bf` is ORB-SLAM2's virtual `fx · baseline` (40 for the Kinect), `--depth-noise`
+//! the depth sensor's `σ_z / z²`. Depth PNGs are
 //! in 1/5000 m. The trajectory file (TUM format) holds the camera poses `T_wc`.
 
 use std::path::PathBuf;
@@ -14,7 +15,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use slam::cli::{self, RunFlags, SimulatedFlags};
-use slam::{RunSettings, Sequence};
+use slam::{RgbdCalibration, RunSettings, Sequence};
 use slam_camera::Camera;
 use slam_dataset::TumRgbd;
 
@@ -38,6 +39,10 @@ struct Args {
     /// Virtual fx · baseline, pixel·metres.
     #[arg(long, default_value_t = 40.0)]
     bf: f64,
+    /// Relative depth noise σ_z/z² of the sensor, 1/m (0: ORB-SLAM2's weighting, the default
+    /// of a real sequence; the simulated one's is the Kinect's 1.5e-3).
+    #[arg(long)]
+    depth_noise: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -49,7 +54,11 @@ fn main() -> ExitCode {
             &args.distortion,
         )?;
         let settings = RunSettings {
-            rgbd: Some((camera, args.bf)),
+            rgbd: Some(RgbdCalibration {
+                camera,
+                bf: args.bf,
+                depth_noise: args.depth_noise,
+            }),
             ..RunSettings::default()
         };
         let open = |dir: &_| Ok(Sequence::tum(TumRgbd::open(dir)?));

@@ -29,6 +29,81 @@ pub enum Measurement {
     Stereo(Vector3<f64>),
 }
 
+impl Measurement {
+    /// Its rows: 2 monocular, 3 stereo.
+    pub fn rows(&self) -> usize {
+        match self {
+            Self::Mono(_) => 2,
+            Self::Stereo(_) => 3,
+        }
+    }
+}
+
+/// How much one observation is trusted: `1/σ²` (pixels⁻²) of its rows.
+///
+/// A stereo match has the keypoint's accuracy in all three rows `(u, v, u_right)`, so one value
+/// serves ([`Information::Isotropic`], what a plain `f64` converts to). An RGB-D keypoint's
+/// virtual right column `u − bf/z` carries the pixel's error plus the depth sensor's, whose
+/// accuracy does not follow the keypoint's pyramid level: it is weighed as the pixel `(u, v)`
+/// and the disparity `u − u_right = bf/z`, which the depth alone gives
+/// ([`Information::Depth`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Information {
+    /// The same `1/σ²` for every row.
+    Isotropic(f64),
+    /// `1/σ²` of the pixel rows and of the disparity `u − u_right`.
+    Depth {
+        /// `1/σ²` of `u` and `v`.
+        pixel: f64,
+        /// `1/σ²` of the disparity (`σ = bf · σ_z / z²` for a depth noise `σ_z`).
+        disparity: f64,
+    },
+}
+
+impl Information {
+    /// The rows `(u, v, u_right)` of a residual (or of its Jacobian) as this information weighs
+    /// them: unchanged, or `(u, v, u − u_right)` for [`Information::Depth`].
+    pub fn decorrelate<T: Copy + std::ops::Sub<Output = T>>(&self, rows: [T; 3]) -> [T; 3] {
+        match self {
+            Self::Isotropic(_) => rows,
+            Self::Depth { .. } => [rows[0], rows[1], rows[0] - rows[2]],
+        }
+    }
+
+    /// `1/σ²` of each [decorrelated](Self::decorrelate) row.
+    pub fn weights(&self) -> [f64; 3] {
+        match *self {
+            Self::Isotropic(i) => [i; 3],
+            Self::Depth { pixel, disparity } => [pixel, pixel, disparity],
+        }
+    }
+
+    /// `rᵀ Λ r` of the residual `(u, v, u_right)` of `measurement` (a monocular one has only
+    /// `u` and `v`, and 0 in the third).
+    pub fn chi2(&self, measurement: &Measurement, residual: &Vector3<f64>) -> f64 {
+        if let Self::Isotropic(i) = self {
+            // One product, as a single weight always was.
+            return i * residual.norm_squared();
+        }
+        let rows = self.decorrelate([residual.x, residual.y, residual.z]);
+        (0..measurement.rows())
+            .map(|k| self.weights()[k] * rows[k] * rows[k])
+            .sum()
+    }
+
+    /// Whether every value is finite and positive.
+    pub fn is_valid(&self) -> bool {
+        self.weights().iter().all(|x| x.is_finite() && *x > 0.0)
+    }
+}
+
+impl From<f64> for Information {
+    fn from(information: f64) -> Self {
+        Self::Isotropic(information)
+    }
+}
+
 /// `1/σ²` of a keypoint detected at pyramid `level` with the given scale factor
 /// (`σ = scale_factorˡᵉᵛᵉˡ` pixels, as ORB-SLAM2).
 pub fn level_information(scale_factor: f64, level: u32) -> f64 {

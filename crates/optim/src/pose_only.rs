@@ -8,7 +8,7 @@
 //! instead of the initial one (the outliers found so far no longer pull it), and a round stops
 //! early once the cost no longer decreases. The minimum reached is the same.
 
-pub use crate::camera::{Measurement, StereoPinhole, level_information};
+pub use crate::camera::{Information, Measurement, StereoPinhole, level_information};
 
 use crate::camera::residual;
 use crate::lie::{LieGroup, Se3};
@@ -22,8 +22,8 @@ pub struct PoseObservation {
     pub point: Vector3<f64>,
     /// Its measurement.
     pub measurement: Measurement,
-    /// `1/σ²` of the measurement in pixels⁻²; see [`level_information`].
-    pub information: f64,
+    /// `1/σ²` of the measurement's rows in pixels⁻²; see [`level_information`].
+    pub information: Information,
 }
 
 /// The ORB-SLAM2 schedule.
@@ -133,7 +133,7 @@ fn linearize(
             cost = f64::INFINITY;
             continue;
         };
-        let s = o.information * r.norm_squared();
+        let s = o.information.chi2(&o.measurement, &r);
         let chi2 = threshold(o, options);
         let (rho, weight) = if huber && s > chi2 {
             let root = (chi2 * s).sqrt();
@@ -142,13 +142,14 @@ fn linearize(
             (s, 1.0)
         };
         cost += 0.5 * rho;
-        let w = weight * o.information;
-        let rows = jacobian_rows(camera, &pc);
-        let n = match o.measurement {
-            Measurement::Mono(_) => 2,
-            Measurement::Stereo(_) => 3,
-        };
-        for (row, rk) in rows.iter().zip(r.iter()).take(n) {
+        let rows = o
+            .information
+            .decorrelate(jacobian_rows(camera, &pc).map(Vector6::from));
+        let r = o.information.decorrelate([r.x, r.y, r.z]);
+        let weights = o.information.weights();
+        let n = o.measurement.rows();
+        for ((row, rk), w) in rows.iter().zip(r).zip(weights).take(n) {
+            let w = weight * w;
             for i in 0..6 {
                 let wi = w * row[i];
                 g[i] += wi * rk;
@@ -226,8 +227,7 @@ pub fn optimize_pose(
 ) -> PoseOnlyResult {
     let finite = |o: &PoseObservation| {
         o.point.iter().all(|x| x.is_finite())
-            && o.information.is_finite()
-            && o.information > 0.0
+            && o.information.is_valid()
             && match o.measurement {
                 Measurement::Mono(m) => m.iter().all(|x| x.is_finite()),
                 Measurement::Stereo(m) => m.iter().all(|x| x.is_finite()),
@@ -246,8 +246,9 @@ pub fn optimize_pose(
         for ((o, inlier), ok) in observations.iter().zip(inliers.iter_mut()).zip(&usable) {
             let pc = rotation * o.point + t_cw.translation;
             *inlier = *ok
-                && residual(camera, &pc, &o.measurement)
-                    .is_some_and(|r| o.information * r.norm_squared() <= threshold(o, options));
+                && residual(camera, &pc, &o.measurement).is_some_and(|r| {
+                    o.information.chi2(&o.measurement, &r) <= threshold(o, options)
+                });
         }
     }
     let num_inliers = inliers.iter().filter(|x| **x).count();
@@ -334,6 +335,60 @@ mod tests {
         }
     }
 
+    /// The pose the factor graph finds with `Reprojection` factors on fixed points.
+    fn graph_pose(obs: &[PoseObservation], initial_t_cw: &Se3) -> Se3 {
+        use crate::factors::Reprojection;
+        use crate::{FactorGraph, Solver};
+        let mut graph = FactorGraph::new();
+        let t_cw = graph.add_variable(*initial_t_cw);
+        for o in obs {
+            let point = graph.add_variable(o.point);
+            graph.fix(point);
+            let factor = Reprojection::new(t_cw, point, CAMERA, o.measurement, o.information);
+            graph.add_factor(factor).unwrap();
+        }
+        Solver::default().solve(&mut graph).unwrap();
+        *graph.value(t_cw).unwrap()
+    }
+
+    #[test]
+    fn a_right_column_weighted_on_its_own_gives_the_factor_graphs_optimum() {
+        let truth_t_cw = truth_t_cw();
+        let (mut obs, _) = scene(&truth_t_cw, 200, 0.0, 11);
+        let initial_t_cw = truth_t_cw.plus(&Vector6::new(0.01, -0.01, 0.02, 0.03, -0.02, 0.05));
+        let plain = PoseOnlyOptions {
+            rounds: 1,
+            iterations_per_round: 50,
+            robust_rounds: 0,
+            ..PoseOnlyOptions::default()
+        };
+        let isotropic = optimize_pose(&CAMERA, &initial_t_cw, &obs, &plain).pose;
+        for o in &mut obs {
+            let Information::Isotropic(pixel) = o.information else {
+                unreachable!("the scene weighs every row alike")
+            };
+            o.information = Information::Depth {
+                pixel,
+                disparity: 40.0 * pixel,
+            };
+        }
+        let ours = optimize_pose(&CAMERA, &initial_t_cw, &obs, &plain).pose;
+        let graph = graph_pose(&obs, &initial_t_cw);
+        let d = ours.between(&graph);
+        let apart = ours.between(&isotropic).translation.norm();
+        eprintln!(
+            "from the graph's {:.2e} m, from the isotropic {apart:.2e} m",
+            d.translation.norm()
+        );
+        assert!(
+            d.translation.norm() < 5e-5 && d.rotation.angle() < 5e-6,
+            "{d:?}"
+        );
+        // The weighting matters: the isotropic optimum is hundreds of times farther away
+        // (the schedule stops within 1e-6 of the cost, some micrometres here).
+        assert!(apart > 5e-3, "{apart}");
+    }
+
     #[test]
     fn degenerate_input_is_handled() {
         let t_cw = truth_t_cw();
@@ -343,7 +398,7 @@ mod tests {
         let (mut obs, _) = scene(&t_cw, 50, 0.0, 5);
         obs[0].point.x = f64::NAN;
         obs[1].point = t_cw.inverse().act(&Vector3::new(0.0, 0.0, -5.0)); // behind the camera
-        obs[2].information = 0.0;
+        obs[2].information = 0.0.into();
         let result = optimize_pose(&CAMERA, &t_cw, &obs, &PoseOnlyOptions::default());
         assert!(!result.inliers[0] && !result.inliers[1] && !result.inliers[2]);
         assert!(t_cw.between(&result.pose).translation.norm() < 0.05);

@@ -1,13 +1,14 @@
 //! Sensor rigs: the calibrated cameras (and IMU) of a dataset or a simulation, and the
 //! pipeline's front end built from them, so that no program writes this glue again.
 
+use slam_camera::Camera;
 use slam_camera::{CameraCalibration, StereoRectification};
 use slam_dataset::{Euroc, ImuCalibration, Kitti};
 use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_sim::{Imaging, Simulation};
-use slam_vio::{RgbdFrontEnd, StereoFrontEnd};
+use slam_vio::{KINECT_DEPTH_NOISE, RgbdFrontEnd, StereoFrontEnd};
 
 use crate::error::{Error, Result};
 
@@ -35,7 +36,38 @@ pub enum Cameras {
         /// The virtual `fx · baseline` that turns depth into a right-image column (ORB-SLAM2's
         /// `bf`), pixel·metres.
         bf: f64,
+        /// The depth sensor's relative noise `σ_z / z²` (m⁻¹), or `None` to weigh the depth as
+        /// ORB-SLAM2 does (see [`RgbdFrontEnd::with_depth_noise`]).
+        depth_noise: Option<f64>,
     },
+}
+
+/// What is given of an RGB-D camera whose sequence carries no calibration (TUM).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RgbdCalibration {
+    /// The colour camera's model.
+    pub camera: Camera,
+    /// ORB-SLAM2's virtual `fx · baseline`, pixel·metres (40 for the Kinect).
+    pub bf: f64,
+    /// The depth sensor's relative noise `σ_z / z²` (m⁻¹); 0 weighs the depth as ORB-SLAM2 does;
+    /// `None` takes the sequence's default ([`RgbdCalibration::depth_noise_for`]).
+    pub depth_noise: Option<f64>,
+}
+
+impl RgbdCalibration {
+    /// The depth noise of [`Cameras::Rgbd`] for a real (`simulated` false) or simulated sequence.
+    ///
+    /// By default a real sequence weighs its depth as ORB-SLAM2 does: a Kinect's registration
+    /// to the colour image, its unsynchronised shutter and its depth warping are errors that a
+    /// random-noise model does not describe (on TUM fr1/xyz, the Kinect's 1.5e-3 gives 7.2 mm
+    /// ATE, ORB-SLAM2's weighting 5.4 mm). A simulated sequence renders exact depth, which the
+    /// Kinect's model ([`KINECT_DEPTH_NOISE`]) bounds.
+    pub fn depth_noise_for(given: Option<f64>, simulated: bool) -> Option<f64> {
+        match given {
+            Some(noise) => Some(noise).filter(|n| *n > 0.0),
+            None => Some(KINECT_DEPTH_NOISE).filter(|_| simulated),
+        }
+    }
 }
 
 /// A sensor rig.
@@ -86,15 +118,20 @@ impl Rig {
     }
 
     /// An RGB-D camera without IMU (TUM RGB-D folders carry no calibration: it is given).
-    pub fn rgbd(camera: CameraCalibration, bf: f64) -> Self {
+    pub fn rgbd(camera: CameraCalibration, bf: f64, depth_noise: Option<f64>) -> Self {
         Self {
-            cameras: Cameras::Rgbd { camera, bf },
+            cameras: Cameras::Rgbd {
+                camera,
+                bf,
+                depth_noise,
+            },
             imu: None,
         }
     }
 
-    /// The rig a simulation renders: its stereo pair or RGB-D camera, and its IMU.
-    pub fn from_simulation(sim: &Simulation, bf: f64) -> Self {
+    /// The rig a simulation renders: its stereo pair or RGB-D camera (with `bf` and
+    /// `depth_noise` as in [`Cameras::Rgbd`]), and its IMU.
+    pub fn from_simulation(sim: &Simulation, bf: f64, depth_noise: Option<f64>) -> Self {
         let cameras = match &sim.scenario.imaging {
             Imaging::Stereo(rig) => Cameras::Stereo {
                 left: rig.left,
@@ -103,6 +140,7 @@ impl Rig {
             Imaging::Rgbd(camera) => Cameras::Rgbd {
                 camera: *camera,
                 bf,
+                depth_noise,
             },
         };
         let imu = &sim.scenario.imu;
@@ -160,12 +198,14 @@ impl Rig {
     /// The RGB-D front end (keypoints undistorted, depth from the registered image).
     pub fn rgbd_front_end(&self, orb: &OrbConfig) -> Result<RgbdFrontEnd> {
         match self.cameras {
-            Cameras::Rgbd { camera, bf } => Ok(RgbdFrontEnd::new(
-                camera.camera,
-                camera.resolution,
+            Cameras::Rgbd {
+                camera,
                 bf,
-                orb,
-            )?),
+                depth_noise,
+            } => Ok(
+                RgbdFrontEnd::new(camera.camera, camera.resolution, bf, orb)?
+                    .with_depth_noise(depth_noise)?,
+            ),
             _ => Err(Error::Rig("a stereo rig has no depth camera".into())),
         }
     }

@@ -14,7 +14,7 @@ use slam_vio::{
     TrackingState,
 };
 
-use crate::config::Cameras;
+use crate::config::{Cameras, RgbdCalibration};
 use crate::error::Result;
 use crate::report::RunReport;
 use crate::sequence::{Images, Sequence, TruthFrame};
@@ -31,8 +31,8 @@ pub struct RunSettings {
     /// Local mapping inline after each frame (same input, same output) instead of on its own
     /// thread.
     pub deterministic: bool,
-    /// The camera model and `bf` of an RGB-D sequence (see [`Sequence::rig`]).
-    pub rgbd: Option<(slam_camera::Camera, f64)>,
+    /// The calibration of an RGB-D sequence (see [`Sequence::rig`]).
+    pub rgbd: Option<RgbdCalibration>,
 }
 
 /// The outcome of a run.

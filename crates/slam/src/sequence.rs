@@ -2,12 +2,12 @@
 //! its ground truth in the frame it was recorded in.
 
 use image::GrayImage;
-use slam_camera::{Camera, CameraCalibration};
+use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::Simulation;
 
-use crate::config::Rig;
+use crate::config::{RgbdCalibration, Rig};
 use crate::error::{Error, Result};
 
 /// The frame rate of TUM RGB-D's Kinect, Hz.
@@ -74,15 +74,19 @@ impl Sequence {
         self.len() == 0
     }
 
-    /// The rig. A TUM folder has no calibration: `rgbd` gives its camera model and `bf` (the
-    /// image size is the first colour image's); a simulated RGB-D rig takes `bf` from it too
-    /// (ORB-SLAM2's 40 without it).
-    pub fn rig(&self, rgbd: Option<(Camera, f64)>) -> Result<Rig> {
+    /// The rig. A TUM folder has no calibration: `rgbd` gives its camera model, `bf` and depth
+    /// noise (the image size is the first colour image's); a simulated RGB-D rig takes `bf` and
+    /// the depth noise from it too (ORB-SLAM2's 40 and the simulation's default without it).
+    pub fn rig(&self, rgbd: Option<RgbdCalibration>) -> Result<Rig> {
         match self {
             Self::Euroc(s) => Rig::from_euroc(s),
             Self::Kitti(s) => Ok(Rig::from_kitti(s)),
             Self::Tum(s, pairs) => {
-                let (camera, bf) =
+                let RgbdCalibration {
+                    camera,
+                    bf,
+                    depth_noise,
+                } =
                     rgbd.ok_or_else(|| Error::Rig("a TUM RGB-D sequence needs its camera".into()))?;
                 let &(first, _) = pairs
                     .first()
@@ -95,9 +99,18 @@ impl Sequence {
                     })?;
                 let calibration =
                     CameraCalibration::new(camera, size, Se3::identity(), TUM_RATE_HZ)?;
-                Ok(Rig::rgbd(calibration, bf))
+                Ok(Rig::rgbd(
+                    calibration,
+                    bf,
+                    RgbdCalibration::depth_noise_for(depth_noise, false),
+                ))
             }
-            Self::Simulated(s) => Ok(Rig::from_simulation(s, rgbd.map_or(40.0, |(_, bf)| bf))),
+            Self::Simulated(s) => {
+                let bf = rgbd.map_or(40.0, |r| r.bf);
+                let noise =
+                    RgbdCalibration::depth_noise_for(rgbd.and_then(|r| r.depth_noise), true);
+                Ok(Rig::from_simulation(s, bf, noise))
+            }
         }
     }
 

@@ -4,7 +4,7 @@
 
 use nalgebra::{Vector2, Vector3};
 use slam_camera::{CameraModel, Pinhole};
-use slam_optim::camera::{Measurement, StereoPinhole};
+use slam_optim::camera::{Information, Measurement, StereoPinhole};
 use slam_optim::lie::Se3;
 use slam_orb::{Descriptor, FeatureGrid, Features, KeyPoint};
 
@@ -27,6 +27,10 @@ pub struct Frame {
     pub u_right: Vec<Option<f32>>,
     /// Depth of the keypoint, metres.
     pub depth: Vec<Option<f32>>,
+    /// σ (pixels) of an RGB-D frame's disparity `bf / z`, from its depth sensor's noise
+    /// (`bf · σ_z / z²`); `None` for a stereo frame, whose right column is a keypoint match as
+    /// accurate as the keypoint.
+    pub disparity_sigma: Option<f64>,
     /// Keypoints binned for search by projection.
     pub grid: FeatureGrid,
     /// `[min_x, max_x, min_y, max_y]` of the undistorted image.
@@ -70,6 +74,7 @@ impl Frame {
             descriptors: features.descriptors,
             u_right,
             depth,
+            disparity_sigma: None,
             grid,
             bounds,
             scale_factors,
@@ -110,8 +115,9 @@ impl Frame {
     }
 
     /// Keypoint `i` as the optimisers measure it: its pixel, with the right column where it has
-    /// one, and `1/σ²` of its pyramid level (σ = the level's scale, in pixels).
-    pub fn measurement(&self, i: usize) -> (Measurement, f64) {
+    /// one, and `1/σ²` of its pyramid level (σ = the level's scale, in pixels); an RGB-D
+    /// keypoint's disparity has its depth sensor's σ instead.
+    pub fn measurement(&self, i: usize) -> (Measurement, Information) {
         let k = &self.keypoints[i];
         let (x, y) = (f64::from(k.x), f64::from(k.y));
         let measurement = match self.u_right[i] {
@@ -119,7 +125,15 @@ impl Frame {
             None => Measurement::Mono(Vector2::new(x, y)),
         };
         let s = f64::from(self.scale_factors[k.octave as usize]);
-        (measurement, 1.0 / (s * s))
+        let pixel = 1.0 / (s * s);
+        let information = match (&measurement, self.disparity_sigma) {
+            (Measurement::Stereo(_), Some(sigma)) => Information::Depth {
+                pixel,
+                disparity: 1.0 / (sigma * sigma),
+            },
+            _ => Information::Isotropic(pixel),
+        };
+        (measurement, information)
     }
 
     /// Keypoint `i` in camera coordinates from its depth.

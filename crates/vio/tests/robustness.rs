@@ -61,3 +61,37 @@ fn zero_depth_is_an_error_and_empty_depth_is_not_initialised() {
     let (mut tracker, _mapping) = slam_vio::pipeline(TrackerConfig::default(), Default::default());
     assert_eq!(tracker.track(f).state, TrackingState::NotInitialized);
 }
+
+#[test]
+fn depth_noise_weighs_the_disparity_and_bad_values_are_errors() {
+    use slam_optim::camera::{Information, Measurement};
+    let cam = slam_sim::camera::tum_rgbd();
+    let front = RgbdFrontEnd::new(cam.camera, cam.resolution, 40.0, &Default::default()).unwrap();
+    for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        assert!(front.clone().with_depth_noise(Some(bad)).is_err(), "{bad}");
+    }
+    let textured = GrayImage::from_fn(640, 480, |x, y| {
+        image::Luma([((x / 9 + y / 7) % 2 * 150 + (x * 7 + y * 13) % 50) as u8])
+    });
+    let depth = vec![2.0f32; 640 * 480];
+    let frame = front.frame(0, 0.0, &textured, &depth).unwrap();
+    assert!(!frame.is_empty());
+    // The Kinect's σ_z = 1.5e-3 z² is a disparity σ of bf · 1.5e-3 = 0.06 px at any depth.
+    let sigma = 40.0 * slam_vio::KINECT_DEPTH_NOISE;
+    for i in 0..frame.len() {
+        let (m, information) = frame.measurement(i);
+        assert!(matches!(m, Measurement::Stereo(_)));
+        let s = f64::from(frame.scale_factors[frame.keypoints[i].octave as usize]);
+        assert_eq!(
+            information,
+            Information::Depth {
+                pixel: 1.0 / (s * s),
+                disparity: 1.0 / (sigma * sigma)
+            }
+        );
+    }
+    // Without a noise model the right column is weighed as the keypoint (ORB-SLAM2).
+    let orb_slam2 = front.with_depth_noise(None).unwrap();
+    let frame = orb_slam2.frame(0, 0.0, &textured, &depth).unwrap();
+    assert!(matches!(frame.measurement(0).1, Information::Isotropic(_)));
+}

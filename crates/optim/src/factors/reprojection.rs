@@ -2,14 +2,15 @@
 //! camera with pose `T_cw` (Se3, right perturbation `T · Exp(δ)`) in a rectified pinhole camera,
 //! monocular `(u, v)` or stereo `(u, v, u_right)`, residual `measurement − projection`.
 
-use crate::camera::{Measurement, StereoPinhole, projection_jacobian, residual};
+use crate::camera::{Information, Measurement, StereoPinhole, projection_jacobian, residual};
 use crate::factor::{EvalError, EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::Se3;
 use crate::variable::{Key, VariableId};
 use nalgebra::Vector3;
 
 /// One keypoint observation of a map point, weighted by `1/σ²` of its pyramid level
-/// ([`level_information`](crate::camera::level_information)).
+/// ([`level_information`](crate::camera::level_information)), the right column of an RGB-D
+/// keypoint by its own ([`Information`]).
 ///
 /// Bundle adjustment in ORB-SLAM2's form: `T_cw` poses, points eliminated by the Schur
 /// complement.
@@ -42,23 +43,28 @@ pub struct Reprojection {
     keys: [VariableId; 2],
     camera: StereoPinhole,
     measurement: Measurement,
-    sqrt_information: f64,
+    information: Information,
+    /// `√(1/σ²)` of the [decorrelated](Information::decorrelate) rows.
+    sqrt_weights: [f64; 3],
 }
 
 impl Reprojection {
-    /// The observation `measurement` of `point` from the camera pose `t_cw` with information `1/σ²` (px⁻²).
+    /// The observation `measurement` of `point` from the camera pose `t_cw` with information `1/σ²` (px⁻²):
+    /// one `f64` for every row, or an [`Information`].
     pub fn new(
         t_cw: Key<Se3>,
         point: Key<Vector3<f64>>,
         camera: StereoPinhole,
         measurement: Measurement,
-        information: f64,
+        information: impl Into<Information>,
     ) -> Self {
+        let information = information.into();
         Self {
             keys: [t_cw.id(), point.id()],
             camera,
             measurement,
-            sqrt_information: information.sqrt(),
+            information,
+            sqrt_weights: information.weights().map(f64::sqrt),
         }
     }
 }
@@ -88,15 +94,17 @@ impl Factor for Reprojection {
             ))
         })?;
         let n = out.len();
-        let w = self.sqrt_information;
-        for (o, r) in out.iter_mut().zip(r.iter()) {
+        let r = self.information.decorrelate([r.x, r.y, r.z]);
+        for ((o, r), w) in out.iter_mut().zip(r).zip(self.sqrt_weights) {
             *o = w * r;
         }
         if let Some(mut j) = jacobian {
             // dpc/dω = −R[p]×, dpc/dv = R, dpc/dp = R; the residual is minus the projection.
             let m = projection_jacobian(&self.camera, &pc) * rotation;
-            for i in 0..n {
-                let row = m.row(i).transpose();
+            let rows = self
+                .information
+                .decorrelate([0, 1, 2].map(|i| m.row(i).transpose()));
+            for (i, (row, w)) in rows.iter().zip(self.sqrt_weights).enumerate().take(n) {
                 let d_rotation = row.cross(point);
                 for c in 0..3 {
                     j[(i, c)] = w * d_rotation[c];
@@ -123,7 +131,11 @@ mod tests {
         let mut values = Values::new();
         let t_cw = values.insert(Se3::exp(&xi));
         let point = values.insert(point);
-        let f = Reprojection::new(t_cw, point, EUROC_RECTIFIED, measurement, 0.7);
+        let information = Information::Depth {
+            pixel: 0.7,
+            disparity: 30.0,
+        };
+        let f = Reprojection::new(t_cw, point, EUROC_RECTIFIED, measurement, information);
         let (Ok(a), Ok(n)) = (
             analytic_jacobian(&f, &values),
             numeric_jacobian(&f, &values),
@@ -180,5 +192,17 @@ mod tests {
         f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
             .unwrap();
         assert!((r[0] - 2.0).abs() < 1e-9 && r[1].abs() < 1e-9 && (r[2] + 4.0).abs() < 1e-9);
+        // RGB-D: the pixel (σ 0.5 px) and the disparity u − u_right (σ 0.1 px) on their own.
+        let information = Information::Depth {
+            pixel: 4.0,
+            disparity: 100.0,
+        };
+        let f = Reprojection::new(t_cw, point, c, m, information);
+        f.evaluate(&Vars::new(&values, f.keys()), &mut r, None)
+            .unwrap();
+        assert!((r[0] - 2.0).abs() < 1e-9 && r[1].abs() < 1e-9 && (r[2] - 30.0).abs() < 1e-9);
+        let raw = Vector3::new(1.0, 0.0, -2.0);
+        let whitened: f64 = r.iter().map(|x| x * x).sum();
+        assert!((information.chi2(&m, &raw) - whitened).abs() < 1e-9);
     }
 }

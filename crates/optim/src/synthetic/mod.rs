@@ -207,7 +207,7 @@ impl PoseOnlyScene {
                 let observation = PoseObservation {
                     point: t_wc.act(&pc),
                     measurement,
-                    information: 1.0,
+                    information: 1.0.into(),
                 };
                 (observation, outlier)
             })

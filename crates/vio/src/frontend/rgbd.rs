@@ -10,8 +10,18 @@ use super::check_size;
 use crate::error::{Error, Result, check_positive};
 use crate::frame::Frame;
 
+/// Relative depth noise `σ_z / z²` (m⁻¹) of a structured-light sensor such as the Kinect:
+/// Khoshelham and Elberink (2012) measure σ_z growing with the square of the depth, to about
+/// 4 cm at 5 m.
+pub const KINECT_DEPTH_NOISE: f64 = 1.5e-3;
+
 /// Builds RGB-D frames: extracts ORB features, undistorts the keypoints, reads their depth from
 /// the registered depth image and gives each a virtual right column `u − bf / z`.
+///
+/// The disparity `bf / z` is weighed by the depth sensor's noise ([`Self::with_depth_noise`],
+/// the Kinect's by default), not, as ORB-SLAM2 does, as a keypoint match at the keypoint's
+/// pyramid level: with `bf = 40` that would take a Kinect's depth at 2 m to be ±10 cm, where
+/// it is good to about ±6 mm, and let bundle adjustment slide the points along their rays.
 #[derive(Debug, Clone)]
 pub struct RgbdFrontEnd {
     extractor: OrbExtractor,
@@ -19,6 +29,8 @@ pub struct RgbdFrontEnd {
     stereo: StereoPinhole,
     size: (u32, u32),
     bounds: [f32; 4],
+    /// `σ_z / z²` of the depth sensor; `None` weighs the disparity as the keypoint (ORB-SLAM2).
+    depth_noise: Option<f64>,
 }
 
 impl RgbdFrontEnd {
@@ -59,7 +71,18 @@ impl RgbdFrontEnd {
             camera,
             size,
             bounds,
+            depth_noise: Some(KINECT_DEPTH_NOISE),
         })
+    }
+
+    /// The depth sensor's relative noise `σ_z / z²` (m⁻¹; [`KINECT_DEPTH_NOISE`] by default),
+    /// or `None` for ORB-SLAM2's weighting of the virtual right column as a keypoint match.
+    pub fn with_depth_noise(mut self, depth_noise: Option<f64>) -> Result<Self> {
+        if let Some(noise) = depth_noise {
+            check_positive("depth noise", noise)?;
+        }
+        self.depth_noise = depth_noise;
+        Ok(self)
     }
 
     /// The undistorted camera and virtual `bf`.
@@ -103,7 +126,7 @@ impl RgbdFrontEnd {
             depths.push(z);
             u_right.push(z.map(|z| kp.x - (self.stereo.bf / f64::from(z)) as f32));
         }
-        Ok(Frame::assemble(
+        let mut frame = Frame::assemble(
             id,
             stamp,
             self.stereo,
@@ -112,6 +135,9 @@ impl RgbdFrontEnd {
             depths,
             self.bounds,
             self.extractor.scale_factors().to_vec(),
-        ))
+        );
+        // σ(bf / z) = bf · σ_z / z²: the same for every depth when σ_z grows with z².
+        frame.disparity_sigma = self.depth_noise.map(|noise| self.stereo.bf * noise);
+        Ok(frame)
     }
 }

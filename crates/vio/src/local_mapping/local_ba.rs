@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Vector3;
-use slam_optim::camera::{Measurement, StereoPinhole};
+use slam_optim::camera::{Information, Measurement, StereoPinhole};
 use slam_optim::factors::Reprojection;
 use slam_optim::lie::Se3;
 use slam_optim::robust::RobustKernel;
@@ -45,7 +45,7 @@ struct WindowObservation {
     /// The keypoint of the keyframe that sees the point.
     keypoint: usize,
     measurement: Measurement,
-    information: f64,
+    information: Information,
 }
 
 /// The copy of the map that local BA optimises.

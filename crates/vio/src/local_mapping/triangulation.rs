@@ -5,7 +5,7 @@
 //! pyramid levels).
 
 use nalgebra::{Matrix3, Vector2, Vector3};
-use slam_optim::camera::{Measurement, StereoPinhole};
+use slam_optim::camera::{Information, Measurement, StereoPinhole};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::{RotationHistogram, TH_LOW, hamming};
 
@@ -202,7 +202,7 @@ pub(crate) fn within_gate(
     t_cw: &Se3,
     position: &Vector3<f64>,
     measurement: &Measurement,
-    information: f64,
+    information: Information,
 ) -> bool {
     let pc = t_cw.act(position);
     if pc.z.is_nan() || pc.z <= 0.0 {
@@ -210,13 +210,12 @@ pub(crate) fn within_gate(
     }
     let u = camera.fx * pc.x / pc.z + camera.cx;
     let v = camera.fy * pc.y / pc.z + camera.cy;
-    let (e2, gate) = match measurement {
-        Measurement::Mono(m) => ((m.x - u).powi(2) + (m.y - v).powi(2), CHI2_MONO),
+    let (residual, gate) = match measurement {
+        Measurement::Mono(m) => (Vector3::new(m.x - u, m.y - v, 0.0), CHI2_MONO),
         Measurement::Stereo(m) => {
             let ur = u - camera.bf / pc.z;
-            let e2 = (m.x - u).powi(2) + (m.y - v).powi(2) + (m.z - ur).powi(2);
-            (e2, CHI2_STEREO)
+            (Vector3::new(m.x - u, m.y - v, m.z - ur), CHI2_STEREO)
         }
     };
-    e2 * information <= gate
+    information.chi2(measurement, &residual) <= gate
 }

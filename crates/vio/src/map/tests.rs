@@ -37,6 +37,7 @@ fn frame(n: usize, x: f64) -> Frame {
         descriptors: (0..n).map(|i| [i as u8; 32]).collect(),
         u_right: vec![None; n],
         depth: vec![None; n],
+        disparity_sigma: None,
         grid: slam_orb::FeatureGrid::new(&kps, (0.0, 640.0), (0.0, 480.0), 64, 48),
         keypoints: kps,
         bounds: [0.0, 640.0, 0.0, 480.0],

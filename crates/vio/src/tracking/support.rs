@@ -47,18 +47,16 @@ pub(super) fn pose_support(frame: &Frame, map: &Map) -> PoseSupport {
             continue;
         }
         let d_projection = projection_jacobian(c, &pc);
-        let rows = if frame.u_right[i].is_some() { 3 } else { 2 };
         // The camera moved by T_wc ← T_wc · Exp(δ), δ = (ρ, φ) in the camera frame:
         // ∂pc/∂ρ = −I, ∂pc/∂φ = [pc]×.
         let skew = pc.cross_matrix();
-        let s = f64::from(frame.scale_factors[frame.keypoints[i].octave as usize]);
-        let weight = 1.0 / (s * s);
-        for r in 0..rows {
-            let row = d_projection.row(r).transpose();
+        let (measurement, weights) = frame.measurement(i);
+        let rows = weights.decorrelate([0, 1, 2].map(|r| d_projection.row(r).transpose()));
+        for (row, w) in rows.iter().zip(weights.weights()).take(measurement.rows()) {
             let j_rho = -row;
             let j_phi = skew.transpose() * row;
             let j = Vector6::new(j_rho.x, j_rho.y, j_rho.z, j_phi.x, j_phi.y, j_phi.z);
-            information += weight * j * j.transpose();
+            information += w * j * j.transpose();
         }
     }
     let eigen = SymmetricEigen::new(information);
