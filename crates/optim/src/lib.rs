@@ -32,4 +32,4 @@ pub use graph::FactorGraph;
 pub use noise::SqrtInformation;
 pub use robust::RobustKernel;
 pub use solver::{Algorithm, LinearSolver, Solver, SolverOptions, SolverSummary, Termination};
-pub use variable::{Key, Values, Variable, VariableId};
+pub use variable::{Key, TiltRotation, Values, Variable, VariableId};

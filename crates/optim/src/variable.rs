@@ -6,6 +6,9 @@ use std::any::Any;
 use std::fmt::Debug;
 use std::marker::PhantomData;
 
+mod tilt;
+pub use tilt::TiltRotation;
+
 /// A variable on a manifold of dimension [`DIM`](Variable::DIM). Implement it for your own types
 /// to optimise them; the built-in groups use the right perturbation `X ⊕ δ = X · Exp(δ)`.
 pub trait Variable: Clone + Debug + Send + Sync + 'static {
