@@ -1,5 +1,6 @@
 //! EuRoC MAV datasets in the ASL layout: `mav0/{cam0,cam1,imu0}` and the ground truth from
-//! `state_groundtruth_estimate0`, `vicon0` or `leica0` (the first that has a `data.csv`).
+//! `state_groundtruth_estimate0` (or its short name `gt0`), `vicon0` or `leica0` (the first
+//! that has a `data.csv`).
 //!
 //! Stamps stay the file's `i64` nanoseconds. Images are not decoded when the dataset is opened,
 //! only checked to exist; [`StereoFrame::load`] reads them.
@@ -135,7 +136,7 @@ impl GroundTruthState {
 /// Ground truth and where it came from.
 #[derive(Debug, Clone)]
 pub struct GroundTruth {
-    /// The folder it was read from (`state_groundtruth_estimate0`, `vicon0`, `leica0`).
+    /// The folder it was read from (`state_groundtruth_estimate0`, `gt0`, `vicon0`, `leica0`).
     pub source: String,
     /// The rows, in time order.
     pub states: Vec<GroundTruthState>,
@@ -199,8 +200,9 @@ pub struct Euroc {
     pub unpaired: Vec<Unpaired>,
 }
 
-/// The ground-truth folders, in order of preference.
-const GROUND_TRUTH: [&str; 3] = ["state_groundtruth_estimate0", "vicon0", "leica0"];
+/// The ground-truth folders, in order of preference (`gt0` is the state estimate's folder in
+/// cut-down copies such as the shared `V1_02_medium_imu_gt`).
+const GROUND_TRUTH: [&str; 4] = ["state_groundtruth_estimate0", "gt0", "vicon0", "leica0"];
 
 impl Euroc {
     /// Opens a sequence: `path` is the `mav0` folder or the folder that contains it. Reads every

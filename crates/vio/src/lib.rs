@@ -5,6 +5,7 @@ mod error;
 pub mod frame;
 pub mod frontend;
 pub mod geometry;
+pub mod inertial;
 pub mod local_mapping;
 pub mod map;
 pub mod matcher;

@@ -1,0 +1,23 @@
+//! IMU initialisation (ORB-SLAM3, Campos et al. 2021): inertial-only MAP estimation of the
+//! gravity direction, the scale (monocular), the keyframe velocities and the IMU biases over a
+//! window of keyframes whose poses the visual estimate fixes.
+//!
+//! - `window`: [`InertialKeyFrame`] (a body pose whose position is split into the part known
+//!   up to scale and the metric lever arm) and [`InertialWindow`] (keyframes and the IMU
+//!   preintegrated between them with slam-preint).
+//! - `factor`: [`InertialOnlyFactor`], the preintegration residual on velocities, biases,
+//!   gravity direction (slam-optim's 2-DoF [`TiltRotation`](slam_optim::TiltRotation)) and
+//!   log-scale, with analytic Jacobians.
+//! - `initialisation`: [`initialise`], ORB-SLAM3's initial guess, the solve with Gaussian bias
+//!   priors, re-integration at the estimated bias, and the [`Refusal`]s: too few keyframes, too
+//!   short, not excited (posterior σ of gravity direction or scale above a limit), not finite.
+//!
+//! Not yet wired into tracking and local mapping.
+
+mod factor;
+mod initialisation;
+mod window;
+
+pub use factor::{InertialKeys, InertialOnlyFactor};
+pub use initialisation::{InertialEstimate, InertialInitConfig, Refusal, initialise};
+pub use window::{InertialKeyFrame, InertialWindow};
