@@ -62,15 +62,19 @@ pub struct InertialOnlyFactor {
 }
 
 impl InertialOnlyFactor {
-    /// The factor of the preintegration from keyframe `i` to `j`. `None` if its covariance is
-    /// not positive definite (nothing integrated, or zero noise).
+    /// The factor of the preintegration from keyframe `i` to `j`, its covariance multiplied by
+    /// `variance_scale` (above 1 where the data show more noise than the IMU's model). `None`
+    /// if that covariance is not positive definite (nothing integrated, or zero noise).
     pub fn new(
         keys: InertialKeys,
         i: &InertialKeyFrame,
         j: &InertialKeyFrame,
         preintegrated: &Preintegrated,
+        variance_scale: f64,
     ) -> Option<Self> {
-        let info = preintegrated.covariance().cholesky()?.inverse();
+        let info = (preintegrated.covariance() * variance_scale)
+            .cholesky()?
+            .inverse();
         let sqrt_info =
             SqrtInformation::from_information(&((info + info.transpose()) * 0.5), "IMU").ok()?;
         let r_i = i.rotation().matrix();
@@ -218,7 +222,7 @@ mod tests {
             r_wg: values.insert(TiltRotation::new(So3::exp(&Vector3::new(0.1, -0.05, 0.8)))),
             log_scale: values.insert(Vector1::new(0.4)),
         };
-        let f = InertialOnlyFactor::new(keys, &i, &j, &pim).unwrap();
+        let f = InertialOnlyFactor::new(keys, &i, &j, &pim, 2.5).unwrap();
         let an = analytic_jacobian(&f, &values).unwrap();
         let nu = numeric_jacobian(&f, &values).unwrap();
         let err = (&an - &nu).amax();

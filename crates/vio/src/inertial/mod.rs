@@ -9,15 +9,20 @@
 //!   gravity direction (slam-optim's 2-DoF [`TiltRotation`](slam_optim::TiltRotation)) and
 //!   log-scale, with analytic Jacobians.
 //! - `initialisation`: [`initialise`], ORB-SLAM3's initial guess, the solve with Gaussian bias
-//!   priors, re-integration at the estimated bias, and the [`Refusal`]s: too few keyframes, too
-//!   short, not excited (posterior σ of gravity direction or scale above a limit), not finite.
+//!   priors and re-integration at the estimated bias; `config`: [`InertialInitConfig`];
+//!   `outcome`: [`InertialEstimate`] or a [`Refusal`] (too few keyframes, too short, not
+//!   excited: posterior σ of gravity direction or scale above a limit, not finite).
 //!
 //! Not yet wired into tracking and local mapping.
 
+mod config;
 mod factor;
 mod initialisation;
+mod outcome;
 mod window;
 
+pub use config::InertialInitConfig;
 pub use factor::{InertialKeys, InertialOnlyFactor};
-pub use initialisation::{InertialEstimate, InertialInitConfig, Refusal, initialise};
+pub use initialisation::initialise;
+pub use outcome::{InertialEstimate, Refusal};
 pub use window::{InertialKeyFrame, InertialWindow};
