@@ -4,6 +4,7 @@ use slam_preint::ImuBias;
 
 /// Settings of the initialisation.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct InertialInitConfig {
     /// Estimate the scale (monocular); stereo and RGB-D keep it at 1.
     pub estimate_scale: bool,
