@@ -24,10 +24,11 @@ pub struct InertialEstimate {
     /// `χ² / (m − n)` from the solve before, at least 1 (1 when the residuals match the IMU
     /// noise model).
     pub variance_factor: f64,
-    /// Every keyframe slower than [`InertialInitConfig::rest_speed`]: the gravity direction
-    /// is only as good as the accelerometer-bias prior, for the refinements to improve.
+    /// Every keyframe slower than the
+    /// [`rest_speed`](super::InertialInitConfig::rest_speed): the gravity direction is only
+    /// as good as the accelerometer-bias prior, for the refinements to improve.
     pub at_rest: bool,
-    /// Solves run (re-integrations + 1).
+    /// Solves run.
     pub passes: usize,
 }
 
@@ -35,7 +36,7 @@ pub struct InertialEstimate {
 /// a later window), so it is a value to match on rather than a crate [`Error`](crate::Error).
 #[derive(Debug, thiserror::Error)]
 pub enum Refusal {
-    /// Fewer keyframes than [`InertialInitConfig::min_keyframes`].
+    /// Fewer keyframes than [`min_keyframes`](super::InertialInitConfig::min_keyframes).
     #[error("{got} keyframes, the initialisation needs {min}")]
     TooFewKeyFrames {
         /// Keyframes in the window.
@@ -43,7 +44,7 @@ pub enum Refusal {
         /// The minimum.
         min: usize,
     },
-    /// The window spans less than [`InertialInitConfig::min_span`].
+    /// The window spans less than [`min_span`](super::InertialInitConfig::min_span).
     #[error("the keyframes span {span:.3} s, the initialisation needs {min} s")]
     TooShort {
         /// Time from the first keyframe to the last, s.
