@@ -143,6 +143,19 @@ fn ground_truth_from_vicon_or_leica() {
     assert_eq!(gt.source, "vicon0");
     assert_eq!(gt.trajectory().map(|t| t.len()), Some(2));
     assert!((gt.states[1].rotation.expect("pose").angle() - std::f64::consts::PI).abs() < 1e-12);
+    // `gt0`, the state estimate's short name, comes before Vicon and Leica.
+    std::fs::create_dir_all(mav.join("gt0")).expect("dir");
+    std::fs::write(
+        mav.join("gt0/data.csv"),
+        "#timestamp,p,q,v,bw,ba\n100,1,2,3,1,0,0,0,0.1,0,0,0.002,0.02,0.07,-0.01,0.1,0.09\n",
+    )
+    .expect("written");
+    let gt = Euroc::open(&dir).expect("opens").ground_truth.expect("gt0");
+    assert_eq!(gt.source, "gt0");
+    assert_eq!(
+        gt.states[0].gyro_bias,
+        Some(nalgebra::Vector3::new(0.002, 0.02, 0.07))
+    );
 }
 
 /// Replaces line `line` (1-based) of `file` by `text`.
