@@ -7,7 +7,10 @@
 //! The Vicon world is not exactly level: the estimate over the whole 39 s (rotation enough to
 //! separate tilt and accelerometer bias to a few thousandths of a degree) puts gravity 0.22°
 //! from its z axis. The windows are held to 0.5° from that level reference and reported
-//! against the Vicon z as well.
+//! against the Vicon z as well. The first seconds stand still (the MAV on the ground): those
+//! windows initialise "at rest" with the accelerometer prior's tilt and are held to the static
+//! start's 1°; the others with too little rotation to separate tilt from accelerometer bias
+//! are refused.
 
 use nalgebra::Vector3;
 use slam_dataset::Euroc;
