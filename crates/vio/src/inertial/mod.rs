@@ -1,0 +1,28 @@
+//! IMU initialisation (ORB-SLAM3, Campos et al. 2021): inertial-only MAP estimation of the
+//! gravity direction, the scale (monocular), the keyframe velocities and the IMU biases over a
+//! window of keyframes whose poses the visual estimate fixes.
+//!
+//! - `window`: [`InertialKeyFrame`] (a body pose whose position is split into the part known
+//!   up to scale and the metric lever arm) and [`InertialWindow`] (keyframes and the IMU
+//!   preintegrated between them with slam-preint).
+//! - `factor`: [`InertialOnlyFactor`], the preintegration residual on velocities, biases,
+//!   gravity direction (slam-optim's 2-DoF [`TiltRotation`](slam_optim::TiltRotation)) and
+//!   log-scale, with analytic Jacobians.
+//! - `initialisation`: [`initialise`], ORB-SLAM3's initial guess, the solve with Gaussian bias
+//!   priors and re-integration at the estimated bias; `config`: [`InertialInitConfig`];
+//!   `outcome`: [`InertialEstimate`] or a [`Refusal`] (too few keyframes, too short, not
+//!   excited: posterior σ of gravity direction or scale above a limit, not finite).
+//!
+//! Not yet wired into tracking and local mapping.
+
+mod config;
+mod factor;
+mod initialisation;
+mod outcome;
+mod window;
+
+pub use config::InertialInitConfig;
+pub use factor::{InertialKeys, InertialOnlyFactor};
+pub use initialisation::initialise;
+pub use outcome::{InertialEstimate, Refusal};
+pub use window::{InertialKeyFrame, InertialWindow};
