@@ -18,7 +18,7 @@ use slam_preint::ImuSample;
 
 use crate::error::{Error, Result};
 use crate::sensor::{ImuCalibration, read_camera_yaml, read_imu_yaml};
-use crate::text::{Monotonic, Separator, TextFile};
+use crate::text::{Monotonic, Row, Separator, TextFile};
 
 /// One row of a camera's `data.csv`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -328,61 +328,69 @@ fn pair(
 }
 
 fn read_camera(dir: &Path) -> Result<Option<CameraFolder>> {
-    let csv = dir.join("data.csv");
-    if !csv.is_file() {
-        return Ok(None);
-    }
-    let file = TextFile::read(&csv)?;
-    let mut images = Vec::new();
-    let mut order = Monotonic::strict();
-    for row in file.rows(Separator::Comma) {
-        row.expect_fields(2, 2)?;
-        let stamp_ns = row.i64(0)?;
-        order.check(&row, stamp_ns)?;
-        let name = row.field(1)?;
-        if name.is_empty() {
-            return Err(row.error("empty file name"));
-        }
-        images.push(ImageEntry {
-            stamp_ns,
-            path: dir.join("data").join(name),
-            line: row.line,
-        });
-    }
-    let yaml = dir.join("sensor.yaml");
-    let calibration = yaml
-        .is_file()
-        .then(|| read_camera_yaml(&yaml))
-        .transpose()?;
-    Ok(Some(CameraFolder {
+    let folder = read_sensor_folder(
+        dir,
+        2,
+        |row, stamp_ns| {
+            let name = row.field(1)?;
+            if name.is_empty() {
+                return Err(row.error("empty file name"));
+            }
+            Ok(ImageEntry {
+                stamp_ns,
+                path: dir.join("data").join(name),
+                line: row.line,
+            })
+        },
+        |yaml: &Path| read_camera_yaml(yaml),
+    )?;
+    Ok(folder.map(|(calibration, images)| CameraFolder {
         calibration,
         images,
     }))
 }
 
 fn read_imu(dir: &Path) -> Result<Option<Imu>> {
+    let folder = read_sensor_folder(
+        dir,
+        7,
+        |row, stamp_ns| {
+            Ok(StampedImuSample {
+                stamp_ns,
+                sample: ImuSample::new(stamp_ns as f64 * 1e-9, row.vector3(1)?, row.vector3(4)?),
+            })
+        },
+        |yaml: &Path| read_imu_yaml(yaml),
+    )?;
+    Ok(folder.map(|(calibration, samples)| Imu {
+        calibration,
+        samples,
+    }))
+}
+
+/// A sensor folder's `data.csv` (`fields` columns, strictly increasing nanosecond stamps,
+/// rows made into records by `record`) and its `sensor.yaml` when present; `None` without
+/// `data.csv`.
+fn read_sensor_folder<C, T>(
+    dir: &Path,
+    fields: usize,
+    record: impl FnMut(&Row<'_>, i64) -> Result<T>,
+    read_yaml: impl Fn(&Path) -> Result<C>,
+) -> Result<Option<(Option<C>, Vec<T>)>> {
     let csv = dir.join("data.csv");
     if !csv.is_file() {
         return Ok(None);
     }
-    let file = TextFile::read(&csv)?;
-    let mut samples = Vec::new();
-    let mut order = Monotonic::strict();
-    for row in file.rows(Separator::Comma) {
-        row.expect_fields(7, 7)?;
-        let stamp_ns = row.i64(0)?;
-        order.check(&row, stamp_ns)?;
-        samples.push(StampedImuSample {
-            stamp_ns,
-            sample: ImuSample::new(stamp_ns as f64 * 1e-9, row.vector3(1)?, row.vector3(4)?),
-        });
-    }
+    let records = TextFile::read(&csv)?.stamped_rows(
+        Separator::Comma,
+        (fields, fields),
+        Monotonic::strict(),
+        |row| row.i64(0),
+        record,
+    )?;
     let yaml = dir.join("sensor.yaml");
-    let calibration = yaml.is_file().then(|| read_imu_yaml(&yaml)).transpose()?;
-    Ok(Some(Imu {
-        calibration,
-        samples,
-    }))
+    let calibration = yaml.is_file().then(|| read_yaml(&yaml)).transpose()?;
+    Ok(Some((calibration, records)))
 }
 
 fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {

@@ -156,15 +156,13 @@ fn read_times(path: &Path, n: usize) -> Result<Vec<f64>> {
     if !path.is_file() {
         return Ok((0..n).map(|i| i as f64 / DEFAULT_RATE_HZ).collect());
     }
-    let file = TextFile::read(path)?;
-    let mut order = Monotonic::strict();
-    let mut stamps = Vec::with_capacity(n);
-    for row in file.rows(Separator::Whitespace) {
-        row.expect_fields(1, 1)?;
-        let t = row.f64(0)?;
-        order.check(&row, t)?;
-        stamps.push(t);
-    }
+    let stamps = TextFile::read(path)?.stamped_rows(
+        Separator::Whitespace,
+        (1, 1),
+        Monotonic::strict(),
+        |row| row.f64(0),
+        |_, t| Ok(t),
+    )?;
     if stamps.len() != n {
         return Err(Error::FrameCount {
             path: path.to_path_buf(),

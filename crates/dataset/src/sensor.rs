@@ -32,28 +32,23 @@ pub fn read_camera_yaml(path: impl AsRef<Path>) -> Result<CameraCalibration> {
     let path = path.as_ref();
     let text = read_text(path)?;
     let raw: RawSensor = parse(path, &text)?;
-    let missing = |field: &str| yaml_error(path, format!("missing field {field}"));
     let camera = Camera::from_kalibr(
-        raw.camera_model
-            .as_deref()
-            .ok_or_else(|| missing("camera_model"))?,
-        raw.intrinsics
-            .as_deref()
-            .ok_or_else(|| missing("intrinsics"))?,
-        raw.distortion_model
-            .as_deref()
-            .ok_or_else(|| missing("distortion_model"))?,
-        raw.distortion_coefficients
-            .as_deref()
-            .ok_or_else(|| missing("distortion_coefficients"))?,
+        required(path, raw.camera_model.as_deref(), "camera_model")?,
+        required(path, raw.intrinsics.as_deref(), "intrinsics")?,
+        required(path, raw.distortion_model.as_deref(), "distortion_model")?,
+        required(
+            path,
+            raw.distortion_coefficients.as_deref(),
+            "distortion_coefficients",
+        )?,
     )
     .map_err(|e| yaml_error(path, e.to_string()))?;
-    let [width, height] = raw.resolution.ok_or_else(|| missing("resolution"))?;
+    let [width, height] = required(path, raw.resolution, "resolution")?;
     CameraCalibration::new(
         camera,
         (width, height),
         se3(&raw.t_bs(path)?),
-        raw.rate_hz.ok_or_else(|| missing("rate_hz"))?,
+        required(path, raw.rate_hz, "rate_hz")?,
     )
     .map_err(|e| yaml_error(path, e.to_string()))
 }
@@ -67,9 +62,7 @@ pub fn read_imu_yaml(path: impl AsRef<Path>) -> Result<ImuCalibration> {
     let noise = ImuNoise::from_yaml_str(&text).map_err(|e| yaml_error(path, e.to_string()))?;
     Ok(ImuCalibration {
         t_bi: se3(&raw.t_bs(path)?),
-        rate_hz: raw
-            .rate_hz
-            .ok_or_else(|| yaml_error(path, "missing field rate_hz".into()))?,
+        rate_hz: required(path, raw.rate_hz, "rate_hz")?,
         noise,
     })
 }
@@ -109,10 +102,7 @@ struct RawSensor {
 
 impl RawSensor {
     fn t_bs(&self, path: &Path) -> Result<Matrix4<f64>> {
-        let m = self
-            .t_bs
-            .as_ref()
-            .ok_or_else(|| yaml_error(path, "missing field T_BS".into()))?;
+        let m = required(path, self.t_bs.as_ref(), "T_BS")?;
         if m.rows != 4 || m.cols != 4 || m.data.len() != 16 {
             return Err(yaml_error(
                 path,
@@ -135,6 +125,11 @@ impl RawSensor {
         }
         Ok(t)
     }
+}
+
+/// A key the file must have.
+fn required<T>(path: &Path, value: Option<T>, field: &str) -> Result<T> {
+    value.ok_or_else(|| yaml_error(path, format!("missing field {field}")))
 }
 
 fn yaml_error(path: &Path, message: String) -> Error {

@@ -55,6 +55,29 @@ impl TextFile {
             })
         })
     }
+
+    /// The rows of a listing, each with `min..=max` fields and a stamp (read by `stamp`) in the
+    /// order `order` asks for, turned into items by `item`. The first bad row is the error.
+    pub fn stamped_rows<S, T>(
+        &self,
+        separator: Separator,
+        (min, max): (usize, usize),
+        mut order: Monotonic<S>,
+        stamp: impl Fn(&Row<'_>) -> Result<S>,
+        mut item: impl FnMut(&Row<'_>, S) -> Result<T>,
+    ) -> Result<Vec<T>>
+    where
+        S: PartialOrd + Copy + std::fmt::Display,
+    {
+        let mut items = Vec::new();
+        for row in self.rows(separator) {
+            row.expect_fields(min, max)?;
+            let t = stamp(&row)?;
+            order.check(&row, t)?;
+            items.push(item(&row, t)?);
+        }
+        Ok(items)
+    }
 }
 
 impl Row<'_> {

@@ -102,28 +102,20 @@ impl Trajectory {
     pub fn read(path: impl AsRef<Path>, format: TrajectoryFormat) -> Result<Self> {
         let file = TextFile::read(path.as_ref())?;
         match format {
-            TrajectoryFormat::Tum => read_stamped(&file, Separator::Whitespace, 8, 8, |row| {
-                Ok((
-                    row.f64(0)?,
-                    pose(
-                        row,
-                        row.vector3(1)?,
-                        [row.f64(7)?, row.f64(4)?, row.f64(5)?, row.f64(6)?],
-                    )?,
-                ))
-            }),
-            TrajectoryFormat::Euroc => {
-                read_stamped(&file, Separator::Comma, 8, usize::MAX, |row| {
-                    Ok((
-                        row.i64(0)? as f64 / 1e9,
-                        pose(
-                            row,
-                            row.vector3(1)?,
-                            [row.f64(4)?, row.f64(5)?, row.f64(6)?, row.f64(7)?],
-                        )?,
-                    ))
-                })
-            }
+            TrajectoryFormat::Tum => read_stamped(
+                &file,
+                Separator::Whitespace,
+                (8, 8),
+                |row| row.f64(0),
+                [7, 4, 5, 6],
+            ),
+            TrajectoryFormat::Euroc => read_stamped(
+                &file,
+                Separator::Comma,
+                (8, usize::MAX),
+                |row| Ok(row.i64(0)? as f64 / 1e9),
+                [4, 5, 6, 7],
+            ),
             TrajectoryFormat::Kitti => {
                 let mut poses = Vec::new();
                 for row in file.rows(Separator::Whitespace) {
@@ -202,32 +194,30 @@ impl Trajectory {
     }
 }
 
-/// Reads rows of `(stamp, pose)` with `min..=max` fields and non-decreasing stamps.
+/// Reads rows of `stamp tx ty tz` and a quaternion whose `w, x, y, z` stand in the fields
+/// `quaternion`, with `fields` fields and non-decreasing stamps.
 fn read_stamped(
     file: &TextFile,
     separator: Separator,
-    min: usize,
-    max: usize,
-    parse: impl Fn(&Row<'_>) -> Result<(f64, Se3)>,
+    fields: (usize, usize),
+    stamp: impl Fn(&Row<'_>) -> Result<f64>,
+    quaternion: [usize; 4],
 ) -> Result<Trajectory> {
-    let mut stamps = Vec::new();
-    let mut poses = Vec::new();
-    let mut order = Monotonic::non_decreasing();
-    for row in file.rows(separator) {
-        row.expect_fields(min, max)?;
-        let (stamp, pose) = parse(&row)?;
-        order.check(&row, stamp)?;
-        stamps.push(stamp);
-        poses.push(pose);
-    }
+    let rows = file.stamped_rows(
+        separator,
+        fields,
+        Monotonic::non_decreasing(),
+        stamp,
+        |row, stamp| {
+            let t = row.vector3(1)?;
+            let [w, x, y, z] = quaternion.map(|i| row.f64(i));
+            let r = So3::from_wxyz(w?, x?, y?, z?).ok_or_else(|| row.error("zero quaternion"))?;
+            Ok((stamp, Se3::new(r, t)))
+        },
+    )?;
+    let (stamps, poses) = rows.into_iter().unzip();
     Ok(Trajectory {
         stamps: Some(stamps),
         poses,
     })
-}
-
-/// A pose from a position and a quaternion `[w, x, y, z]` (normalised; zero is an error).
-fn pose(row: &Row<'_>, t: Vector3<f64>, [w, x, y, z]: [f64; 4]) -> Result<Se3> {
-    let r = So3::from_wxyz(w, x, y, z).ok_or_else(|| row.error("zero quaternion"))?;
-    Ok(Se3::new(r, t))
 }

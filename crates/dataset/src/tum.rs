@@ -177,42 +177,40 @@ fn read_list(root: &Path, name: &str) -> Result<Vec<StampedImage>> {
             what: "TUM image list",
         });
     }
-    let file = TextFile::read(&path)?;
-    let mut order = Monotonic::strict();
-    let mut images = Vec::new();
-    for row in file.rows(Separator::Whitespace) {
-        row.expect_fields(2, 2)?;
-        let stamp = row.f64(0)?;
-        order.check(&row, stamp)?;
-        let image = root.join(row.field(1)?);
-        if !image.is_file() {
-            return Err(Error::MissingImage {
-                path: path.clone(),
+    TextFile::read(&path)?.stamped_rows(
+        Separator::Whitespace,
+        (2, 2),
+        Monotonic::strict(),
+        |row| row.f64(0),
+        |row, stamp| {
+            let image = root.join(row.field(1)?);
+            if !image.is_file() {
+                return Err(Error::MissingImage {
+                    path: path.clone(),
+                    line: row.line,
+                    image,
+                });
+            }
+            Ok(StampedImage {
+                stamp,
+                path: image,
                 line: row.line,
-                image,
-            });
-        }
-        images.push(StampedImage {
-            stamp,
-            path: image,
-            line: row.line,
-        });
-    }
-    Ok(images)
+            })
+        },
+    )
 }
 
 fn read_accelerometer(path: &Path) -> Result<Vec<AccelSample>> {
-    let file = TextFile::read(path)?;
-    let mut order = Monotonic::strict();
-    let mut samples = Vec::new();
-    for row in file.rows(Separator::Whitespace) {
-        row.expect_fields(4, 4)?;
-        let stamp = row.f64(0)?;
-        order.check(&row, stamp)?;
-        samples.push(AccelSample {
-            stamp,
-            accel: row.vector3(1)?,
-        });
-    }
-    Ok(samples)
+    TextFile::read(path)?.stamped_rows(
+        Separator::Whitespace,
+        (4, 4),
+        Monotonic::strict(),
+        |row| row.f64(0),
+        |row, stamp| {
+            Ok(AccelSample {
+                stamp,
+                accel: row.vector3(1)?,
+            })
+        },
+    )
 }

@@ -4,15 +4,21 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use slam_camera::CameraCalibration;
+use slam_dataset::euroc::CameraFolder;
 use slam_dataset::{Error, Euroc, Event, Trajectory, TrajectoryFormat, TumRgbd, tum};
 use slam_sim::{Imaging, Scenario, Simulation, writer};
 
-/// A fresh directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+mod common;
+
+use common::{real_data, scratch};
+
+/// The `sensor.yaml` calibration of a camera folder the sequence must have.
+fn calibration<'a>(folder: &'a Option<CameraFolder>, name: &str) -> &'a CameraCalibration {
+    folder
+        .as_ref()
+        .and_then(|c| c.calibration.as_ref())
+        .unwrap_or_else(|| panic!("{name}/sensor.yaml"))
 }
 
 fn simulate(preset: &str, seconds: f64, dir: &Path) -> Simulation {
@@ -68,11 +74,7 @@ fn reads_what_slam_sim_writes_as_euroc() {
     let Imaging::Stereo(rig) = &sim.scenario.imaging else {
         panic!("stereo preset")
     };
-    let cam0 = seq
-        .cam0
-        .as_ref()
-        .and_then(|c| c.calibration.as_ref())
-        .expect("cam0 yaml");
+    let cam0 = calibration(&seq.cam0, "cam0");
     let written = cam0.t_bc.matrix();
     let truth = rig.left.t_bc.matrix();
     assert!((written - truth).abs().max() < 1e-15, "{written} {truth}");
@@ -270,8 +272,7 @@ fn associate_py_rule() {
 #[test]
 #[ignore = "needs SLAM_DATA_DIR"]
 fn real_euroc_v1_01_head() {
-    let root = PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR"))
-        .join("euroc/V1_01_easy_head");
+    let root = real_data("euroc/V1_01_easy_head");
     let seq = Euroc::open(&root).expect("opens");
     assert_eq!(seq.stereo.len(), 95);
     assert_eq!(seq.stereo[0].stamp_ns, 1403715273262142976);
@@ -293,11 +294,7 @@ fn real_euroc_v1_01_head() {
     let cal = imu.calibration.as_ref().expect("imu yaml");
     assert_eq!(cal.rate_hz, 200.0);
     assert_eq!(cal.noise, slam_preint::ImuNoise::euroc());
-    let cam0 = seq
-        .cam0
-        .as_ref()
-        .and_then(|c| c.calibration.as_ref())
-        .expect("cam0 yaml");
+    let cam0 = calibration(&seq.cam0, "cam0");
     let euroc_cam0 = slam_camera::Camera::from_kalibr(
         "pinhole",
         &[458.654, 457.296, 367.215, 248.375],
@@ -313,11 +310,7 @@ fn real_euroc_v1_01_head() {
     assert!((t_bc0[(0, 0)] - 0.0148655429818).abs() < 1e-9);
     assert!((t_bc0[(2, 0)] + 0.0257744366974).abs() < 1e-9);
     assert_eq!(cam0.t_bc.translation.y, -0.064676986768);
-    let cam1 = seq
-        .cam1
-        .as_ref()
-        .and_then(|c| c.calibration.as_ref())
-        .expect("cam1 yaml");
+    let cam1 = calibration(&seq.cam1, "cam1");
     let k1 = cam1.camera.pinhole();
     assert_eq!(
         [k1.fx, k1.fy, k1.cx, k1.cy],

@@ -11,13 +11,21 @@ const P0: &str =
 const P1: &str =
     "7.188560e+02 0.0 6.071928e+02 -3.861448e+02 0.0 7.188560e+02 1.852157e+02 0.0 0.0 0.0 1.0 0.0";
 
+mod common;
+
+use common::real_data;
+
 fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("kitti")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("scratch dir");
-    dir
+    common::scratch(Path::new("kitti").join(name))
+}
+
+/// Asserts that opening `dir` fails on a file with `found` rows for `frames` frames.
+fn assert_frame_count(dir: &Path, found: usize, frames: usize) {
+    let result = Kitti::open(dir);
+    assert!(
+        matches!(result, Err(Error::FrameCount { found: f, frames: n, .. }) if f == found && n == frames),
+        "{result:?}"
+    );
 }
 
 /// A sequence of `n` 64x32 pairs in `image_0`/`image_1` (or `image_l`/`image_r`).
@@ -111,14 +119,7 @@ fn broken_sequences_are_errors_naming_the_file() {
     let dir = scratch("times");
     write_sequence(&dir, 3, ("image_0", "image_1"), true);
     std::fs::write(dir.join("times.txt"), "0.0\n0.1\n").expect("times");
-    assert!(matches!(
-        Kitti::open(&dir),
-        Err(Error::FrameCount {
-            found: 2,
-            frames: 3,
-            ..
-        })
-    ));
+    assert_frame_count(&dir, 2, 3);
     std::fs::write(dir.join("times.txt"), "0.0\n0.2\n0.1\n").expect("times");
     assert!(matches!(
         Kitti::open(&dir),
@@ -126,14 +127,7 @@ fn broken_sequences_are_errors_naming_the_file() {
     ));
     std::fs::remove_file(dir.join("times.txt")).expect("removed");
     std::fs::write(dir.join("poses.txt"), "1 0 0 0 0 1 0 0 0 0 1 0\n").expect("poses");
-    assert!(matches!(
-        Kitti::open(&dir),
-        Err(Error::FrameCount {
-            found: 1,
-            frames: 3,
-            ..
-        })
-    ));
+    assert_frame_count(&dir, 1, 3);
     std::fs::remove_file(dir.join("poses.txt")).expect("removed");
 
     std::fs::write(dir.join("calib.txt"), format!("P0: {P0}\n")).expect("calib");
@@ -166,8 +160,7 @@ fn broken_sequences_are_errors_naming_the_file() {
 #[test]
 #[ignore = "needs SLAM_DATA_DIR"]
 fn reads_the_real_clip() {
-    let dir = PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR"))
-        .join("kitti/stereo_clip_a");
+    let dir = real_data("kitti/stereo_clip_a");
     let seq = Kitti::open(dir).expect("opens");
     assert_eq!(seq.stereo.len(), 51);
     assert_eq!(seq.calibration.left.resolution, (1241, 376));

@@ -173,24 +173,22 @@ impl Reader<'_> {
         }
     }
 
+    /// The next `N` bytes after aligning to `N`, in little-endian order.
+    fn little_endian<const N: usize>(&mut self) -> std::result::Result<[u8; N], String> {
+        self.align(N);
+        let mut b: [u8; N] = self.take(N)?.try_into().map_err(|_| "short read")?;
+        if !self.little {
+            b.reverse();
+        }
+        Ok(b)
+    }
+
     fn u32(&mut self) -> std::result::Result<u32, String> {
-        self.align(4);
-        let b: [u8; 4] = self.take(4)?.try_into().map_err(|_| "short read")?;
-        Ok(if self.little {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
-        })
+        self.little_endian().map(u32::from_le_bytes)
     }
 
     fn f64(&mut self) -> std::result::Result<f64, String> {
-        self.align(8);
-        let b: [u8; 8] = self.take(8)?.try_into().map_err(|_| "short read")?;
-        Ok(if self.little {
-            f64::from_le_bytes(b)
-        } else {
-            f64::from_be_bytes(b)
-        })
+        self.little_endian().map(f64::from_le_bytes)
     }
 }
 
