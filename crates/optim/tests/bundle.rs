@@ -174,16 +174,29 @@ fn a_factor_between_two_eliminated_variables_is_rejected() {
     assert!(matches!(e, Error::InvalidFactor { factor: 0, .. }), "{e}");
 }
 
-#[test]
-fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
+/// A camera at the identity (fixed or not) and one eliminated point starting at `p_w`, seen by
+/// it at `pixel`.
+fn one_view(fixed_camera: bool, p_w: Vector3<f64>, pixel: Vector2<f64>) -> FactorGraph {
     let mut graph = FactorGraph::new();
     let t_cw = graph.add_variable(Se3::identity());
-    let point = graph.add_variable(Vector3::new(0.0, 0.0, -3.0));
-    graph.eliminate(point);
-    let m = Measurement::Mono(Vector2::new(300.0, 200.0));
+    if fixed_camera {
+        graph.fix(t_cw);
+    }
+    let point = graph.add_eliminated_variable(p_w);
+    let m = Measurement::Mono(pixel);
     graph
         .add_factor(Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, 1.0))
         .unwrap();
+    graph
+}
+
+#[test]
+fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
+    let mut graph = one_view(
+        false,
+        Vector3::new(0.0, 0.0, -3.0),
+        Vector2::new(300.0, 200.0),
+    );
     let e = Solver::default().solve(&mut graph).unwrap_err();
     assert!(matches!(e, Error::Evaluation { factor: 0, .. }), "{e}");
 }
@@ -191,15 +204,11 @@ fn a_point_behind_the_camera_at_the_start_is_an_error_not_a_panic() {
 #[test]
 fn a_point_seen_once_is_solved_through_the_damping() {
     // One camera, one point: H_pp is singular along the viewing ray; the damped system is not.
-    let mut graph = FactorGraph::new();
-    let t_cw = graph.add_variable(Se3::identity());
-    graph.fix(t_cw);
-    let point = graph.add_variable(Vector3::new(0.1, 0.0, 5.0));
-    graph.eliminate(point);
-    let m = Measurement::Mono(Vector2::new(400.0, 260.0));
-    graph
-        .add_factor(Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, 1.0))
-        .unwrap();
+    let mut graph = one_view(
+        true,
+        Vector3::new(0.1, 0.0, 5.0),
+        Vector2::new(400.0, 260.0),
+    );
     let summary = Solver::default().solve(&mut graph).unwrap();
     assert!(summary.final_cost < 1e-10, "{}", summary.final_cost);
 }

@@ -61,18 +61,24 @@ fn max_error<G: LieGroup<N>, const N: usize>(graph: &PoseGraph<G, N>, truth: &[G
         .fold(0.0, f64::max)
 }
 
+/// The chordal start of a graph without noise, asserted to be the truth (to 1e-9).
+fn chordal_start_is_exact<G: ChordalPose<N>, const N: usize>(
+    graph: &PoseGraph<G, N>,
+    truth: &[G],
+) -> PoseGraph<G, N> {
+    let start = graph.initialised(Initialisation::Chordal).unwrap();
+    let error = max_error(&start, truth);
+    assert!(error < 1e-9, "{error}");
+    start
+}
+
 #[test]
 fn chordal_recovers_exact_se3_poses() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let truth: Vec<Se3> = (0..60).map(|_| random_se3(&mut rng)).collect();
     let information = Matrix6::from_diagonal(&Vector6::new(100.0, 200.0, 300.0, 1.0, 2.0, 3.0));
     let graph = exact_graph(&truth, 80, information, &mut rng);
-    let start = graph.initialised(Initialisation::Chordal).unwrap();
-    assert!(
-        max_error(&start, &truth) < 1e-9,
-        "{}",
-        max_error(&start, &truth)
-    );
+    let start = chordal_start_is_exact(&graph, &truth);
     assert_eq!(start.vertices[0].1, truth[0]);
 }
 
@@ -90,12 +96,7 @@ fn chordal_recovers_exact_se2_poses() {
         .collect();
     let information = Matrix3::new(10.0, 1.0, 0.0, 1.0, 20.0, 0.5, 0.0, 0.5, 300.0);
     let graph = exact_graph(&truth, 100, information, &mut rng);
-    let start = graph.initialised(Initialisation::Chordal).unwrap();
-    assert!(
-        max_error(&start, &truth) < 1e-9,
-        "{}",
-        max_error(&start, &truth)
-    );
+    chordal_start_is_exact(&graph, &truth);
 }
 
 #[test]

@@ -352,34 +352,22 @@ impl Layout {
         gradient: &mut [f64],
     ) {
         // Monocular and stereo reprojections: the row count known at compile time.
-        let rows = match factor.residual_dim {
-            2 => {
-                return self.scatter_sized(
+        macro_rules! scatter_rows {
+            ($rows:expr) => {
+                self.scatter_sized(
                     factor,
                     residual,
-                    Columns::new(jacobian, 2),
+                    Columns::new(jacobian, $rows),
                     hessian,
                     gradient,
-                );
-            }
-            3 => {
-                return self.scatter_sized(
-                    factor,
-                    residual,
-                    Columns::new(jacobian, 3),
-                    hessian,
-                    gradient,
-                );
-            }
-            rows => rows,
-        };
-        self.scatter_sized(
-            factor,
-            residual,
-            Columns::new(jacobian, rows),
-            hessian,
-            gradient,
-        );
+                )
+            };
+        }
+        match factor.residual_dim {
+            2 => scatter_rows!(2),
+            3 => scatter_rows!(3),
+            rows => scatter_rows!(rows),
+        }
     }
 
     /// [`scatter`](Self::scatter), inlined so that constant sizes unroll it.

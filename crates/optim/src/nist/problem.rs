@@ -401,6 +401,11 @@ Data:   y               x
         Problem::parse(text, "mini.dat").unwrap_err().to_string()
     }
 
+    /// The error of `MINI` with `from` replaced by `to`.
+    fn mini_err(from: &str, to: &str) -> String {
+        parse_err(&MINI.replace(from, to))
+    }
+
     #[test]
     fn parses_every_part() {
         let p = Problem::parse(MINI, "mini.dat").unwrap();
@@ -437,44 +442,46 @@ Data:   y               x
 
     #[test]
     fn malformed_data_names_file_and_line() {
-        let bad = MINI.replace("114.9E0", "114.9X0");
         assert_eq!(
-            parse_err(&bad),
+            mini_err("114.9E0", "114.9X0"),
             "mini.dat:21: expected a finite number (token `114.9X0`)"
         );
-        let short = MINI.replace("14.73E0     114.9E0", "14.73E0");
-        assert!(parse_err(&short).starts_with("mini.dat:21: expected 2 columns, found 1"));
+        assert!(
+            mini_err("14.73E0     114.9E0", "14.73E0")
+                .starts_with("mini.dat:21: expected 2 columns, found 1")
+        );
     }
 
     #[test]
     fn malformed_parameters_are_reported() {
-        let skipped = MINI.replace("b2 =", "b3 =");
-        assert!(parse_err(&skipped).starts_with("mini.dat:14: expected parameter b2"));
-        let three = MINI.replace("2.7070075241E+00", "");
-        assert!(parse_err(&three).starts_with("mini.dat:13: expected start 1, start 2"));
-        let nan = MINI.replace("250  ", "NaN  ");
+        assert!(mini_err("b2 =", "b3 =").starts_with("mini.dat:14: expected parameter b2"));
+        assert!(
+            mini_err("2.7070075241E+00", "").starts_with("mini.dat:13: expected start 1, start 2")
+        );
         assert_eq!(
-            parse_err(&nan),
+            mini_err("250  ", "NaN  "),
             "mini.dat:13: expected a finite number (token `NaN`)"
         );
     }
 
     #[test]
     fn missing_parts_are_reported() {
-        let no_rss = MINI.replace("Residual Sum of Squares:", "Residual:");
-        assert!(parse_err(&no_rss).contains("missing `Residual Sum of Squares:`"));
-        let no_data = MINI.replace("Data:   y", "Values: y");
-        assert!(parse_err(&no_data).contains("missing `Data:  y  x` table"));
-        let count = MINI.replace(
-            "Observations:                            3",
-            "Observations: 4",
+        assert!(
+            mini_err("Residual Sum of Squares:", "Residual:")
+                .contains("missing `Residual Sum of Squares:`")
         );
+        assert!(mini_err("Data:   y", "Values: y").contains("missing `Data:  y  x` table"));
         assert_eq!(
-            parse_err(&count),
+            mini_err(
+                "Observations:                            3",
+                "Observations: 4"
+            ),
             "mini.dat:17: the file has 3 data rows (token `4`)"
         );
-        let unknown = MINI.replace("Misra1a   ", "Misra9z   ");
-        assert!(parse_err(&unknown).starts_with("mini.dat:2: not a problem of the NIST suite"));
+        assert!(
+            mini_err("Misra1a   ", "Misra9z   ")
+                .starts_with("mini.dat:2: not a problem of the NIST suite")
+        );
         assert!(parse_err("").contains("missing `Dataset Name:`"));
     }
 
