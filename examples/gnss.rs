@@ -24,7 +24,7 @@ use clap::Parser;
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 use slam_dataset::Euroc;
-use slam_gnss::export::{write_geojson, write_kml};
+use slam_gnss::export::{MapFormat, write_track};
 use slam_gnss::outage::{self, OutageConfig, OutageReport, Sequence};
 use slam_gnss::{Geodetic, LocalFrame};
 use slam_optim::lie::{LieGroup, So3};
@@ -74,11 +74,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..Default::default()
     };
     let report = outage::evaluate(&sequence, &config)?;
-    if let Some(p) = &args.geojson {
-        write_geojson(p, &report.frame, &report.enu_track, "GPS fallback")?;
-    }
-    if let Some(p) = &args.kml {
-        write_kml(p, &report.frame, &report.enu_track, "GPS fallback")?;
+    for (path, format) in [
+        (&args.geojson, MapFormat::GeoJson),
+        (&args.kml, MapFormat::Kml),
+    ] {
+        if let Some(p) = path {
+            write_track(p, format, &report.frame, &report.enu_track, "GPS fallback")?;
+        }
     }
     let timing = match args.points {
         0 => None,

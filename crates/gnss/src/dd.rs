@@ -37,6 +37,13 @@ fn two_prod(a: f64, b: f64) -> (f64, f64) {
 }
 
 impl Dd {
+    /// `s + e` as a normalised pair, for `|s| ≥ |e|` (the last step of every operation).
+    #[inline(always)]
+    fn renormalised(s: f64, e: f64) -> Self {
+        let (hi, lo) = fast_two_sum(s, e);
+        Self { hi, lo }
+    }
+
     pub const fn from_f64(x: f64) -> Self {
         Self { hi: x, lo: 0.0 }
     }
@@ -46,8 +53,7 @@ impl Dd {
     pub fn ratio(x: f64, d: f64) -> Self {
         let q = x / d;
         let r = (-q).mul_add(d, x);
-        let (hi, lo) = fast_two_sum(q, r / d);
-        Self { hi, lo }
+        Self::renormalised(q, r / d)
     }
 
     /// The nearest `f64` (`hi` of a normalised pair).
@@ -62,8 +68,7 @@ impl Dd {
         // One Newton step from the f64 root: s + (x − s²) / 2s.
         let (p, e) = two_prod(s, s);
         let r = ((self.hi - p) - e) + self.lo;
-        let (hi, lo) = fast_two_sum(s, r / (2.0 * s));
-        Self { hi, lo }
+        Self::renormalised(s, r / (2.0 * s))
     }
 
     /// `x / self` for an `f64` numerator.
@@ -71,8 +76,7 @@ impl Dd {
     pub fn recip_mul(self, x: f64) -> Self {
         let q = x / self.hi;
         let r = Self::from_f64(x) - self * q;
-        let (hi, lo) = fast_two_sum(q, r.hi / self.hi);
-        Self { hi, lo }
+        Self::renormalised(q, r.hi / self.hi)
     }
 }
 
@@ -83,8 +87,7 @@ impl Add for Dd {
         let (s, e) = two_sum(self.hi, b.hi);
         let (t, f) = two_sum(self.lo, b.lo);
         let (s, e) = fast_two_sum(s, e + t);
-        let (hi, lo) = fast_two_sum(s, e + f);
-        Dd { hi, lo }
+        Self::renormalised(s, e + f)
     }
 }
 
@@ -93,8 +96,7 @@ impl Add<f64> for Dd {
     #[inline(always)]
     fn add(self, b: f64) -> Dd {
         let (s, e) = two_sum(self.hi, b);
-        let (hi, lo) = fast_two_sum(s, e + self.lo);
-        Dd { hi, lo }
+        Self::renormalised(s, e + self.lo)
     }
 }
 
@@ -123,8 +125,7 @@ impl Mul for Dd {
     fn mul(self, b: Dd) -> Dd {
         let (p, e) = two_prod(self.hi, b.hi);
         let e = e + (self.hi * b.lo + self.lo * b.hi);
-        let (hi, lo) = fast_two_sum(p, e);
-        Dd { hi, lo }
+        Self::renormalised(p, e)
     }
 }
 
@@ -133,8 +134,7 @@ impl Mul<f64> for Dd {
     #[inline(always)]
     fn mul(self, b: f64) -> Dd {
         let (p, e) = two_prod(self.hi, b);
-        let (hi, lo) = fast_two_sum(p, e + self.lo * b);
-        Dd { hi, lo }
+        Self::renormalised(p, e + self.lo * b)
     }
 }
 

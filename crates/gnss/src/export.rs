@@ -99,31 +99,32 @@ pub fn kml(frame: &LocalFrame, enu: &[Vector3<f64>], name: &str) -> Result<Strin
     ))
 }
 
-fn write(path: &Path, text: &str) -> Result<()> {
+/// The map formats of [`write_track`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MapFormat {
+    /// [`geojson`].
+    GeoJson,
+    /// [`kml`].
+    Kml,
+}
+
+/// Writes a track as [`geojson`] or [`kml`] to a file.
+pub fn write_track(
+    path: impl AsRef<Path>,
+    format: MapFormat,
+    frame: &LocalFrame,
+    enu: &[Vector3<f64>],
+    name: &str,
+) -> Result<()> {
+    let path = path.as_ref();
+    let text = match format {
+        MapFormat::GeoJson => geojson(frame, enu, name)?,
+        MapFormat::Kml => kml(frame, enu, name)?,
+    };
     std::fs::write(path, text).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })
-}
-
-/// Writes [`geojson`] to a file.
-pub fn write_geojson(
-    path: impl AsRef<Path>,
-    frame: &LocalFrame,
-    enu: &[Vector3<f64>],
-    name: &str,
-) -> Result<()> {
-    write(path.as_ref(), &geojson(frame, enu, name)?)
-}
-
-/// Writes [`kml`] to a file.
-pub fn write_kml(
-    path: impl AsRef<Path>,
-    frame: &LocalFrame,
-    enu: &[Vector3<f64>],
-    name: &str,
-) -> Result<()> {
-    write(path.as_ref(), &kml(frame, enu, name)?)
 }
 
 #[cfg(test)]
@@ -173,10 +174,26 @@ mod tests {
         assert!(kml(&frame(), &bad, "x").is_err() && geojson(&frame(), &bad, "x").is_err());
         let dir = std::env::temp_dir().join(format!("slam-gnss-export-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        write_kml(dir.join("t.kml"), &frame(), &path(), "t").unwrap();
-        write_geojson(dir.join("t.geojson"), &frame(), &path(), "t").unwrap();
+        write_track(dir.join("t.kml"), MapFormat::Kml, &frame(), &path(), "t").unwrap();
+        write_track(
+            dir.join("t.geojson"),
+            MapFormat::GeoJson,
+            &frame(),
+            &path(),
+            "t",
+        )
+        .unwrap();
         assert!(std::fs::metadata(dir.join("t.geojson")).unwrap().len() > 100);
         std::fs::remove_dir_all(&dir).unwrap();
-        assert!(write_kml("/nonexistent/dir/t.kml", &frame(), &path(), "t").is_err());
+        assert!(
+            write_track(
+                "/nonexistent/dir/t.kml",
+                MapFormat::Kml,
+                &frame(),
+                &path(),
+                "t"
+            )
+            .is_err()
+        );
     }
 }

@@ -143,28 +143,20 @@ impl LocalFrame {
                 .zip(longitude.par_chunks(CHUNK))
                 .zip(altitude.par_chunks(CHUNK))
                 .for_each(|(((((e, n), u), la), lo), h)| {
-                    self.enu_columns(la, lo, h, e, n, u);
+                    self.enu_columns([la, lo, h], [e, n, u]);
                 });
         }
         #[cfg(not(feature = "parallel"))]
-        self.enu_columns(latitude, longitude, altitude, east, north, up);
+        self.enu_columns([latitude, longitude, altitude], [east, north, up]);
         Ok(())
     }
 
     /// The column kernel on equal-length slices: the branch-free sine and cosine for every
     /// point, then the rare angles beyond the polynomial's range again through the scalar path.
-    fn enu_columns(
-        &self,
-        lat: &[f64],
-        lon: &[f64],
-        alt: &[f64],
-        east: &mut [f64],
-        north: &mut [f64],
-        up: &mut [f64],
-    ) {
+    fn enu_columns(&self, [lat, lon, alt]: [&[f64]; 3], [east, north, up]: [&mut [f64]; 3]) {
         if !slam_simd::widest(
             #[inline(always)]
-            || enu_kernel(self, lat, lon, alt, east, north, up),
+            || enu_kernel(self, [lat, lon, alt], [east, north, up]),
         ) {
             return;
         }
@@ -230,12 +222,8 @@ impl LocalFrame {
                 (la[k], lo[k], h[k]) = (g.latitude, g.longitude, g.altitude);
             }
             self.enu_columns(
-                &la[..m],
-                &lo[..m],
-                &h[..m],
-                &mut e[..m],
-                &mut n[..m],
-                &mut u[..m],
+                [&la[..m], &lo[..m], &h[..m]],
+                [&mut e[..m], &mut n[..m], &mut u[..m]],
             );
             for (k, v) in o.iter_mut().enumerate() {
                 *v = Vector3::new(e[k], n[k], u[k]);
@@ -295,12 +283,8 @@ const CHUNK: usize = 8192;
 #[inline(always)]
 fn enu_kernel(
     frame: &LocalFrame,
-    lat: &[f64],
-    lon: &[f64],
-    alt: &[f64],
-    east: &mut [f64],
-    north: &mut [f64],
-    up: &mut [f64],
+    [lat, lon, alt]: [&[f64]; 3],
+    [east, north, up]: [&mut [f64]; 3],
 ) -> bool {
     let m = lat.len();
     // Re-slicing to one length lets the compiler drop the bounds checks.

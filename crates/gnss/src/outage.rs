@@ -51,10 +51,8 @@ pub struct StartError {
     pub position: Vector3<f64>,
     /// Velocity error, m/s.
     pub velocity: Vector3<f64>,
-    /// Gyroscope bias error, rad/s.
-    pub gyro_bias: Vector3<f64>,
-    /// Accelerometer bias error, m/s².
-    pub accel_bias: Vector3<f64>,
+    /// Bias error (gyroscope rad/s, accelerometer m/s²), added to the true biases.
+    pub bias: ImuBias,
 }
 
 impl Default for StartError {
@@ -64,8 +62,10 @@ impl Default for StartError {
             attitude: Vector3::new(0.003, -0.003, 0.005),
             position: Vector3::new(0.05, -0.05, 0.03),
             velocity: Vector3::new(0.03, -0.02, 0.01),
-            gyro_bias: Vector3::new(2e-4, -2e-4, 3e-4),
-            accel_bias: Vector3::new(0.02, -0.02, 0.03),
+            bias: ImuBias::new(
+                Vector3::new(2e-4, -2e-4, 3e-4),
+                Vector3::new(0.02, -0.02, 0.03),
+            ),
         }
     }
 }
@@ -285,8 +285,8 @@ fn start_filter(
         truth.velocity + error.velocity,
     );
     let bias = ImuBias::new(
-        true_bias.gyro + error.gyro_bias,
-        true_bias.accel + error.accel_bias,
+        true_bias.gyro + error.bias.gyro,
+        true_bias.accel + error.bias.accel,
     );
     let filter_config = FilterConfig {
         lever_arm: sequence.antenna,
