@@ -463,6 +463,7 @@ impl CameraModel for Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{SMatrix, SVector};
     use proptest::prelude::*;
 
     fn euroc_cam0() -> Camera {
@@ -477,30 +478,18 @@ mod tests {
         Camera::KannalaBrandt(KannalaBrandt::new(k, [0.01, -0.005, 0.002, -0.0005]).unwrap())
     }
 
-    fn numeric_project(c: &Camera, p: &Vector3<f64>) -> Matrix2x3<f64> {
-        let h = 1e-6;
-        let mut j = Matrix2x3::zeros();
-        for i in 0..3 {
-            let mut a = *p;
-            let mut b = *p;
+    /// The central-difference Jacobian of `f` at `x` with step `h`.
+    fn central_differences<const R: usize, const C: usize>(
+        f: impl Fn(&SVector<f64, C>) -> SVector<f64, R>,
+        x: &SVector<f64, C>,
+        h: f64,
+    ) -> SMatrix<f64, R, C> {
+        let mut j = SMatrix::<f64, R, C>::zeros();
+        for i in 0..C {
+            let (mut a, mut b) = (*x, *x);
             a[i] += h;
             b[i] -= h;
-            let d = (c.project(&a).unwrap() - c.project(&b).unwrap()) / (2.0 * h);
-            j.set_column(i, &d);
-        }
-        j
-    }
-
-    fn numeric_unproject(c: &Camera, uv: &Vector2<f64>) -> Matrix3x2<f64> {
-        let h = 1e-4;
-        let mut j = Matrix3x2::zeros();
-        for i in 0..2 {
-            let mut a = *uv;
-            let mut b = *uv;
-            a[i] += h;
-            b[i] -= h;
-            let d = (c.unproject(&a).unwrap() - c.unproject(&b).unwrap()) / (2.0 * h);
-            j.set_column(i, &d);
+            j.set_column(i, &((f(&a) - f(&b)) / (2.0 * h)));
         }
         j
     }
@@ -514,7 +503,7 @@ mod tests {
             let p = Vector3::new(x * z, y * z, z);
             let (uv, j) = c.project_jacobian(&p).unwrap();
             prop_assert!((uv - c.project(&p).unwrap()).norm() < 1e-12);
-            let n = numeric_project(&c, &p);
+            let n = central_differences(|p| c.project(p).unwrap(), &p, 1e-6);
             prop_assert!((j - n).norm() < 1e-5 * (1.0 + n.norm()), "{j} vs {n}");
         }
 
@@ -527,7 +516,7 @@ mod tests {
             let (ray, j) = c.unproject_jacobian(&uv).unwrap();
             let back = c.project(&(ray * 2.5)).unwrap();
             prop_assert!((back - uv).norm() < 1e-7, "{back} vs {uv}");
-            let n = numeric_unproject(&c, &uv);
+            let n = central_differences(|uv| c.unproject(uv).unwrap(), &uv, 1e-4);
             prop_assert!((j - n).norm() < 1e-6 * (1.0 + n.norm()), "{j} vs {n}");
         }
     }
