@@ -65,3 +65,18 @@ pub enum Error {
 
 /// Result alias of the crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// [`Error::InvalidParameter`] for `name` with the value `value` (printed).
+    pub(crate) fn invalid(
+        name: &'static str,
+        value: impl std::fmt::Display,
+        reason: &'static str,
+    ) -> Self {
+        Self::InvalidParameter {
+            name,
+            value: value.to_string(),
+            reason,
+        }
+    }
+}

@@ -162,18 +162,18 @@ impl OrbExtractor {
     /// Validates `config` and precomputes the scales and per-level quotas.
     pub fn new(config: OrbConfig) -> Result<Self> {
         if !(config.scale_factor.is_finite() && config.scale_factor > 1.0) {
-            return Err(Error::InvalidParameter {
-                name: "scale_factor",
-                value: config.scale_factor.to_string(),
-                reason: "must be finite and > 1",
-            });
+            return Err(Error::invalid(
+                "scale_factor",
+                config.scale_factor,
+                "must be finite and > 1",
+            ));
         }
         if !(1..=32).contains(&config.n_levels) {
-            return Err(Error::InvalidParameter {
-                name: "n_levels",
-                value: config.n_levels.to_string(),
-                reason: "must be in 1..=32",
-            });
+            return Err(Error::invalid(
+                "n_levels",
+                config.n_levels,
+                "must be in 1..=32",
+            ));
         }
         let n = config.n_levels;
         let mut scale_factors = vec![1.0f32; n];

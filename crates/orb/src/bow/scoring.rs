@@ -105,11 +105,11 @@ impl Weighting {
             2 => Self::Idf,
             3 => Self::Binary,
             _ => {
-                return Err(Error::InvalidParameter {
-                    name: "weighting",
-                    value: code.to_string(),
-                    reason: "must be 0 (tf-idf), 1 (tf), 2 (idf) or 3 (binary)",
-                });
+                return Err(Error::invalid(
+                    "weighting",
+                    code,
+                    "must be 0 (tf-idf), 1 (tf), 2 (idf) or 3 (binary)",
+                ));
             }
         })
     }
@@ -136,11 +136,11 @@ impl Scoring {
             4 => Self::Bhattacharyya,
             5 => Self::DotProduct,
             _ => {
-                return Err(Error::InvalidParameter {
-                    name: "scoring",
-                    value: code.to_string(),
-                    reason: "must be in 0..=5 (L1, L2, chi-square, KL, Bhattacharyya, dot)",
-                });
+                return Err(Error::invalid(
+                    "scoring",
+                    code,
+                    "must be in 0..=5 (L1, L2, chi-square, KL, Bhattacharyya, dot)",
+                ));
             }
         })
     }

@@ -68,18 +68,18 @@ impl Vocabulary {
         config.shape.validate()?;
         let data: Vec<[u64; 4]> = images.iter().flatten().map(to_words).collect();
         if data.is_empty() {
-            return Err(Error::InvalidParameter {
-                name: "images",
-                value: format!("{} images without descriptors", images.len()),
-                reason: "training needs at least one descriptor",
-            });
+            return Err(Error::invalid(
+                "images",
+                format!("{} images without descriptors", images.len()),
+                "training needs at least one descriptor",
+            ));
         }
         if data.len() > u32::MAX as usize {
-            return Err(Error::InvalidParameter {
-                name: "images",
-                value: format!("{} descriptors", data.len()),
-                reason: "at most 2^32 - 1 training descriptors",
-            });
+            return Err(Error::invalid(
+                "images",
+                format!("{} descriptors", data.len()),
+                "at most 2^32 - 1 training descriptors",
+            ));
         }
         let trainer = Trainer {
             data: &data,

@@ -53,18 +53,10 @@ impl TreeShape {
     /// Checks the ranges: `2 <= k <= 256`, `1 <= levels <= 16`.
     pub fn validate(&self) -> Result<()> {
         if !(2..=256).contains(&self.k) {
-            return Err(Error::InvalidParameter {
-                name: "k",
-                value: self.k.to_string(),
-                reason: "must be in 2..=256",
-            });
+            return Err(Error::invalid("k", self.k, "must be in 2..=256"));
         }
         if !(1..=16).contains(&self.levels) {
-            return Err(Error::InvalidParameter {
-                name: "levels",
-                value: self.levels.to_string(),
-                reason: "must be in 1..=16",
-            });
+            return Err(Error::invalid("levels", self.levels, "must be in 1..=16"));
         }
         Ok(())
     }
