@@ -58,22 +58,14 @@ fn evaluation_errors_instead_of_panics() {
     assert!(evaluate(&a, &b, &settings).is_err());
     assert!(evaluate(&a, &a, &settings).is_ok());
     // delta longer than the trajectory, fractional frames, NaN stamps
-    let long = EvalSettings {
-        rpe: RpeSettings {
-            delta: 100.0,
+    for delta in [100.0, 1.5] {
+        let rpe = RpeSettings {
+            delta,
             ..RpeSettings::default()
-        },
-        ..settings
-    };
-    assert!(evaluate(&gt, &gt, &long).is_err());
-    let half = EvalSettings {
-        rpe: RpeSettings {
-            delta: 1.5,
-            ..RpeSettings::default()
-        },
-        ..settings
-    };
-    assert!(evaluate(&gt, &gt, &half).is_err());
+        };
+        let settings = EvalSettings { rpe, ..settings };
+        assert!(evaluate(&gt, &gt, &settings).is_err(), "delta {delta}");
+    }
     let mut nan = gt.clone();
     if let Some(s) = nan.stamps.as_mut() {
         s[3] = f64::NAN;
