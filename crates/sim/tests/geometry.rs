@@ -4,7 +4,11 @@
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use slam_camera::{CameraCalibration, CameraModel};
-use slam_sim::{Renderer, Scenario, Simulation, StereoRig, camera};
+use slam_sim::{Renderer, StereoRig, camera};
+
+mod common;
+
+use common::{rectified_rig, simulate};
 
 /// Block-matching disparity of left pixel `(u, v)` along the same row of `right`: ZNCC of a
 /// 11x11 window over integer disparities, refined by a parabola. `None` if ambiguous or weak.
@@ -83,10 +87,8 @@ fn disparity_errors(
 
 #[test]
 fn rectified_stereo_disparity_equals_ground_truth() {
-    let sim =
-        Simulation::new(&Scenario::preset("indoor-easy-rectified", 3.0, 11).unwrap()).unwrap();
-    let rig = StereoRig::euroc_rectified();
-    let fb = rig.left.camera.pinhole().fx * rig.baseline();
+    let sim = simulate("indoor-easy-rectified", 3.0, 11);
+    let (_, fb) = rectified_rig();
     for index in [0, 25, 50] {
         let f = sim.frame(index).unwrap();
         let (median, n) = disparity_errors(&f.images[0], &f.images[1], &f.depths[0], 752, 480, fb);
@@ -133,10 +135,8 @@ fn rectify(img: &[u8], raw: &CameraCalibration, rect: &CameraCalibration) -> Vec
 
 #[test]
 fn raw_stereo_rectified_with_the_calibration_has_exact_disparity() {
-    let scenario = Scenario::preset("indoor-easy", 3.0, 12).unwrap();
-    let sim = Simulation::new(&scenario).unwrap();
-    let (raw, rect) = (StereoRig::euroc(), StereoRig::euroc_rectified());
-    let fb = rect.left.camera.pinhole().fx * rect.baseline();
+    let sim = simulate("indoor-easy", 3.0, 12);
+    let (raw, (rect, fb)) = (StereoRig::euroc(), rectified_rig());
     let depth_renderer = Renderer::new(&rect.left, 1);
     for index in [10, 40] {
         let f = sim.frame(index).unwrap();
@@ -156,7 +156,7 @@ fn raw_stereo_rectified_with_the_calibration_has_exact_disparity() {
 
 #[test]
 fn rgbd_depth_is_the_distance_to_the_surfaces() {
-    let sim = Simulation::new(&Scenario::preset("rgbd-easy", 2.0, 13).unwrap()).unwrap();
+    let sim = simulate("rgbd-easy", 2.0, 13);
     let cam = camera::tum_rgbd();
     let k = *cam.camera.pinhole();
     let width = cam.resolution.0 as usize;

@@ -4,7 +4,10 @@
 
 use image::GrayImage;
 use slam_orb::{BruteForceMatcher, Features, OrbConfig, OrbExtractor, TH_HIGH, TH_LOW, hamming};
-use slam_sim::{Scenario, Simulation, StereoRig};
+
+mod common;
+
+use common::{rectified_rig, simulate};
 
 fn extractor() -> OrbExtractor {
     OrbExtractor::new(OrbConfig::default()).expect("default ORB config")
@@ -27,7 +30,7 @@ fn consecutive_matches(a: &Features, b: &Features) -> usize {
 
 #[test]
 fn rendered_frames_have_orb_keypoints_and_consecutive_matches() {
-    let sim = Simulation::new(&Scenario::preset("indoor-easy", 6.0, 21).unwrap()).unwrap();
+    let sim = simulate("indoor-easy", 6.0, 21);
     let orb = extractor();
     for index in [0, 40, 80, 118] {
         let (a, b) = (sim.frame(index).unwrap(), sim.frame(index + 1).unwrap());
@@ -124,10 +127,8 @@ fn stereo_matches(
 
 #[test]
 fn orb_stereo_disparity_agrees_with_ground_truth_depth() {
-    let sim =
-        Simulation::new(&Scenario::preset("indoor-easy-rectified", 3.0, 22).unwrap()).unwrap();
-    let rig = StereoRig::euroc_rectified();
-    let fb = rig.left.camera.pinhole().fx * rig.baseline();
+    let sim = simulate("indoor-easy-rectified", 3.0, 22);
+    let (_, fb) = rectified_rig();
     let orb = extractor();
     for index in [0, 30, 59] {
         let f = sim.frame(index).unwrap();
@@ -186,7 +187,7 @@ fn keypoints_and_matches_comparable_to_real_euroc_frames() {
         .map(|p| image::open(p).unwrap().into_luma8())
         .collect();
     let (real_kp, real_m) = stats(real);
-    let sim = Simulation::new(&Scenario::preset("indoor-easy", 3.0, 23).unwrap()).unwrap();
+    let sim = simulate("indoor-easy", 3.0, 23);
     let rendered: Vec<GrayImage> = (0..10)
         .map(|i| gray(&sim.frame(i * 4).unwrap().images[0], 752, 480))
         .collect();

@@ -133,12 +133,20 @@ fn camera_yaml(name: &str, cam: &CameraCalibration) -> String {
     )
 }
 
-fn identity_yaml(comment: &str, extra: &str) -> String {
+/// Writes `dir/sensor.yaml` of a sensor mounted at the body origin (`T_BS` identity), with
+/// `extra` keys after it.
+fn write_identity_yaml(
+    dir: &Path,
+    sensor_type: &str,
+    extra: &str,
+    summary: &mut Summary,
+) -> Result<()> {
     let identity = matrix_rows(&nalgebra::Isometry3::identity());
-    format!(
-        "%YAML:1.0\nsensor_type: {comment}\n\nT_BS:\n  cols: 4\n  rows: 4\n{}{extra}",
+    let yaml = format!(
+        "%YAML:1.0\nsensor_type: {sensor_type}\n\nT_BS:\n  cols: 4\n  rows: 4\n{}{extra}",
         rows_yaml(&identity)
-    )
+    );
+    write_file(&dir.join("sensor.yaml"), yaml.as_bytes(), summary)
 }
 
 fn write_imu(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> {
@@ -170,11 +178,7 @@ fn write_imu(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> 
         imu.gravity.y,
         imu.gravity.z
     );
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("imu", &extra).as_bytes(),
-        summary,
-    )?;
+    write_identity_yaml(&dir, "imu", &extra, summary)?;
     summary.imu_samples = sim.imu.len();
     Ok(())
 }
@@ -196,11 +200,7 @@ fn write_ground_truth(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Re
         );
     }
     write_file(&dir.join("data.csv"), csv.as_bytes(), summary)?;
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("visual-inertial", "").as_bytes(),
-        summary,
-    )
+    write_identity_yaml(&dir, "visual-inertial", "", summary)
 }
 
 fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> {
@@ -252,11 +252,7 @@ fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()>
         g.sigma_horizontal,
         g.sigma_vertical
     );
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("gnss", &extra).as_bytes(),
-        summary,
-    )?;
+    write_identity_yaml(&dir, "gnss", &extra, summary)?;
     summary.gps_fixes = sim.gps.len();
     Ok(())
 }
