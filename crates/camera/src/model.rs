@@ -359,13 +359,21 @@ pub enum Camera {
     KannalaBrandt(KannalaBrandt),
 }
 
+/// `$body` on the model inside a [`Camera`], bound to `$model` (the same call for every
+/// variant).
+macro_rules! on_model {
+    ($camera:expr, $model:ident => $body:expr) => {
+        match $camera {
+            Camera::RadTan($model) => $body,
+            Camera::KannalaBrandt($model) => $body,
+        }
+    };
+}
+
 impl Camera {
     /// The intrinsics of the model.
     pub fn pinhole(&self) -> &Pinhole {
-        match self {
-            Camera::RadTan(c) => &c.pinhole,
-            Camera::KannalaBrandt(c) => &c.pinhole,
-        }
+        on_model!(self, c => &c.pinhole)
     }
 
     /// First radial coefficient (OpenCV's stereo rectification uses it to guess a focal length).
@@ -432,31 +440,19 @@ impl Camera {
 
 impl CameraModel for Camera {
     fn project(&self, p: &Vector3<f64>) -> Option<Vector2<f64>> {
-        match self {
-            Camera::RadTan(c) => c.project(p),
-            Camera::KannalaBrandt(c) => c.project(p),
-        }
+        on_model!(self, c => c.project(p))
     }
 
     fn project_jacobian(&self, p: &Vector3<f64>) -> Option<(Vector2<f64>, Matrix2x3<f64>)> {
-        match self {
-            Camera::RadTan(c) => c.project_jacobian(p),
-            Camera::KannalaBrandt(c) => c.project_jacobian(p),
-        }
+        on_model!(self, c => c.project_jacobian(p))
     }
 
     fn unproject(&self, uv: &Vector2<f64>) -> Option<Vector3<f64>> {
-        match self {
-            Camera::RadTan(c) => c.unproject(uv),
-            Camera::KannalaBrandt(c) => c.unproject(uv),
-        }
+        on_model!(self, c => c.unproject(uv))
     }
 
     fn unproject_jacobian(&self, uv: &Vector2<f64>) -> Option<(Vector3<f64>, Matrix3x2<f64>)> {
-        match self {
-            Camera::RadTan(c) => c.unproject_jacobian(uv),
-            Camera::KannalaBrandt(c) => c.unproject_jacobian(uv),
-        }
+        on_model!(self, c => c.unproject_jacobian(uv))
     }
 }
 
