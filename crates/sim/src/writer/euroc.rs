@@ -3,11 +3,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{
-    Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
-};
+use super::{Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file};
 use slam_camera::{Camera, CameraCalibration};
 
+use crate::StereoRig;
 use crate::error::Result;
 use crate::scenario::Simulation;
 
@@ -16,12 +15,12 @@ use crate::scenario::Simulation;
 /// (position, quaternion `w x y z`, velocity, gyro and accel biases); and, with a GPS,
 /// `gnss0/data.csv` (latitude, longitude, altitude, sigmas) plus `gnss0/truth.csv` (true antenna
 /// ENU and the outlier flag) and `gnss0/sensor.yaml` (reference, `T_OW`, lever arm).
-pub fn write_euroc(
+pub(crate) fn write_euroc(
     sim: &Simulation,
+    rig: &StereoRig,
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    let rig = (sim.scenario.imaging.stereo()).ok_or_else(|| wrong_layout("RGB-D", "write_tum"))?;
     let mav = dir.join("mav0");
     let mut summary = Summary::default();
     let cams = [("cam0", &rig.left), ("cam1", &rig.right)];

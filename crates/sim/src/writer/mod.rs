@@ -14,9 +14,8 @@ use image::ImageEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use nalgebra::{Isometry3, UnitQuaternion};
 
-pub use euroc::write_euroc;
 pub use report::{Presets, WriteReport, write_preset};
-pub use tum::{DEPTH_SCALE, write_tum};
+pub use tum::DEPTH_SCALE;
 
 use crate::error::{Error, Result};
 use crate::scenario::{Frame, Imaging, Simulation};
@@ -44,17 +43,9 @@ pub fn write(
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    match sim.scenario.imaging {
-        Imaging::Stereo(_) => write_euroc(sim, dir, progress),
-        Imaging::Rgbd(_) => write_tum(sim, dir, progress),
-    }
-}
-
-/// The error of a writer handed the other layout's imaging sensor.
-pub(crate) fn wrong_layout(kind: &str, writer: &str) -> Error {
-    Error::InvalidConfig {
-        what: "imaging",
-        value: format!("{kind} scenarios are written by {writer}"),
+    match &sim.scenario.imaging {
+        Imaging::Stereo(rig) => euroc::write_euroc(sim, rig, dir, progress),
+        Imaging::Rgbd(cam) => tum::write_tum(sim, cam, dir, progress),
     }
 }
 

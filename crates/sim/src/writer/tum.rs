@@ -4,11 +4,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::{
-    Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
-};
+use super::{Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file};
 use crate::error::Result;
 use crate::scenario::Simulation;
+use slam_camera::CameraCalibration;
 
 /// Depth PNG units per metre (TUM: 5000, i.e. 0.2 mm; 0 = no depth, max 13.1 m).
 pub const DEPTH_SCALE: f64 = 5000.0;
@@ -44,12 +43,12 @@ pub fn depth_to_u16(depth: &[f32]) -> Vec<u16> {
 /// `timestamp tx ty tz qx qy qz qw`, the specific force in the camera frame
 /// (`accelerometer.txt`), and the full IMU in the body frame (`imu.txt`:
 /// `timestamp wx wy wz ax ay az`).
-pub fn write_tum(
+pub(crate) fn write_tum(
     sim: &Simulation,
+    cam: &CameraCalibration,
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    let cam = (sim.scenario.imaging.rgbd()).ok_or_else(|| wrong_layout("stereo", "write_euroc"))?;
     let mut summary = Summary::default();
     create_dir(&dir.join("rgb"))?;
     create_dir(&dir.join("depth"))?;
