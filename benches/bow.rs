@@ -9,34 +9,14 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slam_orb::bow::{Database, Node, TrainConfig, TreeShape, Vocabulary};
+use slam_orb::synthetic::DescriptorRng;
 use slam_orb::{Descriptor, OrbConfig, OrbExtractor};
-
-/// xorshift64*, for reproducible synthetic data.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    fn flip(&mut self, d: &Descriptor, bits: u32) -> Descriptor {
-        let mut out = *d;
-        for _ in 0..bits {
-            let b = (self.next() % 256) as usize;
-            out[b / 8] ^= 1 << (b % 8);
-        }
-        out
-    }
-}
 
 /// A full tree of `k^levels` words in DBoW2's numbering, words weighted like idf values.
 fn full_tree(k: usize, levels: usize) -> Vocabulary {
     fn grow(
         nodes: &mut Vec<Node>,
-        rng: &mut Rng,
+        rng: &mut DescriptorRng,
         parent: u32,
         centre: Descriptor,
         depth: usize,
@@ -45,13 +25,13 @@ fn full_tree(k: usize, levels: usize) -> Vocabulary {
         let flips = [64, 40, 24, 16, 10, 6, 4, 3][depth.min(7)];
         let first = nodes.len() as u32 + 1;
         let leaf = depth + 1 == shape.levels;
-        let children: Vec<Descriptor> = (0..shape.k).map(|_| rng.flip(&centre, flips)).collect();
+        let children: Vec<Descriptor> = (0..shape.k).map(|_| rng.near(&centre, flips)).collect();
         for d in &children {
             nodes.push(Node {
                 parent,
                 descriptor: *d,
                 weight: if leaf {
-                    1.0 + (rng.next() % 1000) as f64 / 250.0
+                    1.0 + (rng.next_u64() % 1000) as f64 / 250.0
                 } else {
                     0.0
                 },
@@ -70,8 +50,8 @@ fn full_tree(k: usize, levels: usize) -> Vocabulary {
         ..TreeShape::orb_slam2()
     };
     let mut nodes = Vec::new();
-    let mut rng = Rng(0x5EED_0FB0);
-    let root: Descriptor = std::array::from_fn(|_| rng.next() as u8);
+    let mut rng = DescriptorRng::new(0x5EED_0FB0);
+    let root: Descriptor = std::array::from_fn(|_| rng.next_u64() as u8);
     grow(&mut nodes, &mut rng, 0, root, 0, shape);
     Vocabulary::from_nodes(shape, &nodes).expect("a valid tree")
 }
@@ -98,14 +78,14 @@ fn rendered_images(frames: usize) -> Vec<Vec<Descriptor>> {
 /// `n` images made from `base` by flipping 3 random bits of every descriptor of the
 /// `(j mod base.len())`-th image.
 fn variations(base: &[Vec<Descriptor>], n: usize) -> Vec<Vec<Descriptor>> {
-    let mut rng = Rng(77);
+    let mut rng = DescriptorRng::new(77);
     (0..n)
         .map(|j| {
             let src = &base[j % base.len()];
             if j < base.len() {
                 src.clone()
             } else {
-                src.iter().map(|d| rng.flip(d, 3)).collect()
+                src.iter().map(|d| rng.near(d, 3)).collect()
             }
         })
         .collect()

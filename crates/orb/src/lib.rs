@@ -16,6 +16,8 @@ mod pattern;
 mod pyramid;
 mod round;
 pub mod survey;
+#[cfg(feature = "synthetic")]
+pub mod synthetic;
 mod view;
 
 pub use descriptor::Descriptor;

@@ -5,39 +5,10 @@
 use slam_orb::bow::{
     self, BowVector, Database, Node, Scoring, TrainConfig, TreeShape, Vocabulary, Weighting,
 };
+use slam_orb::synthetic::DescriptorRng;
 use slam_orb::{BruteForceMatcher, Descriptor, Error};
 
 const LAYOUT: &str = include_str!("../../../tools/fixtures/bow/orbslam2_layout.txt");
-
-/// Deterministic pseudo-random descriptors (xorshift64*).
-struct Gen(u64);
-
-impl Gen {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    fn descriptor(&mut self) -> Descriptor {
-        let mut d = [0u8; 32];
-        for c in d.chunks_exact_mut(8) {
-            c.copy_from_slice(&self.next().to_le_bytes());
-        }
-        d
-    }
-
-    /// `centre` with `bits` random bits flipped (possibly the same bit twice).
-    fn near(&mut self, centre: &Descriptor, bits: usize) -> Descriptor {
-        let mut d = *centre;
-        for _ in 0..bits {
-            let b = (self.next() % 256) as usize;
-            d[b / 8] ^= 1 << (b % 8);
-        }
-        d
-    }
-}
 
 /// `n_images` images of `per_image` descriptors drawn around `n_centres` random centres.
 fn clustered(
@@ -46,13 +17,13 @@ fn clustered(
     n_images: usize,
     per_image: usize,
 ) -> Vec<Vec<Descriptor>> {
-    let mut g = Gen(seed | 1);
+    let mut g = DescriptorRng::new(seed | 1);
     let centres: Vec<Descriptor> = (0..n_centres).map(|_| g.descriptor()).collect();
     (0..n_images)
         .map(|_| {
             (0..per_image)
                 .map(|_| {
-                    let c = (g.next() % n_centres as u64) as usize;
+                    let c = (g.next_u64() % n_centres as u64) as usize;
                     g.near(&centres[c], 20)
                 })
                 .collect()
@@ -202,7 +173,7 @@ fn trained_vocabulary_round_trips_through_both_formats() {
     assert_eq!(from_text.nodes().collect::<Vec<_>>(), nodes);
     assert_eq!(from_binary.nodes().collect::<Vec<_>>(), nodes);
     assert_eq!(from_text.to_text(), voc.to_text());
-    let mut g = Gen(99);
+    let mut g = DescriptorRng::new(99);
     let probe: Vec<Descriptor> = (0..500).map(|_| g.descriptor()).collect();
     for v in [&from_text, &from_binary] {
         for d in [&images[3], &probe] {
@@ -252,7 +223,7 @@ fn rejects_corrupt_and_truncated_binary() {
 fn training_recovers_separated_clusters_with_their_idf() {
     // 10 centres far apart, 30 images each holding the descriptors of 5 of them: one level
     // of k = 10 must give one word per centre, the centre itself as the majority
-    let mut g = Gen(3);
+    let mut g = DescriptorRng::new(3);
     let centres: Vec<Descriptor> = (0..10).map(|_| g.descriptor()).collect();
     let images: Vec<Vec<Descriptor>> = (0..30)
         .map(|i| {
@@ -341,7 +312,7 @@ fn descent_matches_the_naive_reference_and_feature_nodes_are_ancestors() {
     let images = clustered(21, 60, 8, 250);
     let voc = Vocabulary::train(&images, &config(4, 4, true)).unwrap();
     let nodes: Vec<Node> = voc.nodes().collect();
-    let mut g = Gen(5);
+    let mut g = DescriptorRng::new(5);
     let probe: Vec<Descriptor> = (0..300).map(|_| g.descriptor()).collect();
     for d in probe.iter().chain(&images[0]) {
         assert_eq!(voc.transform_one(d).0, reference_word(&nodes, d));
@@ -439,7 +410,7 @@ fn database_removal_and_guided_matching() {
     let filtered = db.query_filtered(&q, 0, |id| id % 2 == 0);
     assert!(filtered.iter().all(|r| r.entry % 2 == 0) && !filtered.is_empty());
     // guided matching of an image with a perturbed copy of itself finds the copies
-    let mut g = Gen(8);
+    let mut g = DescriptorRng::new(8);
     let copy: Vec<Descriptor> = images[5].iter().map(|d| g.near(d, 3)).collect();
     let (_, cf) = voc.transform(&copy, 1);
     let matcher = BruteForceMatcher {
@@ -479,7 +450,7 @@ fn serde_round_trips_vocabulary_and_database() {
 fn commands_train_convert_and_query_through_files() {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bow_commands");
     std::fs::create_dir_all(&dir).unwrap();
-    let mut g = Gen(0xC0FF_EE00_1234_5678);
+    let mut g = DescriptorRng::new(0xC0FF_EE00_1234_5678);
     let images: Vec<Vec<Descriptor>> = (0..4)
         .map(|_| (0..150).map(|_| g.descriptor()).collect())
         .collect();
