@@ -35,7 +35,7 @@ use slam_optim::lie::{LieGroup, Se3, So3, hat};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, NavState};
 
 use crate::error::{Error, Result, check_finite};
-use crate::validate::Prediction;
+use crate::validate::EnuPosition;
 
 /// 15 × 15 error-state covariance, ordered `[δθ, δp, δv, δb_g, δb_a]`.
 pub type Covariance15 = SMatrix<f64, 15, 15>;
@@ -238,11 +238,11 @@ impl FallbackFilter {
 
     /// The predicted antenna position in O with its covariance, for the validator's
     /// innovation gate.
-    pub fn predicted_enu(&self) -> Prediction {
+    pub fn predicted_enu(&self) -> EnuPosition {
         let (h, z) = self.measurement_model();
         let r_ow = self.config.t_wo.rotation.inverse().matrix();
         let cov_w = h * self.covariance * h.transpose();
-        Prediction {
+        EnuPosition {
             enu: self.config.t_wo.inverse_act(&z),
             covariance: r_ow * cov_w * r_ow.transpose(),
         }

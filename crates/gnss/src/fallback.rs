@@ -68,7 +68,9 @@ impl GpsFallback {
         let prediction = self.filter.predicted_enu();
         match self.validator.check(fix, Some(&prediction)) {
             Ok(v) => {
-                let mahalanobis2 = self.filter.update_gps(fix.t, &v.enu, &v.covariance)?;
+                let mahalanobis2 =
+                    self.filter
+                        .update_gps(fix.t, &v.position.enu, &v.position.covariance)?;
                 self.accepted += 1;
                 Ok(GpsOutcome::Accepted { mahalanobis2 })
             }

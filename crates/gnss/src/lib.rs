@@ -21,5 +21,5 @@ pub use fallback::{GpsFallback, GpsOutcome};
 pub use fix::{Accuracy, FixStatus, GnssFix};
 pub use local::LocalFrame;
 pub use outage::{OutageConfig, OutageReport};
-pub use validate::{GpsHealth, Prediction, Rejection, ValidatedFix, ValidationConfig, Validator};
+pub use validate::{EnuPosition, GpsHealth, Rejection, ValidatedFix, ValidationConfig, Validator};
 pub use wgs84::Geodetic;

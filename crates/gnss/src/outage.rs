@@ -253,8 +253,8 @@ fn track_before(sequence: &Sequence, config: &OutageConfig) -> Result<Tracked> {
             Ok(v) => aligner.push(AlignmentPair {
                 t: f.t,
                 slam: truth.position + truth.rotation.act(&sequence.antenna),
-                enu: v.enu,
-                weight: 1.0 / v.covariance[(0, 0)],
+                enu: v.position.enu,
+                weight: 1.0 / v.position.covariance[(0, 0)],
             })?,
             Err(_) => rejected += 1,
         }

@@ -152,20 +152,19 @@ impl Rejection {
     }
 }
 
-/// A fix that passed: its ENU position in the reference frame with its covariance.
+/// A fix that passed: the fix and its position in the reference frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ValidatedFix {
     /// The fix as read.
     pub fix: GnssFix,
-    /// Position in the local ENU frame O, m.
-    pub enu: Vector3<f64>,
-    /// Its covariance, m².
-    pub covariance: Matrix3<f64>,
+    /// Its position in the local ENU frame O, with covariance.
+    pub position: EnuPosition,
 }
 
-/// The IMU-predicted antenna position in O, for the innovation gate.
+/// A position in the local ENU frame O with its covariance: a validated fix's, or the
+/// IMU-predicted antenna position the innovation gate compares it with.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Prediction {
+pub struct EnuPosition {
     /// Position in O, m.
     pub enu: Vector3<f64>,
     /// Its covariance, m².
@@ -248,7 +247,7 @@ impl Validator {
     pub fn check(
         &mut self,
         fix: &GnssFix,
-        prediction: Option<&Prediction>,
+        prediction: Option<&EnuPosition>,
     ) -> Result<ValidatedFix, Rejection> {
         let c = &self.config;
         let g = &fix.position;
@@ -302,8 +301,7 @@ impl Validator {
         self.last_accepted = Some(fix.t);
         Ok(ValidatedFix {
             fix: *fix,
-            enu,
-            covariance,
+            position: EnuPosition { enu, covariance },
         })
     }
 
@@ -367,8 +365,10 @@ impl Validator {
         self.last_accepted = Some(fix.t);
         Ok(ValidatedFix {
             fix: *fix,
-            enu: frame.ecef_to_enu(&ecef),
-            covariance,
+            position: EnuPosition {
+                enu: frame.ecef_to_enu(&ecef),
+                covariance,
+            },
         })
     }
 }
@@ -421,9 +421,9 @@ mod tests {
         let accepted = v.check(&fix_at(1.4, walk(7)), None).unwrap();
         // The reference is the mean of fixes 3..=7 (x = 2.4 .. 5.6, mean 4.0).
         assert!(
-            (accepted.enu - Vector3::new(1.6, 0.0, 0.0)).norm() < 1e-3,
+            (accepted.position.enu - Vector3::new(1.6, 0.0, 0.0)).norm() < 1e-3,
             "{}",
-            accepted.enu
+            accepted.position.enu
         );
         assert!(
             (v.frame()
@@ -441,8 +441,8 @@ mod tests {
         let mut v = Validator::with_reference(ValidationConfig::default(), frame());
         let ok = fix_at(0.0, Vector3::new(3.0, 4.0, 0.0));
         let accepted = v.check(&ok, None).unwrap();
-        assert!((accepted.enu - Vector3::new(3.0, 4.0, 0.0)).norm() < 1e-6);
-        assert!((accepted.covariance[(2, 2)] - 4.0).abs() < 1e-5);
+        assert!((accepted.position.enu - Vector3::new(3.0, 4.0, 0.0)).norm() < 1e-6);
+        assert!((accepted.position.covariance[(2, 2)] - 4.0).abs() < 1e-5);
         let again = v.check(&ok, None).unwrap_err();
         assert!(matches!(again, Rejection::NotIncreasing { .. }));
         let cases: Vec<(GnssFix, &str)> = vec![
@@ -509,7 +509,7 @@ mod tests {
             assert!(r.contains(needle), "{needle}: {r}");
         }
         // Innovation: 20 m from a prediction with 0.5 m σ.
-        let prediction = Prediction {
+        let prediction = EnuPosition {
             enu: Vector3::new(3.0, 4.0, 0.0),
             covariance: Matrix3::identity() * 0.25,
         };

@@ -49,7 +49,7 @@ fn setup(seed: u64) -> Setup {
                 .push(AlignmentPair {
                     t: f.t,
                     slam,
-                    enu: v.enu,
+                    enu: v.position.enu,
                     weight: 1.0 / (1.0 + 0.05f64.powi(2)),
                 })
                 .unwrap();
