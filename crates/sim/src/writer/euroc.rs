@@ -3,11 +3,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{
-    Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file, wrong_layout,
-};
+use super::{Summary, canonical, create_dir, for_each_frame, matrix_rows, png, write_file};
 use slam_camera::{Camera, CameraCalibration};
 
+use crate::StereoRig;
 use crate::error::Result;
 use crate::scenario::Simulation;
 
@@ -16,12 +15,12 @@ use crate::scenario::Simulation;
 /// (position, quaternion `w x y z`, velocity, gyro and accel biases); and, with a GPS,
 /// `gnss0/data.csv` (latitude, longitude, altitude, sigmas) plus `gnss0/truth.csv` (true antenna
 /// ENU and the outlier flag) and `gnss0/sensor.yaml` (reference, `T_OW`, lever arm).
-pub fn write_euroc(
+pub(crate) fn write_euroc(
     sim: &Simulation,
+    rig: &StereoRig,
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Summary> {
-    let rig = (sim.scenario.imaging.stereo()).ok_or_else(|| wrong_layout("RGB-D", "write_tum"))?;
     let mav = dir.join("mav0");
     let mut summary = Summary::default();
     let cams = [("cam0", &rig.left), ("cam1", &rig.right)];
@@ -133,12 +132,20 @@ fn camera_yaml(name: &str, cam: &CameraCalibration) -> String {
     )
 }
 
-fn identity_yaml(comment: &str, extra: &str) -> String {
+/// Writes `dir/sensor.yaml` of a sensor mounted at the body origin (`T_BS` identity), with
+/// `extra` keys after it.
+fn write_identity_yaml(
+    dir: &Path,
+    sensor_type: &str,
+    extra: &str,
+    summary: &mut Summary,
+) -> Result<()> {
     let identity = matrix_rows(&nalgebra::Isometry3::identity());
-    format!(
-        "%YAML:1.0\nsensor_type: {comment}\n\nT_BS:\n  cols: 4\n  rows: 4\n{}{extra}",
+    let yaml = format!(
+        "%YAML:1.0\nsensor_type: {sensor_type}\n\nT_BS:\n  cols: 4\n  rows: 4\n{}{extra}",
         rows_yaml(&identity)
-    )
+    );
+    write_file(&dir.join("sensor.yaml"), yaml.as_bytes(), summary)
 }
 
 fn write_imu(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> {
@@ -170,11 +177,7 @@ fn write_imu(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> 
         imu.gravity.y,
         imu.gravity.z
     );
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("imu", &extra).as_bytes(),
-        summary,
-    )?;
+    write_identity_yaml(&dir, "imu", &extra, summary)?;
     summary.imu_samples = sim.imu.len();
     Ok(())
 }
@@ -196,11 +199,7 @@ fn write_ground_truth(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Re
         );
     }
     write_file(&dir.join("data.csv"), csv.as_bytes(), summary)?;
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("visual-inertial", "").as_bytes(),
-        summary,
-    )
+    write_identity_yaml(&dir, "visual-inertial", "", summary)
 }
 
 fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()> {
@@ -252,11 +251,7 @@ fn write_gnss(sim: &Simulation, mav: &Path, summary: &mut Summary) -> Result<()>
         g.sigma_horizontal,
         g.sigma_vertical
     );
-    write_file(
-        &dir.join("sensor.yaml"),
-        identity_yaml("gnss", &extra).as_bytes(),
-        summary,
-    )?;
+    write_identity_yaml(&dir, "gnss", &extra, summary)?;
     summary.gps_fixes = sim.gps.len();
     Ok(())
 }
