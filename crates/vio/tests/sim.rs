@@ -1,6 +1,7 @@
 //! Tracking with local mapping (sequential) on simulated sequences with exact ground truth
-//! (slam-sim): never lost, ATE RMSE of the poses as tracked under 5 cm (SE(3) alignment,
-//! slam_eval). Rendered without supersampling (rendering dominates the time). The short runs are
+//! (slam-sim): never lost, ATE RMSE of the poses as tracked (SE(3) alignment, slam_eval) under
+//! 1 cm for stereo and 6 mm for RGB-D (measured 3.3–7.0 and 2.9–4.0 mm on the 30 s runs; RGB-D was
+//! 7–12 mm before its depth was weighed by the sensor's noise). Rendered without supersampling (rendering dominates the time). The short runs are
 //! CI's; the 30 s runs on three seeds, stereo and RGB-D, take about a minute of CPU each and are
 //! ignored tests (CI runs them with `--include-ignored`). The figures of the examples (final
 //! trajectories, supersampled renders) are in `docs/BENCHMARKS.md`.
@@ -8,6 +9,15 @@
 mod common;
 
 use slam_vio::TrackingState;
+
+/// The largest ATE RMSE a preset may reach, metres.
+fn max_ate(preset: &str) -> f64 {
+    if preset.starts_with("rgbd") {
+        0.006
+    } else {
+        0.01
+    }
+}
 
 fn check(preset: &str, secs: f64, seed: u64) {
     let run = common::run_sim(preset, secs, seed, 1);
@@ -28,7 +38,7 @@ fn check(preset: &str, secs: f64, seed: u64) {
         run.states.iter().position(|s| *s != TrackingState::Ok)
     );
     assert!(
-        run.ate_rmse < 0.05,
+        run.ate_rmse < max_ate(preset),
         "{preset} seed {seed}: ATE {}",
         run.ate_rmse
     );
