@@ -2,8 +2,9 @@
 //! camera with pose `T_cw` (Se3, right perturbation `T · Exp(δ)`) in a rectified pinhole camera,
 //! monocular `(u, v)` or stereo `(u, v, u_right)`, residual `measurement − projection`.
 
-use crate::camera::{Information, Measurement, StereoPinhole, projection_jacobian, residual};
-use crate::factor::{EvalError, EvalResult, Factor, JacobianOut, Vars};
+use super::observation::WeightedObservation;
+use crate::camera::{Information, Measurement, StereoPinhole};
+use crate::factor::{EvalResult, Factor, JacobianOut, Vars};
 use crate::lie::Se3;
 use crate::variable::{Key, VariableId};
 use nalgebra::Vector3;
@@ -41,11 +42,7 @@ use nalgebra::Vector3;
 #[derive(Debug, Clone)]
 pub struct Reprojection {
     keys: [VariableId; 2],
-    camera: StereoPinhole,
-    measurement: Measurement,
-    information: Information,
-    /// `√(1/σ²)` of the [decorrelated](Information::decorrelate) rows.
-    sqrt_weights: [f64; 3],
+    observation: WeightedObservation,
 }
 
 impl Reprojection {
@@ -58,13 +55,9 @@ impl Reprojection {
         measurement: Measurement,
         information: impl Into<Information>,
     ) -> Self {
-        let information = information.into();
         Self {
             keys: [t_cw.id(), point.id()],
-            camera,
-            measurement,
-            information,
-            sqrt_weights: information.weights().map(f64::sqrt),
+            observation: WeightedObservation::new(camera, measurement, information.into()),
         }
     }
 }
@@ -75,10 +68,7 @@ impl Factor for Reprojection {
     }
 
     fn residual_dim(&self) -> usize {
-        match self.measurement {
-            Measurement::Mono(_) => 2,
-            Measurement::Stereo(_) => 3,
-        }
+        self.observation.rows()
     }
 
     /// Fails when the point is not in front of the camera (depth ≤ ε or NaN).
@@ -87,24 +77,11 @@ impl Factor for Reprojection {
         let point = vars.get::<Vector3<f64>>(1)?;
         let rotation = t_cw.rotation.matrix();
         let pc = rotation * point + t_cw.translation;
-        let r = residual(&self.camera, &pc, &self.measurement).ok_or_else(|| {
-            EvalError(format!(
-                "point is not in front of the camera (depth {})",
-                pc.z
-            ))
-        })?;
-        let n = out.len();
-        let r = self.information.decorrelate([r.x, r.y, r.z]);
-        for ((o, r), w) in out.iter_mut().zip(r).zip(self.sqrt_weights) {
-            *o = w * r;
-        }
+        self.observation.whitened_residual(&pc, out)?;
         if let Some(mut j) = jacobian {
             // dpc/dω = −R[p]×, dpc/dv = R, dpc/dp = R; the residual is minus the projection.
-            let m = projection_jacobian(&self.camera, &pc) * rotation;
-            let rows = self
-                .information
-                .decorrelate([0, 1, 2].map(|i| m.row(i).transpose()));
-            for (i, (row, w)) in rows.iter().zip(self.sqrt_weights).enumerate().take(n) {
+            let rows = self.observation.projection_rows(&pc, &rotation);
+            for (i, (row, w)) in rows.enumerate() {
                 let d_rotation = row.cross(point);
                 for c in 0..3 {
                     j[(i, c)] = w * d_rotation[c];

@@ -1,6 +1,7 @@
 //! Synthetic bundle adjustment: a camera path looking at a point cloud.
 
 use super::gaussian;
+use super::tracks::Cameras;
 use crate::bal::{BalCamera, BalObservation, BalProblem};
 use crate::camera::{Measurement, StereoPinhole};
 use crate::factors::Reprojection;
@@ -106,36 +107,20 @@ impl BundleScene {
                 look_at_origin(Vector3::new(12.0 * angle.cos(), 12.0 * angle.sin(), height))
             })
             .collect();
-        let mut truth_points = Vec::with_capacity(self.points);
-        let mut observations = Vec::new();
-        while truth_points.len() < self.points {
-            let p = Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0));
-            let visible: Vec<(usize, Vector2<f64>)> = truth_t_cw
-                .iter()
-                .enumerate()
-                .filter_map(|(c, t_cw)| {
-                    let pc = t_cw.act(&p);
-                    let u = camera.fx * pc.x / pc.z + camera.cx;
-                    let v = camera.fy * pc.y / pc.z + camera.cy;
-                    (pc.z > 0.1 && (0.0..WIDTH).contains(&u) && (0.0..HEIGHT).contains(&v))
-                        .then_some((c, Vector2::new(u, v)))
-                })
-                .collect();
-            if visible.len() < 2 {
-                continue;
-            }
-            let track = rng.random_range(2..=10usize.min(visible.len()));
-            let first = rng.random_range(0..=visible.len() - track);
-            let index = truth_points.len();
-            for &(c, pixel) in &visible[first..first + track] {
-                let noise = Vector2::new(
-                    gaussian(&mut rng, self.pixel_sigma),
-                    gaussian(&mut rng, self.pixel_sigma),
-                );
-                observations.push((c, index, pixel + noise));
-            }
-            truth_points.push(p);
-        }
+        let cameras = Cameras {
+            t_cw: &truth_t_cw,
+            camera,
+            width: WIDTH,
+            height: HEIGHT,
+        };
+        let sigma = self.pixel_sigma;
+        let (truth_points, observations) = cameras.track(
+            &mut rng,
+            self.points,
+            2..=10,
+            |rng| Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0)),
+            |rng, pixel, _| pixel + Vector2::new(gaussian(rng, sigma), gaussian(rng, sigma)),
+        );
         let initial_t_cw = truth_t_cw
             .iter()
             .map(|t_cw| {

@@ -1,8 +1,12 @@
 //! Synthetic problems with known ground truth, for tests, benchmarks and the examples' default
-//! runs: pose graphs, pose-only frames and bundle adjustment.
+//! runs: pose graphs, pose-only frames, bundle adjustment and the visual part of a
+//! visual-inertial one.
 
+mod body_stereo;
 mod bundle;
+mod tracks;
 
+pub use body_stereo::{BodyStereoProblem, BodyStereoScene};
 pub use bundle::{BundleKeys, BundleProblem, BundleScene};
 
 use crate::camera::{Measurement, StereoPinhole};
