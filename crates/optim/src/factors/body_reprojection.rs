@@ -120,20 +120,25 @@ mod tests {
         disparity: 30.0,
     };
 
-    /// A body pose, an extrinsic and a world point `depth` in front of the camera.
-    fn scene(
-        xi_wb: Vector6<f64>,
-        xi_bc: Vector6<f64>,
-        p: [f64; 2],
-        depth: f64,
-    ) -> (Se3, Se3, Vector3<f64>) {
-        let (t_wb, t_bc) = (Se3::exp(&xi_wb), Se3::exp(&xi_bc));
-        let pc = Vector3::new(p[0], p[1], depth);
-        (t_wb, t_bc, t_wb.compose(&t_bc).act(&pc))
-    }
-
     fn tangent(w: [f64; 3], v: [f64; 3]) -> Vector6<f64> {
         Vector6::new(w[0], w[1], w[2], v[0], v[1], v[2])
+    }
+
+    /// A body pose `T_wb`, an extrinsic `T_bc` and a camera-frame point 2–20 m in front.
+    fn scenes() -> impl Strategy<Value = (Se3, Se3, Vector3<f64>)> {
+        (
+            prop::array::uniform3(-0.3f64..0.3),
+            prop::array::uniform3(-1.0f64..1.0),
+            prop::array::uniform3(-1.5f64..1.5),
+            prop::array::uniform3(-0.2f64..0.2),
+            prop::array::uniform2(-2.0f64..2.0),
+            2.0f64..20.0,
+        )
+            .prop_map(|(w, v, w_bc, v_bc, p, depth)| {
+                let t_wb = Se3::exp(&tangent(w, v));
+                let t_bc = Se3::exp(&tangent(w_bc, v_bc));
+                (t_wb, t_bc, Vector3::new(p[0], p[1], depth))
+            })
     }
 
     fn measurements() -> [Measurement; 2] {
@@ -154,18 +159,10 @@ mod tests {
 
     proptest! {
         #[test]
-        fn jacobians_match_central_differences(
-            w in prop::array::uniform3(-0.3f64..0.3),
-            v in prop::array::uniform3(-1.0f64..1.0),
-            w_bc in prop::array::uniform3(-1.5f64..1.5),
-            v_bc in prop::array::uniform3(-0.2f64..0.2),
-            p in prop::array::uniform2(-2.0f64..2.0),
-            depth in 2.0f64..20.0,
-        ) {
-            let (t_wb, t_bc, point) = scene(tangent(w, v), tangent(w_bc, v_bc), p, depth);
+        fn jacobians_match_central_differences((t_wb, t_bc, pc) in scenes()) {
             let mut values = Values::new();
+            let point = values.insert(t_wb.compose(&t_bc).act(&pc));
             let t_wb = values.insert(t_wb);
-            let point = values.insert(point);
             for m in measurements() {
                 let f = BodyReprojection::new(t_wb, point, &t_bc, EUROC_RECTIFIED, m, DEPTH);
                 let a = analytic_jacobian(&f, &values).unwrap();
@@ -176,20 +173,16 @@ mod tests {
 
         #[test]
         fn residual_is_reprojection_of_the_camera_pose(
-            w in prop::array::uniform3(-0.3f64..0.3),
-            v in prop::array::uniform3(-1.0f64..1.0),
-            w_bc in prop::array::uniform3(-1.5f64..1.5),
-            v_bc in prop::array::uniform3(-0.2f64..0.2),
-            p in prop::array::uniform2(-2.0f64..2.0),
-            depth in 2.0f64..20.0,
+            (t_wb, t_bc, pc) in scenes(),
             identity_extrinsic in any::<bool>(),
         ) {
-            let xi_bc = if identity_extrinsic { Vector6::zeros() } else { tangent(w_bc, v_bc) };
-            let (t_wb, t_bc, point) = scene(tangent(w, v), xi_bc, p, depth);
+            // With T_bc = I the body pose is the camera's: T_cw = T_wb⁻¹.
+            let t_bc = if identity_extrinsic { Se3::identity() } else { t_bc };
+            let t_wc = t_wb.compose(&t_bc);
             let mut values = Values::new();
-            let t_cw = values.insert(t_wb.compose(&t_bc).inverse());
+            let t_cw = values.insert(t_wc.inverse());
             let t_wb = values.insert(t_wb);
-            let point = values.insert(point);
+            let point = values.insert(t_wc.act(&pc));
             for m in measurements() {
                 let body = BodyReprojection::new(t_wb, point, &t_bc, EUROC_RECTIFIED, m, DEPTH);
                 let camera = Reprojection::new(t_cw, point, EUROC_RECTIFIED, m, DEPTH);

@@ -3,7 +3,7 @@
 //! through a camera extrinsic `T_bc`.
 
 use super::tracks::Cameras;
-use super::{EUROC_RECTIFIED, gaussian};
+use super::{EUROC_RECTIFIED, gaussian, perturbed_points};
 use crate::camera::{Information, Measurement, StereoPinhole, residual};
 use crate::factors::BodyReprojection;
 use crate::graph::FactorGraph;
@@ -82,13 +82,8 @@ impl BodyStereoScene {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let t_wc: Vec<Se3> = truth_t_wb.iter().map(|t_wb| t_wb.compose(t_bc)).collect();
         let t_cw: Vec<Se3> = t_wc.iter().map(Se3::inverse).collect();
-        let cameras = Cameras {
-            t_cw: &t_cw,
-            camera,
-            width: WIDTH,
-            height: HEIGHT,
-        };
         let sigma = self.pixel_sigma;
+        let cameras = Cameras::new(&t_cw, camera, WIDTH, HEIGHT);
         let (truth_points, observations) = cameras.track(
             &mut rng,
             self.points,
@@ -109,10 +104,7 @@ impl BodyStereoScene {
                 exact + Vector3::from_fn(|_, _| gaussian(rng, sigma))
             },
         );
-        let initial_points = truth_points
-            .iter()
-            .map(|p| p + Vector3::from_fn(|_, _| gaussian(&mut rng, self.point_sigma)))
-            .collect();
+        let initial_points = perturbed_points(&mut rng, &truth_points, self.point_sigma);
         BodyStereoProblem {
             camera,
             t_bc: *t_bc,

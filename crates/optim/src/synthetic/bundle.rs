@@ -1,7 +1,7 @@
 //! Synthetic bundle adjustment: a camera path looking at a point cloud.
 
-use super::gaussian;
 use super::tracks::Cameras;
+use super::{gaussian, perturbed_points};
 use crate::bal::{BalCamera, BalObservation, BalProblem};
 use crate::camera::{Measurement, StereoPinhole};
 use crate::factors::Reprojection;
@@ -107,13 +107,8 @@ impl BundleScene {
                 look_at_origin(Vector3::new(12.0 * angle.cos(), 12.0 * angle.sin(), height))
             })
             .collect();
-        let cameras = Cameras {
-            t_cw: &truth_t_cw,
-            camera,
-            width: WIDTH,
-            height: HEIGHT,
-        };
         let sigma = self.pixel_sigma;
+        let cameras = Cameras::new(&truth_t_cw, camera, WIDTH, HEIGHT);
         let (truth_points, observations) = cameras.track(
             &mut rng,
             self.points,
@@ -135,10 +130,7 @@ impl BundleScene {
                 t_cw.plus(&delta)
             })
             .collect();
-        let initial_points = truth_points
-            .iter()
-            .map(|p| p + Vector3::from_fn(|_, _| gaussian(&mut rng, self.point_sigma)))
-            .collect();
+        let initial_points = perturbed_points(&mut rng, &truth_points, self.point_sigma);
         BundleProblem {
             camera,
             truth_t_cw,

@@ -24,6 +24,18 @@ fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
     sigma * rng.sample::<f64, _>(StandardNormal)
 }
 
+/// `points` each moved by `N(0, σ²)` in every coordinate: the initial guess of a scene.
+fn perturbed_points(
+    rng: &mut ChaCha8Rng,
+    points: &[Vector3<f64>],
+    sigma: f64,
+) -> Vec<Vector3<f64>> {
+    points
+        .iter()
+        .map(|p| p + Vector3::from_fn(|_, _| gaussian(rng, sigma)))
+        .collect()
+}
+
 /// A 3D grid pose graph: a robot snakes through an `nx × ny × nz` lattice of poses (1 m apart,
 /// random headings), odometry links consecutive poses, and loop closures link lattice
 /// neighbours with probability `loop_probability`. Measurements carry Gaussian noise of

@@ -10,16 +10,26 @@ use std::ops::RangeInclusive;
 
 /// Cameras `T_cw` with one pinhole and image size.
 pub(super) struct Cameras<'a> {
-    pub t_cw: &'a [Se3],
-    pub camera: StereoPinhole,
-    pub width: f64,
-    pub height: f64,
+    t_cw: &'a [Se3],
+    camera: StereoPinhole,
+    width: f64,
+    height: f64,
 }
 
 /// The observations `(camera, point, measurement)` of the points a scene generated.
 pub(super) type Observations<M> = Vec<(usize, usize, M)>;
 
-impl Cameras<'_> {
+impl<'a> Cameras<'a> {
+    /// The cameras at `t_cw`, `width × height` pixels.
+    pub(super) fn new(t_cw: &'a [Se3], camera: StereoPinhole, width: f64, height: f64) -> Self {
+        Self {
+            t_cw,
+            camera,
+            width,
+            height,
+        }
+    }
+
     /// The cameras that see `p` (more than 0.1 m in front, inside the image), with its exact
     /// pixel and depth.
     fn visible(&self, p: &Vector3<f64>) -> Vec<(usize, Vector2<f64>, f64)> {
