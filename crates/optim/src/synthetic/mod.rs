@@ -1,8 +1,12 @@
 //! Synthetic problems with known ground truth, for tests, benchmarks and the examples' default
-//! runs: pose graphs, pose-only frames and bundle adjustment.
+//! runs: pose graphs, pose-only frames, bundle adjustment and the visual part of a
+//! visual-inertial one.
 
+mod body_stereo;
 mod bundle;
+mod tracks;
 
+pub use body_stereo::{BodyStereoProblem, BodyStereoScene};
 pub use bundle::{BundleKeys, BundleProblem, BundleScene};
 
 use crate::camera::{Measurement, StereoPinhole};
@@ -18,6 +22,18 @@ use rand_distr::StandardNormal;
 /// or NaN ones).
 fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
     sigma * rng.sample::<f64, _>(StandardNormal)
+}
+
+/// `points` each moved by `N(0, σ²)` in every coordinate: the initial guess of a scene.
+fn perturbed_points(
+    rng: &mut ChaCha8Rng,
+    points: &[Vector3<f64>],
+    sigma: f64,
+) -> Vec<Vector3<f64>> {
+    points
+        .iter()
+        .map(|p| p + Vector3::from_fn(|_, _| gaussian(rng, sigma)))
+        .collect()
 }
 
 /// A 3D grid pose graph: a robot snakes through an `nx × ny × nz` lattice of poses (1 m apart,
