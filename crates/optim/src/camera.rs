@@ -112,7 +112,8 @@ pub fn level_information(scale_factor: f64, level: u32) -> f64 {
 
 /// Residual (measurement − projection) of one observation at camera-frame point `pc`; `None`
 /// when the point is not in front of the camera. The third component is 0 for monocular.
-pub(crate) fn residual(
+/// Public for the χ² gates of slam-vio's local mapping.
+pub fn residual(
     camera: &StereoPinhole,
     pc: &Vector3<f64>,
     m: &Measurement,

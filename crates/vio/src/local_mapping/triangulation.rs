@@ -5,7 +5,7 @@
 //! pyramid levels).
 
 use nalgebra::{Matrix3, Vector2, Vector3};
-use slam_optim::camera::{Information, Measurement, StereoPinhole};
+use slam_optim::camera::{Information, Measurement, StereoPinhole, residual};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::{RotationHistogram, TH_LOW, hamming};
 
@@ -204,18 +204,10 @@ pub(crate) fn within_gate(
     measurement: &Measurement,
     information: Information,
 ) -> bool {
-    let pc = t_cw.act(position);
-    if pc.z.is_nan() || pc.z <= 0.0 {
-        return false;
-    }
-    let u = camera.fx * pc.x / pc.z + camera.cx;
-    let v = camera.fy * pc.y / pc.z + camera.cy;
-    let (residual, gate) = match measurement {
-        Measurement::Mono(m) => (Vector3::new(m.x - u, m.y - v, 0.0), CHI2_MONO),
-        Measurement::Stereo(m) => {
-            let ur = u - camera.bf / pc.z;
-            (Vector3::new(m.x - u, m.y - v, m.z - ur), CHI2_STEREO)
-        }
+    let gate = match measurement {
+        Measurement::Mono(_) => CHI2_MONO,
+        Measurement::Stereo(_) => CHI2_STEREO,
     };
-    information.chi2(measurement, &residual) <= gate
+    residual(camera, &t_cw.act(position), measurement)
+        .is_some_and(|r| information.chi2(measurement, &r) <= gate)
 }
