@@ -2,7 +2,7 @@
 //! (later frames find it where it should be seen, and more keyframes observe it), and a
 //! keyframe whose points the other keyframes already see at the same detail only costs time.
 
-use crate::map::{KeyFrameId, Map, MapPointId};
+use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 
 use super::LocalMappingConfig;
 
@@ -47,26 +47,32 @@ pub(super) fn cull_recent_points(
 /// than `config.redundancy` of the points are seen by at least three other keyframes at the same
 /// or a finer pyramid level (one level coarser allowed). For stereo / RGB-D only the points
 /// with a close depth (under `close_depth_baselines` baselines) count, as in ORB-SLAM2.
-/// Returns how many went.
+/// Returns how many went. The checks read the map (tracking goes on meanwhile); only an
+/// erasure writes it.
 pub(super) fn cull_keyframes(
-    map: &mut Map,
+    store: &MapStore,
     current: KeyFrameId,
     close_depth_baselines: f64,
     config: &LocalMappingConfig,
 ) -> usize {
-    let first = map.keyframes().next().map(|k| k.id());
-    let neighbours: Vec<KeyFrameId> = map
-        .covisibility()
-        .neighbours(current)
-        .map(|n| n.0)
-        .collect();
+    let (first, neighbours): (Option<KeyFrameId>, Vec<KeyFrameId>) = {
+        let map = store.read();
+        let first = map.keyframes().next().map(|k| k.id());
+        (
+            first,
+            map.covisibility()
+                .neighbours(current)
+                .map(|n| n.0)
+                .collect(),
+        )
+    };
     let mut culled = 0;
     for kf in neighbours {
         if Some(kf) == first || kf == current {
             continue;
         }
-        if is_redundant(map, kf, close_depth_baselines, config.redundancy) {
-            map.erase_keyframe(kf);
+        if is_redundant(&store.read(), kf, close_depth_baselines, config.redundancy) {
+            store.write().erase_keyframe(kf);
             culled += 1;
         }
     }

@@ -11,16 +11,42 @@ use slam_orb::{TH_LOW, hamming};
 
 use super::LocalMappingConfig;
 use super::triangulation::reprojects;
-use crate::map::{KeyFrameId, Map, MapPointId};
+use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::in_frustum;
 
 /// Search radius, pixels at level 0 (ORB-SLAM2's default `th` of `Fuse`).
 const RADIUS: f32 = 3.0;
+/// Points fused under one write lock: tracking reads the map between two such batches.
+const POINTS_PER_LOCK: usize = 64;
 
 /// Fuses the points of keyframe `kf` with those of its neighbours (the
 /// `config.fusion_neighbours` best covisible and `config.fusion_second_hop` best of each);
 /// returns how many points were merged or gained an observation.
-pub(super) fn fuse_neighbours(map: &mut Map, kf: KeyFrameId, config: &LocalMappingConfig) -> usize {
+pub(super) fn fuse_neighbours(
+    store: &MapStore,
+    kf: KeyFrameId,
+    config: &LocalMappingConfig,
+) -> usize {
+    let targets = targets(&store.read(), kf, config);
+    let mut fused = 0;
+    for &target in &targets {
+        let points = points_of(&store.read(), kf);
+        fused += fuse(store, target, &points);
+    }
+    let mut seen = BTreeSet::new();
+    let candidates: Vec<MapPointId> = {
+        let map = store.read();
+        targets
+            .iter()
+            .flat_map(|t| points_of(&map, *t))
+            .filter(|mp| seen.insert(*mp))
+            .collect()
+    };
+    fused + fuse(store, kf, &candidates)
+}
+
+/// The two-hop neighbourhood of `kf` that [`fuse_neighbours`] searches, best first.
+fn targets(map: &Map, kf: KeyFrameId, config: &LocalMappingConfig) -> Vec<KeyFrameId> {
     let graph = map.covisibility();
     let mut targets: Vec<KeyFrameId> = Vec::new();
     let mut chosen = BTreeSet::from([kf]);
@@ -34,18 +60,7 @@ pub(super) fn fuse_neighbours(map: &mut Map, kf: KeyFrameId, config: &LocalMappi
             }
         }
     }
-    let mut fused = 0;
-    for &target in &targets {
-        let points = points_of(map, kf);
-        fused += fuse(map, target, &points);
-    }
-    let mut seen = BTreeSet::new();
-    let candidates: Vec<MapPointId> = targets
-        .iter()
-        .flat_map(|t| points_of(map, *t))
-        .filter(|mp| seen.insert(*mp))
-        .collect();
-    fused + fuse(map, kf, &candidates)
+    targets
 }
 
 /// The points keyframe `kf` observes.
@@ -55,9 +70,17 @@ fn points_of(map: &Map, kf: KeyFrameId) -> Vec<MapPointId> {
         .unwrap_or_default()
 }
 
-/// Projects `points` into keyframe `kf` and fuses each with the keypoint it lands on; returns
-/// how many fused.
-fn fuse(map: &mut Map, kf: KeyFrameId, points: &[MapPointId]) -> usize {
+/// Projects `points` into keyframe `kf` and fuses each with the keypoint it lands on, in
+/// order, [`POINTS_PER_LOCK`] at a time; returns how many fused.
+fn fuse(store: &MapStore, kf: KeyFrameId, points: &[MapPointId]) -> usize {
+    points
+        .chunks(POINTS_PER_LOCK)
+        .map(|batch| fuse_batch(&mut store.write(), kf, batch))
+        .sum()
+}
+
+/// [`fuse`] of one batch, under one write lock.
+fn fuse_batch(map: &mut Map, kf: KeyFrameId, points: &[MapPointId]) -> usize {
     let mut fused = 0;
     for &mp in points {
         let Some(target) = best_keypoint(map, kf, mp) else {

@@ -8,8 +8,10 @@
 //! 5. refines its covisible window by local bundle adjustment (`local_ba`), and
 //! 6. culls the neighbours whose points the others see (`culling`).
 //!
-//! Steps 4–6 wait while more requests are queued (tracking needs the keyframes first), and a
-//! new request interrupts the bundle adjustment. The same [`LocalMapping`] runs inline after
+//! A waiting request is inserted before the keyframes before it are triangulated, steps 4–6
+//! wait while more requests are queued (tracking needs the keyframes first), and a new request
+//! interrupts the bundle adjustment. The steps hold the map's write lock only to change it
+//! (searches and checks read it), so tracking reads the map between them. The same [`LocalMapping`] runs inline after
 //! each frame ([`LocalMapping::run`], the sequential mode: the same input gives the same map)
 //! or on its own thread ([`LocalMapping::spawn`]).
 
@@ -25,6 +27,7 @@ mod triangulation;
 pub use local_ba::LocalBaOutcome;
 pub use thread::LocalMappingThread;
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -147,17 +150,56 @@ impl LocalMapping {
     /// Maps every waiting request (not accepting new ones meanwhile); the keyframes inserted.
     pub fn run(&mut self) -> Vec<KeyFrameId> {
         self.requests.set_accepting(false);
-        let mut inserted = Vec::new();
-        while let Some(request) = self.requests.pop() {
-            inserted.extend(self.process(&request));
-        }
+        let inserted = self.map_requests(None);
         self.requests.set_accepting(true);
         inserted
     }
 
-    /// Maps one keyframe request, all six steps (the last three only when no other request
-    /// waits); the keyframe made, `None` when the frame has no pose.
-    pub fn process(&mut self, request: &KeyFrameRequest) -> Option<KeyFrameId> {
+    /// Maps `request` and every request waiting behind it; the keyframes inserted (none for a
+    /// frame without a pose).
+    pub fn process(&mut self, request: &KeyFrameRequest) -> Vec<KeyFrameId> {
+        self.map_requests(Some(request))
+    }
+
+    /// Maps `first` and every request waiting, in order; the keyframes inserted. A request is
+    /// inserted (steps 1–2) as soon as it is seen, before the triangulation of the keyframes
+    /// before it (step 3): tracking needs a keyframe's points from depth for the next frames,
+    /// and triangulation can wait (ORB-SLAM2 checks for new keyframes between its steps too).
+    /// Steps 4–6 follow for the last keyframe when no request is left. One request at a time
+    /// (the sequential mode) goes through the six steps in order.
+    fn map_requests(&mut self, first: Option<&KeyFrameRequest>) -> Vec<KeyFrameId> {
+        let mut inserted = Vec::new();
+        let mut untriangulated = VecDeque::new();
+        if let Some(kf) = first.and_then(|r| self.insert(r)) {
+            inserted.push(kf);
+            untriangulated.push_back(kf);
+        }
+        loop {
+            while let Some(request) = self.requests.pop() {
+                if let Some(kf) = self.insert(&request) {
+                    inserted.push(kf);
+                    untriangulated.push_back(kf);
+                }
+            }
+            let Some(kf) = untriangulated.pop_front() else {
+                break;
+            };
+            let new = triangulation::triangulate(&self.map, kf, &self.config);
+            self.stats.triangulated += new.len();
+            self.recent.extend(new);
+            if untriangulated.is_empty() && self.requests.is_empty() {
+                self.stats.fused += fusion::fuse_neighbours(&self.map, kf, &self.config);
+            }
+            if untriangulated.is_empty() && self.requests.is_empty() {
+                self.refine(kf);
+            }
+        }
+        inserted
+    }
+
+    /// Steps 1–2: inserts the request's keyframe and culls the recent points; the keyframe,
+    /// `None` when the frame has no pose.
+    fn insert(&mut self, request: &KeyFrameRequest) -> Option<KeyFrameId> {
         let settings = insertion::Settings {
             close_depth_baselines: self.close_depth_baselines,
             far_points: self.far_points,
@@ -168,15 +210,6 @@ impl LocalMapping {
         self.recent.extend(made);
         let culled = culling::cull_recent_points(&mut self.map.write(), kf, &mut self.recent);
         self.stats.culled_points += culled;
-        let new = triangulation::triangulate(&mut self.map.write(), kf, &self.config);
-        self.stats.triangulated += new.len();
-        self.recent.extend(new);
-        if self.requests.is_empty() {
-            self.stats.fused += fusion::fuse_neighbours(&mut self.map.write(), kf, &self.config);
-        }
-        if self.requests.is_empty() {
-            self.refine(kf);
-        }
         Some(kf)
     }
 
@@ -198,7 +231,7 @@ impl LocalMapping {
         }
         if self.config.keyframe_culling && !interrupt.load(Ordering::Acquire) {
             let close = self.close_depth_baselines;
-            let culled = culling::cull_keyframes(&mut self.map.write(), kf, close, &self.config);
+            let culled = culling::cull_keyframes(&self.map, kf, close, &self.config);
             self.stats.culled_keyframes += culled;
         }
     }

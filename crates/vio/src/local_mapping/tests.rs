@@ -7,7 +7,7 @@ use slam_optim::lie::Se3;
 
 use super::*;
 use crate::frame::Frame;
-use crate::map::Map;
+use crate::map::{Map, MapStore};
 use crate::test_scene;
 
 const CAMERA: StereoPinhole = StereoPinhole {
@@ -86,7 +86,9 @@ fn a_point_seen_from_known_poses_is_triangulated_at_its_true_position() {
     let mut seen = ids.clone();
     seen.resize(points.len(), None);
     let k1 = add(&mut map, frame(1, pose(0.5), &points, false), &seen);
-    let made = triangulation::triangulate(&mut map, k1, &LocalMappingConfig::default());
+    let store = MapStore::from(map);
+    let made = triangulation::triangulate(&store, k1, &LocalMappingConfig::default());
+    let map = store.read();
     assert_eq!(
         made.len(),
         points.len() - half,
@@ -121,7 +123,9 @@ fn a_duplicated_point_is_fused() {
         .add_point(points[0] + Vector3::new(0.002, 0.0, 0.0), k1, 0)
         .unwrap();
     assert_eq!(map.point_count(), points.len() + 1);
-    let fused = fusion::fuse_neighbours(&mut map, k1, &LocalMappingConfig::default());
+    let store = MapStore::from(map);
+    let fused = fusion::fuse_neighbours(&store, k1, &LocalMappingConfig::default());
+    let map = store.read();
     assert_eq!(fused, 1);
     assert_eq!(map.point_count(), points.len());
     let survivor = map.keyframe(k1).unwrap().map_point(0).unwrap();
@@ -147,7 +151,9 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
         })
         .collect();
     let current = *keyframes.last().unwrap();
-    let culled = culling::cull_keyframes(&mut map, current, CLOSE, &LocalMappingConfig::default());
+    let store = MapStore::from(map);
+    let culled = culling::cull_keyframes(&store, current, CLOSE, &LocalMappingConfig::default());
+    let map = store.read();
     assert!(culled >= 1, "a redundant keyframe goes");
     assert!(map.keyframe(k0).is_some(), "never the first");
     assert!(map.keyframe(current).is_some(), "never the current one");
@@ -158,11 +164,12 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
     let (_, lone_ids) = first_keyframe(&mut lone, &points);
     let l1 = add(&mut lone, frame(1, pose(0.1), &points, true), &lone_ids);
     let l2 = add(&mut lone, frame(2, pose(0.2), &points, true), &lone_ids);
+    let lone = MapStore::from(lone);
     assert_eq!(
-        culling::cull_keyframes(&mut lone, l2, CLOSE, &LocalMappingConfig::default()),
+        culling::cull_keyframes(&lone, l2, CLOSE, &LocalMappingConfig::default()),
         0
     );
-    assert!(lone.keyframe(l1).is_some());
+    assert!(lone.read().keyframe(l1).is_some());
 }
 
 #[test]

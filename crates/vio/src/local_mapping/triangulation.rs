@@ -12,7 +12,7 @@ use slam_orb::{RotationHistogram, TH_LOW, hamming};
 use super::LocalMappingConfig;
 use crate::frame::Frame;
 use crate::geometry::{fundamental, triangulate as triangulate_rays};
-use crate::map::{KeyFrame, KeyFrameId, Map, MapPointId};
+use crate::map::{KeyFrame, KeyFrameId, Map, MapPointId, MapStore};
 
 /// χ² at 95 % of a monocular (2 dof) and a stereo (3 dof) reprojection.
 pub(crate) const CHI2_MONO: f64 = 5.991;
@@ -24,28 +24,25 @@ const CHI2_EPIPOLAR: f64 = 3.84;
 const MIN_PARALLAX_COS: f64 = 0.9998;
 
 /// Triangulates new points from keyframe `kf` against its `config.triangulation_neighbours`
-/// best covisible keyframes; the points made.
+/// best covisible keyframes; the points made. Each neighbour's search only reads the map, so
+/// tracking goes on meanwhile; the map is written only to add its points (local mapping is
+/// the map's one writer while it maps a keyframe, so what the search read still holds).
 pub(super) fn triangulate(
-    map: &mut Map,
+    store: &MapStore,
     kf: KeyFrameId,
     config: &LocalMappingConfig,
 ) -> Vec<MapPointId> {
-    let neighbours = map
+    let neighbours = store
+        .read()
         .covisibility()
         .best_covisible(kf, config.triangulation_neighbours);
     let mut made = Vec::new();
     for other in neighbours {
-        let (Some(k1), Some(k2)) = (map.keyframe(kf), map.keyframe(other)) else {
-            continue;
-        };
-        // Too short a baseline for depth: the neighbour's own stereo sees better.
-        if (k2.centre() - k1.centre()).norm() < k2.frame().baseline() {
+        let points = new_points(&store.read(), kf, other);
+        if points.is_empty() {
             continue;
         }
-        let points: Vec<(usize, usize, Vector3<f64>)> = search_for_triangulation(k1, k2)
-            .into_iter()
-            .filter_map(|(i1, i2)| Some((i1, i2, checked_point(k1, i1, k2, i2)?)))
-            .collect();
+        let mut map = store.write();
         for (i1, i2, position) in points {
             if let Some(mp) = map.add_point(position, kf, i1) {
                 map.add_observation(mp, other, i2);
@@ -54,6 +51,22 @@ pub(super) fn triangulate(
         }
     }
     made
+}
+
+/// The points keyframes `kf` and `other` can add: `(index in kf, index in other, position)`
+/// of each checked match of their keypoints without a point.
+fn new_points(map: &Map, kf: KeyFrameId, other: KeyFrameId) -> Vec<(usize, usize, Vector3<f64>)> {
+    let (Some(k1), Some(k2)) = (map.keyframe(kf), map.keyframe(other)) else {
+        return Vec::new();
+    };
+    // Too short a baseline for depth: the neighbour's own stereo sees better.
+    if (k2.centre() - k1.centre()).norm() < k2.frame().baseline() {
+        return Vec::new();
+    }
+    search_for_triangulation(k1, k2)
+        .into_iter()
+        .filter_map(|(i1, i2)| Some((i1, i2, checked_point(k1, i1, k2, i2)?)))
+        .collect()
 }
 
 /// The intrinsic matrix of a frame's pinhole.
