@@ -3,7 +3,7 @@
 //! keypoints with depth make new points.
 
 use crate::map::{KeyFrameId, Map, MapPointId};
-use crate::tracking::KeyFrameRequest;
+use crate::tracking::{KeyFrameRequest, RECALIBRATION_PIXELS};
 
 /// How keyframes make points from depth.
 pub(super) struct Settings {
@@ -14,7 +14,8 @@ pub(super) struct Settings {
 }
 
 /// Adds the request's keyframe and its new points (the map's keyframes first take the
-/// disparity offset tracking corrected the frame by): for the map's first keyframe a point of
+/// disparity offset tracking corrected the frame by, where theirs is more than
+/// `RECALIBRATION_PIXELS` away): for the map's first keyframe a point of
 /// every keypoint with depth; later, of the unmatched keypoints with depth, all of them with
 /// `far_points`, else the close ones and at least the 100 nearest. The keyframe and the points
 /// made; `None` when the frame has no pose.
@@ -25,7 +26,7 @@ pub(super) fn insert(
 ) -> Option<(KeyFrameId, Vec<MapPointId>)> {
     let frame = &request.frame;
     if let Some(offset) = frame.disparity_offset {
-        map.set_disparity_offset(offset);
+        map.set_disparity_offset(offset, RECALIBRATION_PIXELS);
     }
     let kf = map.add_keyframe(frame)?;
     let mut made = Vec::new();

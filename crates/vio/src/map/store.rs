@@ -238,12 +238,18 @@ impl Map {
     /// earlier keyframes' depths as the later ones'. A point slides along the ray of its
     /// reference keyframe to the depth the corrected disparity gives there (what made it);
     /// a keypoint whose corrected disparity is not positive observes its point without depth.
-    pub fn set_disparity_offset(&mut self, offset: f32) {
+    /// Keyframes corrected within `tolerance` pixels of `offset` keep their correction: the
+    /// map is corrected again when the estimate has moved, not at every keyframe (which would
+    /// cost the whole map each time).
+    pub fn set_disparity_offset(&mut self, offset: f32, tolerance: f32) {
         let mut moves: Vec<(MapPointId, Vector3<f64>)> = Vec::new();
         let mut lost_depth = Vec::new();
         for k in self.keyframes.values_mut() {
             let frame = k.frame();
-            let Some(applied) = frame.disparity_offset.filter(|a| *a != offset) else {
+            let Some(applied) = frame
+                .disparity_offset
+                .filter(|a| (*a - offset).abs() > tolerance)
+            else {
                 continue;
             };
             for (i, mp) in frame.map_points.iter().enumerate() {

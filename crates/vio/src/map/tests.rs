@@ -320,3 +320,44 @@ fn the_store_counts_writes_and_is_shared_by_threads() {
     drop(map);
     assert_eq!(store.version(), 2);
 }
+
+#[test]
+fn a_new_disparity_offset_slides_points_along_their_rays_beyond_the_tolerance_only() {
+    // A stereo keyframe at the origin: keypoint i has a disparity of 8 pixels (5 m), with no
+    // correction yet.
+    let mut f = frame(3, 0.0);
+    for i in 0..f.len() {
+        f.u_right[i] = Some(f.keypoints[i].x - 8.0);
+        f.depth[i] = Some(5.0);
+    }
+    f.disparity_offset = Some(0.0);
+    let mut map = Map::new();
+    let kf = map.add_keyframe(&f).unwrap();
+    let ids: Vec<MapPointId> = (0..f.len())
+        .filter_map(|i| map.add_point(f.point_in_world(i).unwrap(), kf, i))
+        .collect();
+    let depth = |map: &Map, id: MapPointId| map.point(id).unwrap().position().z;
+    let expected = |offset: f32, i: usize| {
+        let disparity = 8.0 + f.disparity_correction(i, offset);
+        40.0 / f64::from(disparity)
+    };
+    map.set_disparity_offset(1.0, 0.1);
+    for (i, &id) in ids.iter().enumerate() {
+        assert!((depth(&map, id) - expected(1.0, i)).abs() < 1e-5, "{i}");
+        // Along the ray: the pixel it projects to is unchanged.
+        let p = map.point(id).unwrap().position();
+        let u = 400.0 * p.x / p.z + 320.0;
+        assert!((u - f64::from(f.keypoints[i].x)).abs() < 1e-3);
+    }
+    // Within the tolerance: nothing moves.
+    map.set_disparity_offset(1.05, 0.1);
+    for (i, &id) in ids.iter().enumerate() {
+        assert!((depth(&map, id) - expected(1.0, i)).abs() < 1e-5);
+    }
+    // Beyond it: the points take the new correction (from the raw disparity, not stacked).
+    map.set_disparity_offset(1.5, 0.1);
+    for (i, &id) in ids.iter().enumerate() {
+        assert!((depth(&map, id) - expected(1.5, i)).abs() < 1e-5);
+    }
+    check_consistent(&map);
+}

@@ -36,7 +36,7 @@ const MIN_TRANSLATION_BASELINES: f64 = 1.0;
 /// Change of the correction (pixels) since the last keyframe for which tracking requests a
 /// keyframe: the map's keyframes and points take a correction when a keyframe is inserted
 /// (0.1 pixels is 1 % of the depth at 10 pixels of disparity).
-pub(super) const RECALIBRATION_PIXELS: f32 = 0.1;
+pub(crate) const RECALIBRATION_PIXELS: f32 = 0.1;
 /// Fewest correspondences (each with depth in at least one frame) a pair needs.
 const MIN_CORRESPONDENCES: usize = 20;
 

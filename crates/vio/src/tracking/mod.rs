@@ -30,7 +30,8 @@ mod support;
 #[cfg(test)]
 mod tests;
 
-use disparity_offset::{DisparityOffset, RECALIBRATION_PIXELS};
+use disparity_offset::DisparityOffset;
+pub(crate) use disparity_offset::RECALIBRATION_PIXELS;
 pub use keyframe_request::{
     KeyFrameQueue, KeyFrameRequest, KeyFrameSink, Waited, keyframe_channel,
 };
