@@ -46,6 +46,7 @@ fn input() -> (Map, KeyFrameRequest) {
                     KeyFrameRequest {
                         frame,
                         first: false,
+                        imu: Vec::new(),
                     },
                 );
             }

@@ -11,6 +11,7 @@ use serde::Serialize;
 use slam_dataset::TrajectoryFormat;
 use slam_sim::{Scenario, Simulation};
 
+use crate::mode::Mode;
 use crate::run::{RunSettings, run};
 use crate::sequence::Sequence;
 
@@ -99,6 +100,10 @@ pub struct RunFlags {
     /// Run local mapping inline after each frame: the same input gives the same output.
     #[arg(long)]
     pub deterministic: bool,
+    /// The sensors to use (default: the most capable the data allows, the IMU when there is
+    /// one).
+    #[arg(long, value_enum)]
+    pub mode: Option<Mode>,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -112,6 +117,7 @@ pub fn run_sequence(
     let bar = progress(sequence.len(), flags.json);
     let settings = RunSettings {
         deterministic: flags.deterministic || settings.deterministic,
+        mode: flags.mode.or(settings.mode),
         ..settings.clone()
     };
     let run = run(name, sequence, &settings, |_, _| bar.inc(1))?;

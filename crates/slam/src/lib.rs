@@ -5,12 +5,15 @@
 pub mod cli;
 pub mod config;
 mod error;
+mod imu;
+mod mode;
 mod report;
 mod run;
 mod sequence;
 
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
 pub use error::{Error, Result};
-pub use report::{Accuracy, RunReport, Timing};
+pub use mode::Mode;
+pub use report::{Accuracy, ImuFigures, RunReport, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence, TruthFrame};

@@ -24,6 +24,23 @@ pub struct RunReport {
     /// How long frames and local BAs took.
     #[serde(flatten)]
     pub timing: Timing,
+    /// The IMU initialisation.
+    #[serde(flatten)]
+    pub imu: ImuFigures,
+}
+
+/// The IMU initialisation's figures (`null`s without an IMU, an initialisation or a ground
+/// truth that has them).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ImuFigures {
+    /// Sequence time (from the first frame) at which the initialisation was accepted, s.
+    pub imu_initialised_s: Option<f64>,
+    /// Angle between the estimated and the true gravity direction, degrees.
+    pub gravity_error_deg: Option<f64>,
+    /// Norm of the gyroscope bias error at the initialisation, rad/s.
+    pub gyro_bias_error: Option<f64>,
+    /// Norm of the accelerometer bias error at the initialisation, m/s².
+    pub accel_bias_error: Option<f64>,
 }
 
 /// The trajectory's accuracy against the ground truth (`null`s without one).
@@ -98,7 +115,14 @@ impl RunReport {
             map_points,
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
+            imu: ImuFigures::default(),
         }
+    }
+
+    /// The report with the IMU initialisation's figures.
+    pub(crate) fn with_imu(mut self, imu: ImuFigures) -> Self {
+        self.imu = imu;
+        self
     }
 
     /// The report with local mapping's figures.
@@ -133,6 +157,19 @@ impl std::fmt::Display for RunReport {
         if let Some(ba) = timing.local_ba_ms {
             writeln!(f, "local BA median {ba:.2} ms per keyframe")?;
         }
+        if let Some(t) = self.imu.imu_initialised_s {
+            let shown =
+                |x: Option<f64>, unit: &str| x.map_or("?".into(), |x| format!("{x:.2e} {unit}"));
+            writeln!(
+                f,
+                "IMU initialised at {t:.2} s: gravity error {}, bias errors {} (gyro), {} (accel)",
+                self.imu
+                    .gravity_error_deg
+                    .map_or("?".into(), |g| format!("{g:.3}°")),
+                shown(self.imu.gyro_bias_error, "rad/s"),
+                shown(self.imu.accel_bias_error, "m/s²"),
+            )?;
+        }
         match (accuracy.ate_rmse, accuracy.ate_sim3_rmse) {
             (Some(se3), Some(sim3)) => write!(
                 f,
@@ -162,9 +199,13 @@ mod tests {
             .collect();
         keys.sort_unstable();
         let expected = [
+            "accel_bias_error",
             "ate_rmse",
             "ate_sim3_rmse",
             "frames",
+            "gravity_error_deg",
+            "gyro_bias_error",
+            "imu_initialised_s",
             "keyframes",
             "local_ba_ms",
             "lost",
@@ -177,6 +218,7 @@ mod tests {
         ];
         assert_eq!(keys, expected);
         assert!(json["ate_rmse"].is_null() && json["local_ba_ms"].is_null());
+        assert!(json["imu_initialised_s"].is_null());
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
     }

@@ -16,6 +16,8 @@ use slam_vio::{
 
 use crate::config::{Cameras, RgbdCalibration};
 use crate::error::Result;
+use crate::imu::ImuFeed;
+use crate::mode::Mode;
 use crate::report::RunReport;
 use crate::sequence::{Images, Sequence, TruthFrame};
 
@@ -33,6 +35,8 @@ pub struct RunSettings {
     pub deterministic: bool,
     /// The calibration of an RGB-D sequence (see [`Sequence::rig`]).
     pub rgbd: Option<RgbdCalibration>,
+    /// The sensors to use; `None`: the most capable the sequence allows ([`Mode::resolve`]).
+    pub mode: Option<Mode>,
 }
 
 /// The outcome of a run.
@@ -55,9 +59,14 @@ pub fn run(
     mut on_frame: impl FnMut(usize, Option<&TrackingResult>),
 ) -> Result<Run> {
     let rig = sequence.rig(settings.rgbd)?;
-    let (mut tracker, local_mapping) =
-        slam_vio::pipeline(settings.tracker.clone(), settings.mapping.clone());
-    let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
+    let mode = Mode::resolve(settings.mode, sequence)?;
+    let mut tracker_config = settings.tracker.clone();
+    if mode.inertial() {
+        tracker_config
+            .imu_keyframe_interval
+            .get_or_insert(crate::imu::KEYFRAME_INTERVAL);
+    }
+    let (mut tracker, local_mapping) = slam_vio::pipeline(tracker_config, settings.mapping.clone());
     let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
         (Cameras::Rgbd { .. }, deterministic) => (
             None,
@@ -79,11 +88,21 @@ pub fn run(
             (Some(setup.front_end), None, setup.t_bc, timed)
         }
     };
+    let (mut imu, local_mapping) = if mode.inertial() {
+        let (feed, initialiser) = ImuFeed::new(sequence, &rig, &t_bc)?;
+        (Some(feed), local_mapping.with_imu(initialiser))
+    } else {
+        (None, local_mapping)
+    };
+    let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
     let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
     let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
     for i in 0..sequence.len() {
         let (stamp_ns, images) = sequence.images(i)?;
         let t = stamp_ns as f64 * 1e-9;
+        if let Some(imu) = imu.as_mut() {
+            imu.feed_until(t, &mut tracker);
+        }
         let start = Instant::now();
         let frame = match (&images, &stereo, &rgbd) {
             (Images::Stereo(l, r), Some(front), _) => front.frame(i as u64, t, l, r),
@@ -115,6 +134,8 @@ pub fn run(
     let map = tracker.map().read();
     let trajectory = final_trajectory(&map, &frames)?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
+    let t0 = frames.first().map_or(0.0, |f| f.0);
+    let imu_figures = crate::imu::figures(&map, sequence, t0, &t_bc);
     let map_size = (map.keyframe_count(), map.point_count());
     let report = RunReport::new(
         name,
@@ -124,20 +145,21 @@ pub fn run(
         evaluations,
         timed,
     )
-    .with_mapping(&stats);
+    .with_mapping(&stats)
+    .with_imu(imu_figures);
     Ok(Run { trajectory, report })
 }
 
 /// Local mapping inline after each frame, or on its own thread.
 enum Mapping {
-    Sequential(LocalMapping),
+    Sequential(Box<LocalMapping>),
     Threaded(slam_vio::LocalMappingThread),
 }
 
 impl Mapping {
     fn start(local_mapping: LocalMapping, deterministic: bool) -> Result<Self> {
         Ok(if deterministic {
-            Self::Sequential(local_mapping)
+            Self::Sequential(Box::new(local_mapping))
         } else {
             let thread = local_mapping
                 .spawn()

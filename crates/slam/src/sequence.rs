@@ -2,9 +2,11 @@
 //! its ground truth in the frame it was recorded in.
 
 use image::GrayImage;
+use nalgebra::Vector3;
 use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
-use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::lie::{LieGroup, Se3, So3};
+use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
 use slam_sim::Simulation;
 
 use crate::config::{RgbdCalibration, Rig};
@@ -146,6 +148,86 @@ impl Sequence {
                 };
                 Ok((f.stamp, images))
             }
+        }
+    }
+
+    /// Whether its frames are RGB-D (else stereo).
+    pub fn is_rgbd(&self) -> bool {
+        match self {
+            Self::Tum(..) => true,
+            Self::Simulated(s) => matches!(s.scenario.imaging, slam_sim::Imaging::Rgbd(_)),
+            Self::Euroc(_) | Self::Kitti(_) => false,
+        }
+    }
+
+    /// Whether it has IMU samples.
+    pub fn has_imu(&self) -> bool {
+        match self {
+            Self::Euroc(s) => s.imu.as_ref().is_some_and(|imu| !imu.rows.is_empty()),
+            Self::Simulated(s) => !s.imu.is_empty(),
+            Self::Kitti(_) | Self::Tum(..) => false,
+        }
+    }
+
+    /// The IMU samples in time order, their times in seconds on the frames' clock (empty
+    /// without an IMU), and gravity in the ground truth's world frame.
+    pub fn imu(&self) -> (Vec<ImuSample>, Vector3<f64>) {
+        match self {
+            Self::Euroc(s) => {
+                let rows = s.imu.as_ref().map_or(&[][..], |imu| &imu.rows[..]);
+                let samples = rows
+                    .iter()
+                    .map(|r| ImuSample {
+                        t: r.stamp_ns as f64 * 1e-9,
+                        ..r.sample
+                    })
+                    .collect();
+                (samples, PreintegrationParams::GRAVITY)
+            }
+            Self::Simulated(sim) => {
+                let samples = sim
+                    .imu_stamps
+                    .iter()
+                    .zip(&sim.imu)
+                    .map(|(&ns, sample)| ImuSample {
+                        t: ns as f64 * 1e-9,
+                        ..*sample
+                    })
+                    .collect();
+                (samples, sim.scenario.imu.gravity)
+            }
+            Self::Kitti(_) | Self::Tum(..) => (Vec::new(), PreintegrationParams::GRAVITY),
+        }
+    }
+
+    /// The true body orientation `R_wb` nearest time `t` (s) and the IMU bias there, where the
+    /// ground truth has them.
+    pub fn imu_truth(&self, t: f64) -> Option<(So3, Option<ImuBias>)> {
+        let nearest = |stamps: &[i64]| {
+            let ns = (t * 1e9).round() as i64;
+            let i = stamps.partition_point(|&s| s < ns);
+            [i.checked_sub(1), Some(i).filter(|&i| i < stamps.len())]
+                .into_iter()
+                .flatten()
+                .min_by_key(|&i| (stamps[i] - ns).abs())
+        };
+        match self {
+            Self::Euroc(s) => {
+                let states = &s.ground_truth.as_ref()?.states;
+                let stamps: Vec<i64> = states.iter().map(|s| s.stamp_ns).collect();
+                let state = &states[nearest(&stamps)?];
+                let bias = state
+                    .gyro_bias
+                    .zip(state.accel_bias)
+                    .map(|(g, a)| ImuBias::new(g, a));
+                Some((state.rotation?, bias))
+            }
+            Self::Simulated(sim) => {
+                let i = nearest(&sim.imu_stamps)?;
+                let r_wb = So3::from_quaternion(sim.state(sim.imu_stamps[i]).rotation);
+                Some((r_wb, sim.imu_biases.get(i).copied()))
+            }
+            Self::Kitti(_) | Self::Tum(..) => None,
         }
     }
 

@@ -13,16 +13,22 @@
 //!   `outcome`: [`InertialEstimate`] or a [`Refusal`] (too few keyframes, too short, not
 //!   excited: posterior σ of gravity direction or scale above a limit, not finite).
 //!
-//! Not yet wired into tracking and local mapping.
+//! - `initialiser`: [`ImuInitialiser`], the IMU record of a running map and the attempts local
+//!   mapping makes on its keyframes until one is accepted ([`ImuInitialisation`], kept by the
+//!   map; [`ImuState`] in the tracking result).
+//!
+//! Tracking does not use the IMU yet (no prediction, no visual-inertial bundle adjustment).
 
 mod config;
 mod factor;
 mod initialisation;
+mod initialiser;
 mod outcome;
 mod window;
 
 pub use config::InertialInitConfig;
 pub use factor::{InertialKeys, InertialOnlyFactor};
 pub use initialisation::initialise;
+pub use initialiser::{ImuInitialisation, ImuInitialiser, ImuState};
 pub use outcome::{InertialEstimate, Refusal};
 pub use window::{InertialKeyFrame, InertialWindow};

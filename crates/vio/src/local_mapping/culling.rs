@@ -49,10 +49,13 @@ pub(super) fn cull_recent_points(
 /// with a close depth (under `close_depth_baselines` baselines) count, as in ORB-SLAM2.
 /// Returns how many went. The checks read the map (tracking goes on meanwhile); only an
 /// erasure writes it.
+/// With `max_imu_gap`, a keyframe whose neighbours in time would be further apart than that
+/// (seconds) stays: the IMU between keyframes is not preintegrated over longer.
 pub(super) fn cull_keyframes(
     store: &MapStore,
     current: KeyFrameId,
     close_depth_baselines: f64,
+    max_imu_gap: Option<f64>,
     config: &LocalMappingConfig,
 ) -> usize {
     let (first, neighbours): (Option<KeyFrameId>, Vec<KeyFrameId>) = {
@@ -71,12 +74,35 @@ pub(super) fn cull_keyframes(
         if Some(kf) == first || kf == current {
             continue;
         }
-        if is_redundant(&store.read(), kf, close_depth_baselines, config.redundancy) {
+        let cullable = |map: &Map| {
+            is_redundant(map, kf, close_depth_baselines, config.redundancy)
+                && max_imu_gap.is_none_or(|gap| gap_without(map, kf) <= gap)
+        };
+        if cullable(&store.read()) {
             store.write().erase_keyframe(kf);
             culled += 1;
         }
     }
     culled
+}
+
+/// Seconds between the keyframes before and after `kf` in time (0 when it is the first or
+/// the last: erasing it leaves no gap inside the chain).
+fn gap_without(map: &Map, kf: KeyFrameId) -> f64 {
+    let Some(t) = map.keyframe(kf).map(|k| k.frame().stamp) else {
+        return 0.0;
+    };
+    let stamps = map.keyframes().map(|k| k.frame().stamp);
+    let (before, after) = stamps.fold((None::<f64>, None::<f64>), |(b, a), s| {
+        if s < t {
+            (Some(b.map_or(s, |b| b.max(s))), a)
+        } else if s > t {
+            (b, Some(a.map_or(s, |a| a.min(s))))
+        } else {
+            (b, a)
+        }
+    });
+    before.zip(after).map_or(0.0, |(b, a)| a - b)
 }
 
 /// Whether more than `redundancy` of the counted points of `kf` are seen elsewhere.

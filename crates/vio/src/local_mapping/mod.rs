@@ -6,7 +6,9 @@
 //! 3. triangulates new points against its best covisible keyframes (`triangulation`);
 //! 4. fuses duplicated points with its two-hop neighbourhood (`fusion`);
 //! 5. refines its covisible window by local bundle adjustment (`local_ba`), and
-//! 6. culls the neighbours whose points the others see (`culling`).
+//! 6. culls the neighbours whose points the others see (`culling`);
+//! 7. with an IMU ([`LocalMapping::with_imu`]), attempts the IMU initialisation on the map's
+//!    keyframes until one is accepted (`inertial::ImuInitialiser`).
 //!
 //! A waiting request is inserted before the keyframes before it are triangulated, steps 4–6
 //! wait while more requests are queued (tracking needs the keyframes first), and a new request
@@ -32,8 +34,13 @@ use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
+use crate::inertial::ImuInitialiser;
 use crate::map::{KeyFrameId, MapPointId, MapStore};
 use crate::tracking::{KeyFrameQueue, KeyFrameRequest, Tracker, TrackerConfig, keyframe_channel};
+
+/// Longest time between consecutive keyframes that keyframe culling leaves with an IMU,
+/// seconds (ORB-SLAM3's 0.5 before its visual-inertial refinements).
+const MAX_IMU_GAP: f64 = 0.5;
 
 /// A tracker and local mapping on a new map, joined by a keyframe channel. Sequential mode:
 /// call [`LocalMapping::run`] after each [`Tracker::track`]; threaded: [`LocalMapping::spawn`].
@@ -100,6 +107,10 @@ pub struct MappingStats {
     pub local_ba_ms: Vec<f64>,
     /// Local BAs that a keyframe request interrupted.
     pub interrupted: usize,
+    /// IMU initialisation attempts.
+    pub imu_attempts: usize,
+    /// IMU samples dropped as repeated, out of order or not finite.
+    pub dropped_imu_samples: usize,
 }
 
 /// The local-mapping stage: takes tracking's keyframe requests from its queue and maps them.
@@ -114,6 +125,8 @@ pub struct LocalMapping {
     far_points: bool,
     /// Points made by the last keyframes, on probation until culling accepts them.
     recent: Vec<MapPointId>,
+    /// The IMU initialisation, for a rig with an IMU.
+    imu: Option<ImuInitialiser>,
     stats: MappingStats,
 }
 
@@ -133,8 +146,16 @@ impl LocalMapping {
             close_depth_baselines: tracker.close_depth_baselines,
             far_points: tracker.far_points,
             recent: Vec::new(),
+            imu: None,
             stats: MappingStats::default(),
         }
+    }
+
+    /// The same, initialising the IMU of the rig from the samples the keyframe requests carry:
+    /// after each mapped keyframe (when no request waits) until an attempt is accepted.
+    pub fn with_imu(mut self, initialiser: ImuInitialiser) -> Self {
+        self.imu = Some(initialiser);
+        self
     }
 
     /// The map.
@@ -192,9 +213,24 @@ impl LocalMapping {
             }
             if untriangulated.is_empty() && self.requests.is_empty() {
                 self.refine(kf);
+                self.initialise_imu();
             }
         }
         inserted
+    }
+
+    /// An IMU initialisation attempt on the map's keyframes, until one is accepted (the map
+    /// keeps it).
+    fn initialise_imu(&mut self) {
+        let Some(imu) = self.imu.as_mut() else { return };
+        if self.map.read().imu_initialisation().is_some() {
+            return;
+        }
+        let accepted = imu.attempt(&self.map.read());
+        self.stats.imu_attempts = imu.attempts();
+        if let Some(initialisation) = accepted {
+            self.map.write().set_imu_initialisation(initialisation);
+        }
     }
 
     /// Steps 1–2: inserts the request's keyframe and culls the recent points; the keyframe,
@@ -204,6 +240,9 @@ impl LocalMapping {
             close_depth_baselines: self.close_depth_baselines,
             far_points: self.far_points,
         };
+        if let Some(imu) = self.imu.as_mut() {
+            self.stats.dropped_imu_samples += imu.extend(&request.imu);
+        }
         let (kf, made) = insertion::insert(&mut self.map.write(), request, &settings)?;
         self.stats.keyframes += 1;
         self.stats.points_from_depth += made.len();
@@ -231,7 +270,8 @@ impl LocalMapping {
         }
         if self.config.keyframe_culling && !interrupt.load(Ordering::Acquire) {
             let close = self.close_depth_baselines;
-            let culled = culling::cull_keyframes(&self.map, kf, close, &self.config);
+            let gap = self.imu.as_ref().map(|_| MAX_IMU_GAP);
+            let culled = culling::cull_keyframes(&self.map, kf, close, gap, &self.config);
             self.stats.culled_keyframes += culled;
         }
     }

@@ -152,7 +152,8 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
         .collect();
     let current = *keyframes.last().unwrap();
     let store = MapStore::from(map);
-    let culled = culling::cull_keyframes(&store, current, CLOSE, &LocalMappingConfig::default());
+    let culled =
+        culling::cull_keyframes(&store, current, CLOSE, None, &LocalMappingConfig::default());
     let map = store.read();
     assert!(culled >= 1, "a redundant keyframe goes");
     assert!(map.keyframe(k0).is_some(), "never the first");
@@ -166,10 +167,45 @@ fn a_keyframe_whose_points_three_others_see_is_culled() {
     let l2 = add(&mut lone, frame(2, pose(0.2), &points, true), &lone_ids);
     let lone = MapStore::from(lone);
     assert_eq!(
-        culling::cull_keyframes(&lone, l2, CLOSE, &LocalMappingConfig::default()),
+        culling::cull_keyframes(&lone, l2, CLOSE, None, &LocalMappingConfig::default()),
         0
     );
     assert!(lone.read().keyframe(l1).is_some());
+}
+
+#[test]
+fn with_an_imu_a_keyframe_stays_when_its_neighbours_in_time_would_be_too_far_apart() {
+    let points = wall(6);
+    // The culling case above, keyframes 0.3 s apart: erasing any of 1–3 leaves 0.6 s.
+    let build = |spacing: f64| {
+        let mut map = Map::new();
+        let (_, ids) = first_keyframe(&mut map, &points);
+        let mut last = None;
+        for k in 1..5 {
+            let mut f = frame(k, pose(0.1 * k as f64), &points, true);
+            f.stamp = spacing * k as f64;
+            last = Some(add(&mut map, f, &ids));
+        }
+        (MapStore::from(map), last.unwrap())
+    };
+    let config = LocalMappingConfig::default();
+    let (store, current) = build(0.3);
+    assert_eq!(
+        culling::cull_keyframes(&store, current, CLOSE, Some(0.5), &config),
+        0
+    );
+    assert_eq!(store.read().keyframe_count(), 5);
+    // 0.2 s apart, one can go (0.4 s between its neighbours), not two in a row.
+    let (store, current) = build(0.2);
+    let culled = culling::cull_keyframes(&store, current, CLOSE, Some(0.5), &config);
+    assert!(culled >= 1);
+    let map = store.read();
+    let mut stamps: Vec<f64> = map.keyframes().map(|k| k.frame().stamp).collect();
+    stamps.sort_by(f64::total_cmp);
+    assert!(
+        stamps.windows(2).all(|w| w[1] - w[0] <= 0.5 + 1e-12),
+        "{stamps:?}"
+    );
 }
 
 #[test]

@@ -19,6 +19,7 @@ use super::ids::{KeyFrameId, MapPointId};
 use super::keyframe::KeyFrame;
 use super::map_point::MapPoint;
 use crate::frame::Frame;
+use crate::inertial::{ImuInitialisation, ImuState};
 
 /// The map: keyframes and map points addressed by ids, and their covisibility graph.
 #[derive(Debug, Clone, Default)]
@@ -32,12 +33,34 @@ pub struct Map {
     erased: BTreeMap<KeyFrameId, (KeyFrameId, Se3)>,
     next_keyframe: u64,
     next_point: u64,
+    /// The IMU initialisation, once accepted.
+    imu: Option<ImuInitialisation>,
 }
 
 impl Map {
     /// An empty map.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The IMU initialisation, once local mapping has one.
+    pub fn imu_initialisation(&self) -> Option<&ImuInitialisation> {
+        self.imu.as_ref()
+    }
+
+    /// Where the IMU initialisation stands.
+    pub fn imu_state(&self) -> ImuState {
+        if self.imu.is_some() {
+            ImuState::Initialised
+        } else {
+            ImuState::NotInitialised
+        }
+    }
+
+    /// Records an accepted IMU initialisation (the poses stay in the map's world frame; the
+    /// estimate's `r_wg` says where gravity is in it).
+    pub fn set_imu_initialisation(&mut self, initialisation: ImuInitialisation) {
+        self.imu = Some(initialisation);
     }
 
     /// Number of keyframes.

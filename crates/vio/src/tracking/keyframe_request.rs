@@ -8,6 +8,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
+use slam_preint::ImuSample;
+
 use crate::frame::Frame;
 
 /// A tracked frame to make a keyframe of.
@@ -17,6 +19,8 @@ pub struct KeyFrameRequest {
     pub frame: Frame,
     /// Whether it starts the map: then every keypoint with depth makes a point.
     pub first: bool,
+    /// The IMU samples tracking received since the previous request (time order).
+    pub imu: Vec<ImuSample>,
 }
 
 /// Tracking's end of the keyframe channel.

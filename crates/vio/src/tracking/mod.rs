@@ -41,7 +41,10 @@ use std::sync::Arc;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_optim::pose_only::{PoseObservation, PoseOnlyOptions, optimize_pose};
 
+use slam_preint::ImuSample;
+
 use crate::frame::Frame;
+use crate::inertial::ImuState;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
 use local_map::{keyframes_of, local_keyframes, points_of, project, viewing_keyframes};
@@ -103,6 +106,10 @@ pub struct TrackerConfig {
     pub estimate_disparity_offset: bool,
     /// Keyframes at most this many frames apart (ORB-SLAM2: the frame rate).
     pub max_frames_between_keyframes: u64,
+    /// With an IMU that is not initialised yet, a keyframe at least this often, seconds
+    /// (ORB-SLAM3: 0.25 for stereo- and RGB-D-inertial), so that the initialisation has its
+    /// keyframes even when the camera stands still; `None` without an IMU.
+    pub imu_keyframe_interval: Option<f64>,
     /// Covisible neighbours taken per local keyframe.
     pub covisible_per_keyframe: usize,
     /// Largest local map, keyframes.
@@ -118,6 +125,7 @@ pub struct TrackerConfig {
 /// comes back to a place it mapped before (a room it turns around in) finds the old points
 /// through them instead of mapping the place anew and drifting.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ViewingKeyFrames {
     /// At most this many (0: ORB-SLAM2's covisibility-only local map).
     pub count: usize,
@@ -158,6 +166,7 @@ impl Default for TrackerConfig {
             far_points: false,
             estimate_disparity_offset: true,
             max_frames_between_keyframes: 20,
+            imu_keyframe_interval: None,
             covisible_per_keyframe: 10,
             max_local_keyframes: 80,
             viewing: ViewingKeyFrames::default(),
@@ -182,6 +191,8 @@ pub struct TrackingResult {
     /// The reference keyframe and `T_cr`, the frame's pose relative to it when tracked: the
     /// frame's place in the map, which follows when local mapping moves the keyframe.
     pub reference: Option<(KeyFrameId, Se3)>,
+    /// Where the map's IMU initialisation stands.
+    pub imu: ImuState,
 }
 
 impl TrackingResult {
@@ -193,6 +204,7 @@ impl TrackingResult {
             inliers: 0,
             keyframe_requested: false,
             reference: None,
+            imu: ImuState::NotInitialised,
         }
     }
 }
@@ -212,12 +224,16 @@ pub struct Tracker {
     t_cl_interval: f64,
     reference: Option<KeyFrameId>,
     last_keyframe_frame: u64,
+    /// The stamp of the frame of the keyframe requested last, s.
+    last_keyframe_stamp: f64,
     /// The frame id of the keyframe requested last, until it is found in the map.
     requested: Option<u64>,
     initial_t_cw: Se3,
     disparity_offset: DisparityOffset,
     /// The disparity offset of the keyframe requested last (what the map has taken).
     keyframe_disparity_offset: Option<f32>,
+    /// IMU samples received since the last keyframe request, which takes them.
+    imu: Vec<ImuSample>,
 }
 
 impl Tracker {
@@ -234,11 +250,19 @@ impl Tracker {
             t_cl_interval: 0.0,
             reference: None,
             last_keyframe_frame: 0,
+            last_keyframe_stamp: f64::NEG_INFINITY,
             requested: None,
             initial_t_cw: Se3::identity(),
             disparity_offset: DisparityOffset::default(),
             keyframe_disparity_offset: None,
+            imu: Vec::new(),
         }
+    }
+
+    /// Takes an IMU sample (give them in time order, those up to a frame's stamp before the
+    /// frame); the next keyframe request carries it to local mapping.
+    pub fn push_imu(&mut self, sample: ImuSample) {
+        self.imu.push(sample);
     }
 
     /// Sets the pose `T_cw` given to the first frame (e.g. from ground truth, to compare).
@@ -273,7 +297,14 @@ impl Tracker {
     }
 
     /// Tracks one frame.
-    pub fn track(&mut self, mut frame: Frame) -> TrackingResult {
+    pub fn track(&mut self, frame: Frame) -> TrackingResult {
+        let mut result = self.track_frame(frame);
+        result.imu = self.map.read().imu_state();
+        result
+    }
+
+    /// [`Self::track`] but for the IMU state.
+    fn track_frame(&mut self, mut frame: Frame) -> TrackingResult {
         if self.config.estimate_disparity_offset {
             frame.set_disparity_offset(self.disparity_offset.offset() as f32);
         }
@@ -316,6 +347,7 @@ impl Tracker {
             inliers,
             keyframe_requested,
             reference,
+            imu: ImuState::NotInitialised,
         };
         if self.config.estimate_disparity_offset
             && self.state == TrackingState::Ok
@@ -351,6 +383,7 @@ impl Tracker {
             inliers: points,
             keyframe_requested,
             reference: None,
+            imu: ImuState::NotInitialised,
         }
     }
 
@@ -359,11 +392,13 @@ impl Tracker {
         let request = KeyFrameRequest {
             frame: frame.clone(),
             first,
+            imu: std::mem::take(&mut self.imu),
         };
         let sent = self.keyframes.send(request);
         if sent {
             self.requested = Some(frame.id);
             self.last_keyframe_frame = frame.id;
+            self.last_keyframe_stamp = frame.stamp;
             self.keyframe_disparity_offset = frame.disparity_offset;
         }
         sent
@@ -475,9 +510,16 @@ impl Tracker {
     /// local mapping, its rule gives a keyframe every 11–25 frames and an ATE of 5.6–59 mm
     /// (stereo seeds 0, 3, 7), ours one every 5–6 frames and 3.8–6.2 mm. Besides, a frame
     /// whose disparity-offset correction moved more than `RECALIBRATION_PIXELS` from the last
-    /// keyframe's is a keyframe when local mapping accepts one.
+    /// keyframe's is a keyframe when local mapping accepts one; with an IMU not initialised
+    /// yet, so is a frame `imu_keyframe_interval` after the last keyframe (ORB-SLAM3).
     fn need_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
         let map = self.map.read();
+        if let Some(interval) = self.config.imu_keyframe_interval
+            && map.imu_state() == ImuState::NotInitialised
+            && frame.stamp - self.last_keyframe_stamp >= interval
+        {
+            return true;
+        }
         let keyframes = map.keyframe_count();
         let min_obs = if keyframes <= 2 { 2 } else { 3 };
         let reference_matches = self

@@ -1,0 +1,62 @@
+//! The IMU in a run of the simulated default (indoor-easy, seed 0, IMU included): the mode the
+//! data allows, and the initialisation local mapping makes against the simulation's truth.
+
+use slam::{Mode, RunSettings, Sequence, run};
+use slam_sim::{Scenario, Simulation};
+
+fn simulated(preset: &str, seconds: f64) -> Sequence {
+    let scenario = Scenario::preset(preset, seconds, 0).expect("preset");
+    Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")))
+}
+
+#[test]
+fn the_mode_is_the_most_capable_the_data_allows_and_refuses_what_it_cannot() {
+    let stereo = simulated("indoor-easy", 1.0);
+    assert_eq!(Mode::resolve(None, &stereo).unwrap(), Mode::StereoInertial);
+    assert_eq!(
+        Mode::resolve(Some(Mode::Stereo), &stereo).unwrap(),
+        Mode::Stereo
+    );
+    for refused in [Mode::Rgbd, Mode::Mono, Mode::MonoInertial] {
+        let error = Mode::resolve(Some(refused), &stereo).unwrap_err();
+        assert!(error.to_string().contains(refused.name()), "{error}");
+    }
+    let rgbd = simulated("rgbd-easy", 1.0);
+    assert_eq!(Mode::resolve(None, &rgbd).unwrap(), Mode::Rgbd);
+    assert!(Mode::resolve(Some(Mode::StereoInertial), &rgbd).is_err());
+}
+
+#[test]
+fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
+    let sequence = simulated("indoor-easy", 12.0);
+    let settings = RunSettings {
+        deterministic: true,
+        ..RunSettings::default()
+    };
+    let report = run("sim".into(), &sequence, &settings, |_, _| {})
+        .expect("run")
+        .report;
+    let imu = report.imu;
+    let at = imu.imu_initialised_s.expect("initialised");
+    assert!(at < 10.0, "initialised at {at} s");
+    // Issue 22's figures: gravity within 0.5°, gyro bias within 10 % of the true one + 1e-4
+    // rad/s (the simulated bias walks from its initial value, 0.08 rad/s, by far less than
+    // that over 12 s).
+    let gravity = imu.gravity_error_deg.expect("a truth");
+    assert!(gravity <= 0.5, "gravity error {gravity}°");
+    let gyro = imu.gyro_bias_error.expect("a truth");
+    let true_gyro = slam_sim::ImuConfig::default().initial_bias.gyro.norm();
+    assert!(
+        gyro <= 0.1 * true_gyro + 1e-4,
+        "gyro bias error {gyro} rad/s"
+    );
+    // Visual-only, the same sequence gives no initialisation.
+    let visual = RunSettings {
+        mode: Some(Mode::Stereo),
+        ..settings
+    };
+    let report = run("sim".into(), &sequence, &visual, |_, _| {})
+        .expect("run")
+        .report;
+    assert_eq!(report.imu.imu_initialised_s, None);
+}

@@ -1,0 +1,185 @@
+//! The IMU initialisation of a running map (ORB-SLAM3's `InitializeIMU` as local mapping calls
+//! it): the IMU record that came with the keyframe requests, and an attempt on the map's
+//! keyframes after each mapped keyframe until one is accepted. A refused window is no failure:
+//! the next keyframe tries again with a longer one, and the map is never reset for it.
+
+use slam_optim::lie::{LieGroup, Se3};
+use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
+
+use super::{InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, Refusal};
+use crate::map::{KeyFrameId, Map};
+
+/// Newest keyframes an attempt uses at most: more than ORB-SLAM3's initialisations need
+/// (10–20), few enough that a run that is never excited (a long static start) keeps each
+/// attempt cheap.
+const MAX_WINDOW_KEYFRAMES: usize = 40;
+
+/// An accepted initialisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuInitialisation {
+    /// The newest keyframe's time when it was accepted, s.
+    pub stamp: f64,
+    /// The estimate: gravity direction, biases, velocities of `keyframes`.
+    pub estimate: InertialEstimate,
+    /// The keyframes of the window, oldest first (one velocity each in `estimate`).
+    pub keyframes: Vec<KeyFrameId>,
+}
+
+/// Where the IMU initialisation of a map stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ImuState {
+    /// No IMU, or not initialised yet.
+    #[default]
+    NotInitialised,
+    /// Gravity direction, velocities and biases estimated.
+    Initialised,
+}
+
+/// The IMU record and the initialisation attempts on a map's keyframes.
+#[derive(Debug)]
+pub struct ImuInitialiser {
+    params: PreintegrationParams,
+    t_bc: Se3,
+    config: InertialInitConfig,
+    /// The samples in time order, from before the oldest keyframe an attempt may use on.
+    samples: Vec<ImuSample>,
+    attempts: usize,
+    last_refusal: Option<String>,
+}
+
+impl ImuInitialiser {
+    /// Initialisation of an IMU with `params` (noise, gravity) at `T_bc` from the camera.
+    pub fn new(params: PreintegrationParams, t_bc: Se3, config: InertialInitConfig) -> Self {
+        Self {
+            params,
+            t_bc,
+            config,
+            samples: Vec::new(),
+            attempts: 0,
+            last_refusal: None,
+        }
+    }
+
+    /// Appends `samples`; those not after the last one kept (repeated or out of order) are
+    /// dropped, and their count returned.
+    pub fn extend(&mut self, samples: &[ImuSample]) -> usize {
+        let mut dropped = 0;
+        for s in samples {
+            let finite = s.t.is_finite() && s.gyro.iter().chain(&s.accel).all(|x| x.is_finite());
+            if finite && self.samples.last().is_none_or(|last| s.t > last.t) {
+                self.samples.push(*s);
+            } else {
+                dropped += 1;
+            }
+        }
+        dropped
+    }
+
+    /// Attempts made so far.
+    pub fn attempts(&self) -> usize {
+        self.attempts
+    }
+
+    /// Why the last attempt was refused, if it was.
+    pub fn last_refusal(&self) -> Option<&str> {
+        self.last_refusal.as_deref()
+    }
+
+    /// One attempt on the newest keyframes of `map` (their poses fixed): the initialisation
+    /// when accepted. Without enough keyframes or time yet, nothing is tried.
+    pub fn attempt(&mut self, map: &Map) -> Option<ImuInitialisation> {
+        let mut keyframes: Vec<(f64, KeyFrameId, Se3)> = map
+            .keyframes()
+            .map(|k| (k.frame().stamp, k.id(), k.t_cw().inverse()))
+            .collect();
+        keyframes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let skip = keyframes.len().saturating_sub(MAX_WINDOW_KEYFRAMES);
+        keyframes.drain(..skip);
+        let (first, last) = (keyframes.first()?.0, keyframes.last()?.0);
+        if keyframes.len() < self.config.min_keyframes || last - first < self.config.min_span {
+            return None;
+        }
+        self.forget_before(first);
+        self.attempts += 1;
+        match self.solve(&keyframes) {
+            Ok(estimate) => {
+                self.last_refusal = None;
+                Some(ImuInitialisation {
+                    stamp: last,
+                    estimate,
+                    keyframes: keyframes.iter().map(|k| k.1).collect(),
+                })
+            }
+            Err(refusal) => {
+                self.last_refusal = Some(refusal.to_string());
+                None
+            }
+        }
+    }
+
+    /// The inertial-only estimate over `keyframes` (time, id, `T_wc`), from zero bias.
+    fn solve(&self, keyframes: &[(f64, KeyFrameId, Se3)]) -> Result<InertialEstimate, Refusal> {
+        let window: Vec<InertialKeyFrame> = keyframes
+            .iter()
+            .map(|(t, _, t_wc)| InertialKeyFrame::from_camera_pose(*t, t_wc, &self.t_bc))
+            .collect();
+        let mut window =
+            InertialWindow::preintegrate(window, &self.samples, self.params, ImuBias::zero())?;
+        super::initialise(&mut window, &self.config)
+    }
+
+    /// Drops the samples before time `t` but the last one (which the interval from `t` on
+    /// interpolates from).
+    fn forget_before(&mut self, t: f64) {
+        let before = self.samples.partition_point(|s| s.t < t);
+        self.samples.drain(..before.saturating_sub(1));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+    use slam_preint::ImuNoise;
+
+    use super::*;
+
+    fn initialiser() -> ImuInitialiser {
+        let noise = ImuNoise {
+            gyro_noise_density: 1.7e-4,
+            accel_noise_density: 2.0e-3,
+            gyro_random_walk: 1.9e-5,
+            accel_random_walk: 3.0e-3,
+        };
+        ImuInitialiser::new(
+            PreintegrationParams::new(noise),
+            Se3::identity(),
+            InertialInitConfig::stereo(),
+        )
+    }
+
+    #[test]
+    fn samples_out_of_order_repeated_or_not_finite_are_dropped() {
+        let mut init = initialiser();
+        let at = |t: f64| ImuSample::new(t, Vector3::zeros(), Vector3::new(0.0, 0.0, 9.81));
+        let mut nan = at(0.4);
+        nan.accel.x = f64::NAN;
+        let dropped = init.extend(&[at(0.1), at(0.2), at(0.2), at(0.15), nan, at(0.3)]);
+        assert_eq!(dropped, 3);
+        let stamps: Vec<f64> = init.samples.iter().map(|s| s.t).collect();
+        assert_eq!(stamps, [0.1, 0.2, 0.3]);
+        init.forget_before(0.25);
+        let stamps: Vec<f64> = init.samples.iter().map(|s| s.t).collect();
+        assert_eq!(
+            stamps,
+            [0.2, 0.3],
+            "the sample before t stays for interpolation"
+        );
+    }
+
+    #[test]
+    fn no_attempt_before_the_map_spans_enough_keyframes_and_time() {
+        let mut init = initialiser();
+        assert!(init.attempt(&Map::new()).is_none());
+        assert_eq!(init.attempts(), 0);
+    }
+}
