@@ -60,3 +60,20 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
         .report;
     assert_eq!(report.imu.imu_initialised_s, None);
 }
+
+#[test]
+fn visual_inertial_local_ba_keeps_tracking_within_a_centimetre() {
+    let sequence = simulated("indoor-easy", 12.0);
+    let mut settings = RunSettings {
+        deterministic: true,
+        ..RunSettings::default()
+    };
+    settings.mapping.inertial_ba = true;
+    let report = run("sim".into(), &sequence, &settings, |_, _| {})
+        .expect("run")
+        .report;
+    assert!(report.imu.imu_initialised_s.is_some());
+    assert_eq!(report.lost, 0);
+    let ate = report.accuracy.ate_rmse.expect("a truth");
+    assert!(ate < 0.01, "ATE {ate} m");
+}

@@ -3,8 +3,9 @@
 //! keyframes after each mapped keyframe until one is accepted. A refused window is no failure:
 //! the next keyframe tries again with a longer one, and the map is never reset for it.
 
+use nalgebra::Vector3;
 use slam_optim::lie::{LieGroup, Se3};
-use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
+use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
 
 use super::{InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, Refusal};
 use crate::map::{KeyFrameId, Map};
@@ -75,6 +76,37 @@ impl ImuInitialiser {
         dropped
     }
 
+    /// The IMU's noise.
+    pub fn noise(&self) -> &ImuNoise {
+        &self.params.noise
+    }
+
+    /// The camera in the IMU frame, `T_bc`.
+    pub fn t_bc(&self) -> &Se3 {
+        &self.t_bc
+    }
+
+    /// The IMU preintegrated from `t0` to `t1` (s) at `bias`, with gravity `gravity_w` (the
+    /// world's, once the initialisation says where it is); `None` when the record does not
+    /// cover the interval.
+    pub fn preintegrate(
+        &self,
+        t0: f64,
+        t1: f64,
+        bias: ImuBias,
+        gravity_w: Vector3<f64>,
+    ) -> Option<Preintegrated> {
+        let params = self.params.with_gravity(gravity_w);
+        let mut pim = Preintegrated::new(params, bias);
+        pim.integrate_between(&self.samples, t0, t1).ok()?;
+        Some(pim)
+    }
+
+    /// Gravity in the world of an initialisation `init`: `R_wg · g_G`.
+    pub fn gravity_in_world(&self, init: &ImuInitialisation) -> Vector3<f64> {
+        init.estimate.r_wg.act(&self.params.gravity)
+    }
+
     /// Attempts made so far.
     pub fn attempts(&self) -> usize {
         self.attempts
@@ -129,8 +161,8 @@ impl ImuInitialiser {
     }
 
     /// Drops the samples before time `t` but the last one (which the interval from `t` on
-    /// interpolates from).
-    fn forget_before(&mut self, t: f64) {
+    /// interpolates from): what no attempt or bundle adjustment reaches any more.
+    pub fn forget_before(&mut self, t: f64) {
         let before = self.samples.partition_point(|s| s.t < t);
         self.samples.drain(..before.saturating_sub(1));
     }
@@ -138,9 +170,6 @@ impl ImuInitialiser {
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::Vector3;
-    use slam_preint::ImuNoise;
-
     use super::*;
 
     fn initialiser() -> ImuInitialiser {

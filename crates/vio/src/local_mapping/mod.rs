@@ -19,6 +19,7 @@
 
 mod culling;
 mod fusion;
+mod inertial;
 mod insertion;
 mod local_ba;
 #[cfg(test)]
@@ -69,6 +70,15 @@ pub struct LocalMappingConfig {
     pub ba_iterations: (usize, usize),
     /// Whether to cull redundant keyframes.
     pub keyframe_culling: bool,
+    /// Whether local BA, once the IMU is initialised, also refines the newest keyframes'
+    /// velocities and biases with the IMU between them (ORB-SLAM3's `LocalInertialBA`). Off:
+    /// measured on the simulated indoor-easy seeds 0, 3, 7 (sequential, stereo-inertial), it
+    /// gives 5.3 / 7.2 / 9.3 mm against 4.0 / 6.4 / 5.9 mm without (3.7 / 5.4 / 8.7 mm visual
+    /// only). The gravity direction stays at the
+    /// initialisation's (0.11–0.12° off there), 0.02 m/s² that the IMU factors over 0.25 s
+    /// cannot explain (4σ of their position noise): it needs the refinements that estimate
+    /// gravity with the poses (ORB-SLAM3's full inertial BA), not built yet.
+    pub inertial_ba: bool,
     /// A keyframe goes when more than this fraction of its points are seen by at least three
     /// other keyframes at the same or a finer scale (ORB-SLAM2: 0.9).
     pub redundancy: f64,
@@ -83,6 +93,7 @@ impl Default for LocalMappingConfig {
             local_ba: true,
             ba_iterations: (5, 10),
             keyframe_culling: true,
+            inertial_ba: false,
             redundancy: 0.9,
         }
     }
@@ -220,16 +231,21 @@ impl LocalMapping {
     }
 
     /// An IMU initialisation attempt on the map's keyframes, until one is accepted (the map
-    /// keeps it).
+    /// keeps it); afterwards the IMU record is cut to what the chain of local BA reaches.
     fn initialise_imu(&mut self) {
         let Some(imu) = self.imu.as_mut() else { return };
         if self.map.read().imu_initialisation().is_some() {
+            if let Some(t) = inertial::chain_start(&self.map.read()) {
+                imu.forget_before(t);
+            }
             return;
         }
         let accepted = imu.attempt(&self.map.read());
         self.stats.imu_attempts = imu.attempts();
         if let Some(initialisation) = accepted {
-            self.map.write().set_imu_initialisation(initialisation);
+            let mut map = self.map.write();
+            inertial::set_initial_states(&mut map, &initialisation);
+            map.set_imu_initialisation(initialisation);
         }
     }
 
@@ -244,6 +260,9 @@ impl LocalMapping {
             self.stats.dropped_imu_samples += imu.extend(&request.imu);
         }
         let (kf, made) = insertion::insert(&mut self.map.write(), request, &settings)?;
+        if let Some(imu) = self.imu.as_ref() {
+            inertial::predict_state(&mut self.map.write(), imu, kf);
+        }
         self.stats.keyframes += 1;
         self.stats.points_from_depth += made.len();
         self.recent.extend(made);
@@ -258,7 +277,8 @@ impl LocalMapping {
         interrupt.store(false, Ordering::Release);
         if self.config.local_ba && self.map.read().keyframe_count() > 2 {
             let start = Instant::now();
-            let outcome = local_ba::run(&self.map, kf, &self.config, interrupt);
+            let imu = self.imu.as_ref().filter(|_| self.config.inertial_ba);
+            let outcome = local_ba::run(&self.map, kf, &self.config, interrupt, imu);
             if outcome == LocalBaOutcome::Interrupted {
                 self.stats.interrupted += 1;
             }

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::Se3;
 use slam_orb::{Descriptor, KeyPoint};
+use slam_preint::ImuBias;
 
 use super::ids::{KeyFrameId, MapPointId};
 use crate::frame::Frame;
@@ -18,6 +19,17 @@ pub struct KeyFrame {
     /// The frame it was made from: its keypoints, grid and depths as tracking saw them, its
     /// `map_points` the keyframe's, its `t_cw` always `Some(t_cw)`; never handed out mutably.
     frame: Frame,
+    /// Its velocity and IMU bias, once the map's IMU is initialised.
+    imu: Option<KeyFrameImu>,
+}
+
+/// The inertial state of a keyframe besides its pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyFrameImu {
+    /// Velocity of the body in the world, m/s.
+    pub velocity: Vector3<f64>,
+    /// The IMU bias from this keyframe to the next.
+    pub bias: ImuBias,
 }
 
 impl KeyFrame {
@@ -27,7 +39,22 @@ impl KeyFrame {
         frame.t_cw = Some(t_cw);
         frame.map_points.fill(None);
         frame.outliers.fill(false);
-        Self { id, t_cw, frame }
+        Self {
+            id,
+            t_cw,
+            frame,
+            imu: None,
+        }
+    }
+
+    /// Its velocity and IMU bias, once known.
+    pub fn imu(&self) -> Option<&KeyFrameImu> {
+        self.imu.as_ref()
+    }
+
+    /// Sets its velocity and IMU bias.
+    pub(super) fn set_imu(&mut self, imu: KeyFrameImu) {
+        self.imu = Some(imu);
     }
 
     /// Its id.

@@ -16,6 +16,6 @@ mod tests;
 
 pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
 pub use ids::{KeyFrameId, MapPointId};
-pub use keyframe::KeyFrame;
+pub use keyframe::{KeyFrame, KeyFrameImu};
 pub use map_point::MapPoint;
 pub use store::{Map, MapStore, MapWriteGuard};

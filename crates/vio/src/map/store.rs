@@ -16,7 +16,7 @@ use slam_optim::lie::{LieGroup, Se3};
 
 use super::covisibility::CovisibilityGraph;
 use super::ids::{KeyFrameId, MapPointId};
-use super::keyframe::KeyFrame;
+use super::keyframe::{KeyFrame, KeyFrameImu};
 use super::map_point::MapPoint;
 use crate::frame::Frame;
 use crate::inertial::{ImuInitialisation, ImuState};
@@ -54,6 +54,17 @@ impl Map {
             ImuState::Initialised
         } else {
             ImuState::NotInitialised
+        }
+    }
+
+    /// Sets the velocity and IMU bias of keyframe `kf`; `false` if it is missing.
+    pub fn set_keyframe_imu(&mut self, kf: KeyFrameId, imu: KeyFrameImu) -> bool {
+        match self.keyframes.get_mut(&kf) {
+            Some(k) => {
+                k.set_imu(imu);
+                true
+            }
+            None => false,
         }
     }
 
