@@ -2,6 +2,7 @@
 //! each frame, and the initialisation's figures against the ground truth.
 
 use nalgebra::Vector3;
+use slam_dataset::Trajectory;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::{ImuSample, PreintegrationParams};
 use slam_vio::inertial::{ImuInitialiser, InertialInitConfig};
@@ -54,27 +55,48 @@ impl ImuFeed {
 }
 
 /// The figures of the map's IMU initialisation: when (seconds after `t0`, the first frame's
-/// time, which is also the world frame's camera) and, where the ground truth has them, the
-/// gravity direction's error and the biases' errors.
-pub(crate) fn figures(map: &Map, sequence: &Sequence, t0: f64, t_bc: &Se3) -> ImuFigures {
+/// time) and, where the ground truth has them, the gravity direction's error and the biases'
+/// errors. Gravity is compared where it was estimated: the truth's gravity is taken into the
+/// map's world through the camera pose `trajectory` has at the initialisation (so that the
+/// visual drift before it does not count), `T_bc` the camera in the body.
+pub(crate) fn figures(
+    map: &Map,
+    sequence: &Sequence,
+    trajectory: &Trajectory,
+    t0: f64,
+    t_bc: &Se3,
+) -> ImuFigures {
     let Some(init) = map.imu_initialisation() else {
         return ImuFigures::default();
     };
     let estimate = &init.estimate;
     let down = Vector3::new(0.0, 0.0, -1.0);
-    // The world is the first camera frame: the truth's gravity there is R_cw' · down, with
-    // R_w'c = R_w'b · R_bc at t0.
-    let gravity_error_deg = sequence.imu_truth(t0).map(|(r_wb, _)| {
-        let r_wc = r_wb.compose(&t_bc.rotation);
-        let truth = r_wc.inverse().act(&down);
-        let estimated = estimate.r_wg.act(&down);
-        truth.angle(&estimated).to_degrees()
-    });
-    let bias = sequence.imu_truth(init.stamp).and_then(|(_, bias)| bias);
+    let truth = sequence.imu_truth(init.stamp);
+    // Gravity in W: R_wc (the estimate) · R_cw' (the truth) · down.
+    let gravity_error_deg = truth
+        .zip(pose_at(trajectory, init.stamp))
+        .map(|((r_wb, _), t_wc)| {
+            let r_true_c = r_wb.compose(&t_bc.rotation);
+            let truth = t_wc.rotation.act(&r_true_c.inverse().act(&down));
+            truth.angle(&estimate.r_wg.act(&down)).to_degrees()
+        });
+    let bias = truth.and_then(|(_, bias)| bias);
     ImuFigures {
         imu_initialised_s: Some(init.stamp - t0),
         gravity_error_deg,
         gyro_bias_error: bias.map(|b| (estimate.bias.gyro - b.gyro).norm()),
         accel_bias_error: bias.map(|b| (estimate.bias.accel - b.accel).norm()),
     }
+}
+
+/// The pose of `trajectory` nearest time `t`.
+fn pose_at(trajectory: &Trajectory, t: f64) -> Option<Se3> {
+    let stamps = trajectory.stamps.as_ref()?;
+    let i = stamps.partition_point(|&s| s < t);
+    [i.checked_sub(1), Some(i)]
+        .into_iter()
+        .flatten()
+        .filter(|&i| i < stamps.len())
+        .min_by(|&a, &b| (stamps[a] - t).abs().total_cmp(&(stamps[b] - t).abs()))
+        .and_then(|i| trajectory.poses.get(i).copied())
 }

@@ -135,7 +135,7 @@ pub fn run(
     let trajectory = final_trajectory(&map, &frames)?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
     let t0 = frames.first().map_or(0.0, |f| f.0);
-    let imu_figures = crate::imu::figures(&map, sequence, t0, &t_bc);
+    let imu_figures = crate::imu::figures(&map, sequence, &trajectory, t0, &t_bc);
     let map_size = (map.keyframe_count(), map.point_count());
     let report = RunReport::new(
         name,
