@@ -35,7 +35,8 @@ pub struct RunSettings {
     pub deterministic: bool,
     /// The calibration of an RGB-D sequence (see [`Sequence::rig`]).
     pub rgbd: Option<RgbdCalibration>,
-    /// The sensors to use; `None`: the most capable the sequence allows ([`Mode::resolve`]).
+    /// The sensors to use; `None`: the most capable the sequence allows, the IMU whenever
+    /// there is one ([`Mode::resolve`]).
     pub mode: Option<Mode>,
 }
 

@@ -16,7 +16,8 @@ use crate::matcher::in_frustum;
 
 /// Search radius, pixels at level 0 (ORB-SLAM2's default `th` of `Fuse`).
 const RADIUS: f32 = 3.0;
-/// Points fused under one write lock: tracking reads the map between two such batches.
+/// Points fused under one write lock, in their order: tracking reads the map between two such
+/// batches.
 const POINTS_PER_LOCK: usize = 64;
 
 /// Fuses the points of keyframe `kf` with those of its neighbours (the
