@@ -38,16 +38,6 @@ pub enum Error {
         /// What the file's stamps must be: `after` or `not before` the previous one.
         allowed: &'static str,
     },
-    /// An image listed in a `data.csv` does not exist.
-    #[error("{path}:{line}: listed image {image} does not exist")]
-    MissingImage {
-        /// The listing file (`data.csv`, `rgb.txt`, …).
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// The image that is missing.
-        image: PathBuf,
-    },
     /// A `sensor.yaml` could not be parsed or lacks a field.
     #[error("{path}: {message}")]
     Yaml {
@@ -55,6 +45,17 @@ pub enum Error {
         path: PathBuf,
         /// What was wrong.
         message: String,
+    },
+    /// An image decodes, but with another sample depth or channel layout than the reader
+    /// needs (16-bit where 8-bit gray is expected, 8-bit or colour where 16-bit depth is).
+    #[error("{path}: {found} image, expected {expected}")]
+    ImageFormat {
+        /// The image file.
+        path: PathBuf,
+        /// What the file holds, as the decoder names it (`L16`, `Rgb8`, …).
+        found: String,
+        /// What the reader needs.
+        expected: &'static str,
     },
     /// An image could not be decoded.
     #[error("{path}: {source}")]
@@ -113,6 +114,24 @@ pub enum Error {
         /// The format asked for.
         format: &'static str,
     },
+}
+
+/// A row of a sensor record that was dropped as one bad sample (see
+/// [`crate::euroc::SensorFolder::skipped`]) instead of refusing the whole file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SkippedRow {
+    /// The file.
+    pub path: PathBuf,
+    /// 1-based line number.
+    pub line: usize,
+    /// What was wrong, with the offending text.
+    pub reason: String,
+}
+
+impl std::fmt::Display for SkippedRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}: {}", self.path.display(), self.line, self.reason)
+    }
 }
 
 /// Result with the crate's [`Error`].

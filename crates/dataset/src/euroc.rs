@@ -2,13 +2,22 @@
 //! `state_groundtruth_estimate0` (or its short name `gt0`), `vicon0` or `leica0` (the first
 //! that has a `data.csv`).
 //!
-//! Stamps stay the file's `i64` nanoseconds. Images are not decoded when the dataset is opened,
-//! only checked to exist; [`StereoFrame::load`] reads them.
+//! Stamps stay the file's `i64` nanoseconds. Images are not read when the dataset is opened;
+//! [`StereoFrame::load`] reads them, and a missing, corrupt or 16-bit image is that frame's
+//! error (a runner skips the frame and goes on) rather than the whole sequence's.
 //!
 //! A stereo frame is a stamp listed by both cameras. Rows of one camera without a partner in
 //! the other (EuRoC sequences have a few, and cut-down copies often list more rows in one
 //! `data.csv` than they hold images) are reported in [`Euroc::unpaired`], not silently
-//! dropped; their images are not required to exist.
+//! dropped.
+//!
+//! What a bad file does: a camera's `data.csv` is an index, and any bad row in it (a wrong
+//! field count, a stamp that is not an integer, a stamp not after the previous one, bytes that
+//! are not UTF-8) refuses the sequence with the file, line and value, since a guess would pair
+//! the wrong images. `imu0/data.csv` is a record of samples: a row whose fields do not parse
+//! (a wrong field count, a value that is not a finite number) is one bad sample, dropped and
+//! listed in [`SensorFolder::skipped`]; a stamp not after the previous one still refuses the
+//! file (dropping every row after one corrupted stamp far ahead would lose the record's rest).
 
 use std::path::{Path, PathBuf};
 
@@ -17,7 +26,8 @@ use slam_camera::CameraCalibration;
 use slam_optim::lie::{Se3, So3};
 use slam_preint::ImuSample;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SkippedRow};
+use crate::image_file;
 use crate::sensor::{ImuCalibration, read_camera_yaml, read_imu_yaml};
 use crate::text::{Monotonic, Row, Separator, TextFile};
 
@@ -33,13 +43,9 @@ pub struct ImageEntry {
 }
 
 impl ImageEntry {
-    /// Decodes the image as 8-bit gray.
+    /// Decodes the image (8-bit gray or colour) as 8-bit gray.
     pub fn load(&self) -> Result<image::GrayImage> {
-        let img = image::open(&self.path).map_err(|source| Error::Image {
-            path: self.path.clone(),
-            source,
-        })?;
-        Ok(img.into_luma8())
+        image_file::gray(&self.path)
     }
 }
 
@@ -51,6 +57,8 @@ pub struct SensorFolder<C, R> {
     pub calibration: Option<C>,
     /// Every row of `data.csv`, in time order.
     pub rows: Vec<R>,
+    /// Rows of `data.csv` dropped as bad samples (IMU only: a camera's bad row is an error).
+    pub skipped: Vec<SkippedRow>,
 }
 
 /// A camera folder: its calibration and its listed images.
@@ -68,17 +76,12 @@ pub struct StereoFrame {
 }
 
 impl StereoFrame {
-    /// Decodes both images as 8-bit gray.
+    /// Decodes both images (8-bit gray or colour) as 8-bit gray.
     pub fn load(&self) -> Result<(image::GrayImage, image::GrayImage)> {
-        let load = |path: &Path| {
-            image::open(path)
-                .map(|i| i.into_luma8())
-                .map_err(|source| Error::Image {
-                    path: path.to_path_buf(),
-                    source,
-                })
-        };
-        Ok((load(&self.left)?, load(&self.right)?))
+        Ok((
+            image_file::gray(&self.left)?,
+            image_file::gray(&self.right)?,
+        ))
     }
 }
 
@@ -192,7 +195,7 @@ pub struct Euroc {
     /// GNSS fixes of `gnss0/data.csv`, when present (slam-sim's outdoor sequences write it;
     /// their stamps are the file's nanoseconds as seconds).
     pub gnss: Option<Vec<slam_gnss::GnssFix>>,
-    /// Stamps listed by both cameras; all their images exist.
+    /// Stamps listed by both cameras (their images are checked when loaded).
     pub stereo: Vec<StereoFrame>,
     /// Camera rows without a partner in the other camera.
     pub unpaired: Vec<Unpaired>,
@@ -204,8 +207,8 @@ const GROUND_TRUTH: [&str; 4] = ["state_groundtruth_estimate0", "gt0", "vicon0",
 
 impl Euroc {
     /// Opens a sequence: `path` is the `mav0` folder or the folder that contains it. Reads every
-    /// listing, calibration and the IMU and ground-truth records; checks that the images of the
-    /// stereo frames (or, with one camera, all its images) exist.
+    /// listing, calibration and the IMU and ground-truth records (see the module docs for what a
+    /// bad row does); the images are read by [`StereoFrame::load`].
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let mav0 = if path.join("mav0").is_dir() {
@@ -233,28 +236,9 @@ impl Euroc {
             .is_file()
             .then(|| crate::gnss::read_fix_csv(&gnss_csv))
             .transpose()?;
-        let data_csv = |camera: usize| mav0.join(format!("cam{camera}")).join("data.csv");
-        let exists = |camera: usize, entry: &ImageEntry| {
-            if entry.path.is_file() {
-                Ok(())
-            } else {
-                Err(Error::MissingImage {
-                    path: data_csv(camera),
-                    line: entry.line,
-                    image: entry.path.clone(),
-                })
-            }
-        };
         let (stereo, unpaired) = match (&cam0, &cam1) {
-            (Some(left), Some(right)) => pair(left, right, exists)?,
-            (Some(only), None) | (None, Some(only)) => {
-                let camera = usize::from(cam0.is_none());
-                for entry in &only.rows {
-                    exists(camera, entry)?;
-                }
-                (Vec::new(), Vec::new())
-            }
-            (None, None) => (Vec::new(), Vec::new()),
+            (Some(left), Some(right)) => pair(left, right),
+            _ => (Vec::new(), Vec::new()),
         };
         Ok(Self {
             mav0,
@@ -283,13 +267,8 @@ impl Euroc {
     }
 }
 
-/// Merge-joins two stamp-ordered listings, checking with `exists(camera, entry)` that the
-/// images of each pair are there.
-fn pair(
-    left: &CameraFolder,
-    right: &CameraFolder,
-    exists: impl Fn(usize, &ImageEntry) -> Result<()>,
-) -> Result<(Vec<StereoFrame>, Vec<Unpaired>)> {
+/// Merge-joins two stamp-ordered listings.
+fn pair(left: &CameraFolder, right: &CameraFolder) -> (Vec<StereoFrame>, Vec<Unpaired>) {
     let (l, r) = (&left.rows, &right.rows);
     let (mut i, mut j) = (0, 0);
     let (mut stereo, mut unpaired) = (Vec::new(), Vec::new());
@@ -301,8 +280,6 @@ fn pair(
     loop {
         match (l.get(i), r.get(j)) {
             (Some(a), Some(b)) if a.stamp_ns == b.stamp_ns => {
-                exists(0, a)?;
-                exists(1, b)?;
                 stereo.push(StereoFrame {
                     stamp_ns: a.stamp_ns,
                     left: a.path.clone(),
@@ -322,7 +299,7 @@ fn pair(
                 unpaired.push(alone(1, b));
                 j += 1;
             }
-            (None, None) => return Ok((stereo, unpaired)),
+            (None, None) => return (stereo, unpaired),
         }
     }
 }
@@ -330,7 +307,7 @@ fn pair(
 fn read_camera(dir: &Path) -> Result<Option<CameraFolder>> {
     read_sensor_folder(
         dir,
-        2,
+        (2, BadRow::Refuse),
         |row, stamp_ns| {
             let name = row.field(1)?;
             if name.is_empty() {
@@ -349,7 +326,7 @@ fn read_camera(dir: &Path) -> Result<Option<CameraFolder>> {
 fn read_imu(dir: &Path) -> Result<Option<Imu>> {
     read_sensor_folder(
         dir,
-        7,
+        (7, BadRow::Skip),
         |row, stamp_ns| {
             Ok(StampedImuSample {
                 stamp_ns,
@@ -360,12 +337,21 @@ fn read_imu(dir: &Path) -> Result<Option<Imu>> {
     )
 }
 
+/// What a row of `data.csv` that does not parse does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BadRow {
+    /// Refuses the file (an index of images).
+    Refuse,
+    /// Is dropped and listed (a record of samples).
+    Skip,
+}
+
 /// A sensor folder's `data.csv` (`fields` columns, strictly increasing nanosecond stamps,
-/// rows made into records by `record`) and its `sensor.yaml` when present; `None` without
-/// `data.csv`.
+/// rows made into records by `record`, a row that does not parse handled as `bad`) and its
+/// `sensor.yaml` when present; `None` without `data.csv`.
 fn read_sensor_folder<C, T>(
     dir: &Path,
-    fields: usize,
+    (fields, bad): (usize, BadRow),
     record: impl FnMut(&Row<'_>, i64) -> Result<T>,
     read_yaml: impl Fn(&Path) -> Result<C>,
 ) -> Result<Option<SensorFolder<C, T>>> {
@@ -373,18 +359,23 @@ fn read_sensor_folder<C, T>(
     if !csv.is_file() {
         return Ok(None);
     }
-    let records = TextFile::read(&csv)?.stamped_rows(
-        Separator::Comma,
-        (fields, fields),
-        Monotonic::strict(),
-        |row| row.i64(0),
-        record,
-    )?;
+    let file = TextFile::read(&csv)?;
+    let (separator, order, stamp) = (Separator::Comma, Monotonic::strict(), |row: &Row<'_>| {
+        row.i64(0)
+    });
+    let (records, skipped) = match bad {
+        BadRow::Refuse => (
+            file.stamped_rows(separator, (fields, fields), order, stamp, record)?,
+            Vec::new(),
+        ),
+        BadRow::Skip => file.sample_rows(separator, (fields, fields), order, stamp, record)?,
+    };
     let yaml = dir.join("sensor.yaml");
     let calibration = yaml.is_file().then(|| read_yaml(&yaml)).transpose()?;
     Ok(Some(SensorFolder {
         calibration,
         rows: records,
+        skipped,
     }))
 }
 

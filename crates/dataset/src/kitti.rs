@@ -6,6 +6,11 @@
 //! `calib.txt` is read with its `P0:` … `P3:` / `Tr:` labels, or as bare rows of 12 numbers in
 //! the order P0, P1, P2, P3 (cut-down copies drop the labels). The pair is rectified already:
 //! the left camera is an ideal pinhole from `P0`, and the baseline is `-P1[0][3] / P1[0][0]`.
+//!
+//! What a bad file does: `times.txt`, `calib.txt` and `poses.txt` describe the whole sequence,
+//! and any bad row refuses it with the file, line and value. The images are read when loaded:
+//! a missing right image, a corrupt or 16-bit one is that frame's error (a runner skips the
+//! frame and goes on); the image size is the first left image's that has a readable header.
 
 use std::path::{Path, PathBuf};
 
@@ -56,8 +61,8 @@ pub struct Kitti {
 }
 
 impl Kitti {
-    /// Opens a sequence folder; every image of both cameras must be there, one right image
-    /// per left image with the same file name.
+    /// Opens a sequence folder: one frame per left image, its right image the one with the
+    /// same file name (checked when loaded).
     pub fn open(root: impl AsRef<Path>) -> Result<Self> {
         let root = root.as_ref().to_path_buf();
         let (left_dir, right_dir) = [("image_0", "image_1"), ("image_l", "image_r")]
@@ -69,31 +74,16 @@ impl Kitti {
                 what: "KITTI left image folder (image_0 or image_l)",
             })?;
         let names = image_names(&left_dir)?;
-        let first = names.first().ok_or_else(|| Error::Missing {
-            path: left_dir.clone(),
-            what: "KITTI left images (*.png)",
-        })?;
-        let (width, height) =
-            image::image_dimensions(left_dir.join(first)).map_err(|source| Error::Image {
-                path: left_dir.join(first),
-                source,
-            })?;
+        let (width, height) = first_size(&left_dir, &names)?;
         let stamps = read_times(&root.join("times.txt"), names.len())?;
         let rate_hz = mean_rate(&stamps).unwrap_or(DEFAULT_RATE_HZ);
         let calibration = read_calibration(&root.join("calib.txt"), (width, height), rate_hz)?;
         let mut stereo = Vec::with_capacity(names.len());
         for (name, &t) in names.iter().zip(&stamps) {
-            let right = right_dir.join(name);
-            if !right.is_file() {
-                return Err(Error::Missing {
-                    path: right,
-                    what: "right image of a left image",
-                });
-            }
             stereo.push(StereoFrame {
                 stamp_ns: (t * 1e9).round() as i64,
                 left: left_dir.join(name),
-                right,
+                right: right_dir.join(name),
             });
         }
         let mut kitti = Self {
@@ -148,6 +138,25 @@ fn image_names(dir: &Path) -> Result<Vec<String>> {
     }
     names.sort();
     Ok(names)
+}
+
+/// The size of the first image of `names` in `dir` whose header reads; the first one's error
+/// when none does.
+fn first_size(dir: &Path, names: &[String]) -> Result<(u32, u32)> {
+    let mut first_error = None;
+    for name in names {
+        let path = dir.join(name);
+        match image::image_dimensions(&path) {
+            Ok(size) => return Ok(size),
+            Err(source) => {
+                first_error.get_or_insert(Error::Image { path, source });
+            }
+        }
+    }
+    Err(first_error.unwrap_or_else(|| Error::Missing {
+        path: dir.to_path_buf(),
+        what: "KITTI left images (*.png)",
+    }))
 }
 
 /// `n` stamps in seconds: `times.txt` when it exists (one strictly increasing number a row,

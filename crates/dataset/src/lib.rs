@@ -4,6 +4,7 @@
 mod error;
 pub mod euroc;
 pub mod gnss;
+mod image_file;
 pub mod imu;
 pub mod kitti;
 pub mod sensor;
@@ -11,7 +12,7 @@ mod text;
 mod trajectory;
 pub mod tum;
 
-pub use error::{Error, Result};
+pub use error::{Error, Result, SkippedRow};
 pub use euroc::{Euroc, Event, StampedImuSample, StereoFrame};
 pub use kitti::{Kitti, KittiCalibration};
 pub use sensor::{ImuCalibration, read_camera_yaml, read_imu_yaml};

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, SkippedRow};
 
 /// A whole text file in memory.
 pub(crate) struct TextFile {
@@ -29,10 +29,9 @@ pub(crate) struct Row<'a> {
 
 impl TextFile {
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
         Ok(Self {
             path: path.to_path_buf(),
-            text,
+            text: read_utf8(path)?,
         })
     }
 
@@ -61,23 +60,110 @@ impl TextFile {
     pub fn stamped_rows<S, T>(
         &self,
         separator: Separator,
+        fields: (usize, usize),
+        order: Monotonic<S>,
+        stamp: impl Fn(&Row<'_>) -> Result<S>,
+        item: impl FnMut(&Row<'_>, S) -> Result<T>,
+    ) -> Result<Vec<T>>
+    where
+        S: PartialOrd + Copy + std::fmt::Display,
+    {
+        self.rows_skipping(separator, fields, order, stamp, item, None)
+    }
+
+    /// [`TextFile::stamped_rows`] for a record of samples: a row whose fields do not parse
+    /// (a wrong field count, a value that is not a finite number) is one bad sample, dropped
+    /// and listed in the second vector. Stamps out of order are still the error: dropping
+    /// every row after a corrupted stamp far ahead would silently lose the rest of the record.
+    pub fn sample_rows<S, T>(
+        &self,
+        separator: Separator,
+        fields: (usize, usize),
+        order: Monotonic<S>,
+        stamp: impl Fn(&Row<'_>) -> Result<S>,
+        item: impl FnMut(&Row<'_>, S) -> Result<T>,
+    ) -> Result<(Vec<T>, Vec<SkippedRow>)>
+    where
+        S: PartialOrd + Copy + std::fmt::Display,
+    {
+        let mut skipped = Vec::new();
+        let items =
+            self.rows_skipping(separator, fields, order, stamp, item, Some(&mut skipped))?;
+        Ok((items, skipped))
+    }
+
+    /// The rows as items; with `skipped`, rows that do not parse go there instead of being
+    /// the error.
+    fn rows_skipping<S, T>(
+        &self,
+        separator: Separator,
         (min, max): (usize, usize),
         mut order: Monotonic<S>,
         stamp: impl Fn(&Row<'_>) -> Result<S>,
         mut item: impl FnMut(&Row<'_>, S) -> Result<T>,
+        mut skipped: Option<&mut Vec<SkippedRow>>,
     ) -> Result<Vec<T>>
     where
         S: PartialOrd + Copy + std::fmt::Display,
     {
         let mut items = Vec::new();
         for row in self.rows(separator) {
-            row.expect_fields(min, max)?;
-            let t = stamp(&row)?;
-            order.check(&row, t)?;
-            items.push(item(&row, t)?);
+            let parsed = row.expect_fields(min, max).and_then(|()| stamp(&row));
+            let parsed = match parsed {
+                Ok(t) => order.check(&row, t).and_then(|()| item(&row, t)),
+                Err(e) => Err(e),
+            };
+            match (parsed, skipped.as_deref_mut()) {
+                (Ok(it), _) => items.push(it),
+                (
+                    Err(Error::Parse {
+                        path,
+                        line,
+                        message,
+                    }),
+                    Some(skipped),
+                ) => {
+                    skipped.push(SkippedRow {
+                        path,
+                        line,
+                        reason: message,
+                    });
+                }
+                (Err(e), _) => return Err(e),
+            }
         }
         Ok(items)
     }
+}
+
+/// The text of `path`; bytes that are not UTF-8 are an error naming the line and the byte
+/// (the OS error of `read_to_string` names neither).
+pub(crate) fn read_utf8(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(Error::io(path))?;
+    utf8(path, bytes, 1)
+}
+
+/// `bytes` as text; `line` is the line of their first byte in `path`, which errors name.
+pub(crate) fn utf8(path: &Path, bytes: Vec<u8>, line: usize) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
+        let bytes = e.as_bytes();
+        let at = e.utf8_error().valid_up_to();
+        let before = &bytes[..at];
+        let column = at
+            - before
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |i| i + 1);
+        Error::Parse {
+            path: path.to_path_buf(),
+            line: line + before.iter().filter(|&&b| b == b'\n').count(),
+            message: format!(
+                "not UTF-8: byte 0x{:02x} at column {}",
+                bytes[at],
+                column + 1
+            ),
+        }
+    })
 }
 
 impl Row<'_> {

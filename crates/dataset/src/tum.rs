@@ -1,12 +1,19 @@
 //! TUM RGB-D datasets: `rgb.txt`, `depth.txt` (`stamp path` rows), `groundtruth.txt` (TUM
 //! trajectory), `accelerometer.txt` (`stamp ax ay az`), and the association of colour and depth
 //! images as TUM's `associate.py` does it.
+//!
+//! What a bad file does: `rgb.txt` and `depth.txt` are indexes, and any bad row (a wrong
+//! field count, a stamp that is not a finite number or not after the previous one, bytes that
+//! are not UTF-8) refuses the sequence with the file, line and value. The images are read
+//! when loaded: a missing or corrupt one, a colour image that is not 8-bit or a depth image
+//! that is not 16-bit is that frame's error (a runner skips the frame and goes on).
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
+use crate::image_file;
 use crate::text::{Monotonic, Separator, TextFile};
 use crate::trajectory::{Trajectory, TrajectoryFormat};
 
@@ -28,28 +35,23 @@ pub struct StampedImage {
 }
 
 impl StampedImage {
-    /// Decodes a colour image as 8-bit RGB.
+    /// Decodes an 8-bit (gray or colour) image as 8-bit RGB.
     pub fn load_rgb(&self) -> Result<image::RgbImage> {
-        Ok(self.open()?.into_rgb8())
+        let image = image_file::decode(&self.path, image_file::EIGHT_BIT, "8-bit colour")?;
+        Ok(image.into_rgb8())
     }
 
-    /// Decodes a depth image into metres (`value / 5000`, 0 where there is no depth):
+    /// Decodes a 16-bit depth image into metres (`value / 5000`, 0 where there is no depth):
     /// `(width, height, row-major depths)`.
     pub fn load_depth(&self) -> Result<(u32, u32, Vec<f32>)> {
-        let img = self.open()?.into_luma16();
+        let image = image_file::decode(&self.path, image_file::DEPTH_16, "16-bit depth")?;
+        let img = image.into_luma16();
         let depth = img
             .as_raw()
             .iter()
             .map(|&v| (f64::from(v) / DEPTH_SCALE) as f32)
             .collect();
         Ok((img.width(), img.height(), depth))
-    }
-
-    fn open(&self) -> Result<image::DynamicImage> {
-        image::open(&self.path).map_err(|source| Error::Image {
-            path: self.path.clone(),
-            source,
-        })
     }
 }
 
@@ -76,9 +78,9 @@ pub struct RgbdPair<'a> {
 pub struct TumRgbd {
     /// The sequence folder.
     pub root: PathBuf,
-    /// `rgb.txt`, in time order; every image exists.
+    /// `rgb.txt`, in time order (the images are checked when loaded).
     pub rgb: Vec<StampedImage>,
-    /// `depth.txt`, in time order; every image exists.
+    /// `depth.txt`, in time order (the images are checked when loaded).
     pub depth: Vec<StampedImage>,
     /// `groundtruth.txt`, when present.
     pub ground_truth: Option<Trajectory>,
@@ -87,8 +89,8 @@ pub struct TumRgbd {
 }
 
 impl TumRgbd {
-    /// Opens a sequence folder; `rgb.txt` and `depth.txt` are required, and every image they
-    /// list must exist.
+    /// Opens a sequence folder; `rgb.txt` and `depth.txt` are required (see the module docs for
+    /// what a bad row or image does).
     pub fn open(root: impl AsRef<Path>) -> Result<Self> {
         let root = root.as_ref().to_path_buf();
         let rgb = read_list(&root, "rgb.txt")?;
@@ -183,17 +185,9 @@ fn read_list(root: &Path, name: &str) -> Result<Vec<StampedImage>> {
         Monotonic::strict(),
         |row| row.f64(0),
         |row, stamp| {
-            let image = root.join(row.field(1)?);
-            if !image.is_file() {
-                return Err(Error::MissingImage {
-                    path: path.clone(),
-                    line: row.line,
-                    image,
-                });
-            }
             Ok(StampedImage {
                 stamp,
-                path: image,
+                path: root.join(row.field(1)?),
                 line: row.line,
             })
         },

@@ -178,29 +178,28 @@ fn broken_euroc_files_are_errors_naming_file_and_line() {
     let line3 = original.lines().nth(2).expect("row").to_string();
     let line4 = original.lines().nth(3).expect("row").to_string();
 
+    // A row of the IMU record whose values do not parse is one bad sample: dropped, with
+    // the file, line and value listed.
     let stamp4 = line4.split(',').next().expect("stamp").to_string();
-    replace_line(&imu, 4, &format!("{stamp4},abc,0,0,0,0,0"));
-    match Euroc::open(&dir) {
-        Err(Error::Parse {
-            path,
-            line,
-            message,
-        }) => {
-            assert_eq!((path, line), (imu.clone(), 4));
-            assert!(message.contains("abc"), "{message}");
-        }
-        other => panic!("expected a parse error, got {other:?}"),
+    let rows = Euroc::open(&dir)
+        .expect("opens")
+        .imu
+        .expect("imu0")
+        .rows
+        .len();
+    for (bad, value) in [
+        (format!("{stamp4},abc,0,0,0,0,0"), "abc"),
+        (format!("{stamp4},nan,0,0,0,0,0"), "nan"),
+        ("1,2,3".to_string(), "found 3"),
+    ] {
+        replace_line(&imu, 4, &bad);
+        let read = Euroc::open(&dir).expect("opens").imu.expect("imu0");
+        assert_eq!(read.rows.len(), rows - 1, "{bad}");
+        assert_eq!(read.skipped.len(), 1, "{bad}");
+        let skipped = &read.skipped[0];
+        assert_eq!((&skipped.path, skipped.line), (&imu, 4));
+        assert!(skipped.reason.contains(value), "{skipped}");
     }
-    replace_line(&imu, 4, &format!("{stamp4},nan,0,0,0,0,0"));
-    assert!(matches!(
-        Euroc::open(&dir),
-        Err(Error::Parse { line: 4, .. })
-    ));
-    replace_line(&imu, 4, "1,2,3");
-    assert!(matches!(
-        Euroc::open(&dir),
-        Err(Error::Parse { line: 4, .. })
-    ));
     // line 4 with line 3's stamp: not after the previous one
     replace_line(&imu, 4, &line3);
     match Euroc::open(&dir) {
@@ -210,7 +209,7 @@ fn broken_euroc_files_are_errors_naming_file_and_line() {
     std::fs::write(&imu, &original).expect("restored");
     assert!(Euroc::open(&dir).is_ok());
 
-    // A listed image that is not there.
+    // A listed image that is not there: the sequence opens, that frame's load names it.
     let csv = mav.join("cam1/data.csv");
     let listing = std::fs::read_to_string(&csv).expect("cam1 csv");
     let row = listing.lines().nth(2).expect("row");
@@ -218,10 +217,14 @@ fn broken_euroc_files_are_errors_naming_file_and_line() {
         .join("cam1/data")
         .join(row.split(',').nth(1).expect("name"));
     std::fs::remove_file(&missing).expect("removed");
-    match Euroc::open(&dir) {
-        Err(Error::MissingImage { path, line, image }) => {
-            assert_eq!((path, line, image), (csv.clone(), 3, missing.clone()));
-        }
+    let seq = Euroc::open(&dir).expect("opens without one image");
+    let frame = seq
+        .stereo
+        .iter()
+        .find(|f| f.right == missing)
+        .expect("the frame stays listed");
+    match frame.load() {
+        Err(Error::Missing { path, .. }) => assert_eq!(path, missing),
         other => panic!("expected a missing-image error, got {other:?}"),
     }
     // Empty files are empty records, not errors or panics.
@@ -259,12 +262,11 @@ fn reads_what_slam_sim_writes_as_tum_rgbd() {
     assert!(!gt.is_empty());
     assert!(seq.accelerometer.as_ref().is_some_and(|a| !a.is_empty()));
 
-    // A missing listed image names rgb.txt and its line.
+    // A missing listed image: the sequence opens, that image's load names it.
     std::fs::remove_file(&seq.rgb[1].path).expect("removed");
-    match TumRgbd::open(&dir) {
-        Err(Error::MissingImage { path, line, .. }) => {
-            assert_eq!((path, line), (dir.join("rgb.txt"), seq.rgb[1].line));
-        }
+    let reopened = TumRgbd::open(&dir).expect("opens without one image");
+    match reopened.rgb[1].load_rgb() {
+        Err(Error::Missing { path, .. }) => assert_eq!(path, seq.rgb[1].path),
         other => panic!("expected a missing-image error, got {other:?}"),
     }
 }

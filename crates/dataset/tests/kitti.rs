@@ -112,8 +112,9 @@ fn broken_sequences_are_errors_naming_the_file() {
     let dir = scratch("broken");
     write_sequence(&dir, 3, ("image_0", "image_1"), true);
     std::fs::remove_file(dir.join("image_1/000002.png")).expect("removed");
+    let seq = Kitti::open(&dir).expect("opens without one right image");
     assert!(
-        matches!(Kitti::open(&dir), Err(Error::Missing { path, .. }) if path.ends_with("image_1/000002.png"))
+        matches!(seq.stereo[2].load(), Err(Error::Missing { path, .. }) if path.ends_with("image_1/000002.png"))
     );
 
     let dir = scratch("times");

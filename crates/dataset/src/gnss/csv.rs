@@ -28,7 +28,7 @@ use crate::error::{Error, Result};
 /// Reads a csv of fixes (see the module docs).
 pub fn read_fix_csv(path: impl AsRef<Path>) -> Result<Vec<GnssFix>> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+    let text = crate::text::read_utf8(path)?;
     parse_fix_csv(&text, path)
 }
 

@@ -30,7 +30,7 @@ use crate::error::{Error, Result};
 /// Reads an NMEA log file (see the module docs).
 pub fn read_nmea_file(path: impl AsRef<Path>) -> Result<Vec<GnssFix>> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(Error::io(path))?;
+    let text = crate::text::read_utf8(path)?;
     parse_nmea(&text, path)
 }
 

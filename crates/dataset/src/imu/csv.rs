@@ -36,8 +36,9 @@ pub fn read_csv(path: impl AsRef<Path>) -> Result<Vec<ImuSample>> {
 /// or white space; lines starting with `#`, blank lines and a non-numeric first line (a header)
 /// are skipped; further columns are ignored. `progress(bytes_read, file_size)` is called about
 /// every mebibyte, for a progress bar. The samples come in file order, repeated stamps
-/// included; a stamp earlier than its predecessor or not finite, a missing column or an
-/// unparsable number is an error naming the line.
+/// included; a stamp earlier than its predecessor or not finite, a missing column, a number
+/// that does not parse or is not finite, or bytes that are not UTF-8 are an error naming the
+/// line and the value.
 pub fn read_csv_with(
     path: impl AsRef<Path>,
     unit: TimeUnit,
@@ -50,15 +51,16 @@ pub fn read_csv_with(
     let mut reader = BufReader::with_capacity(1 << 16, file);
     let mut samples: Vec<ImuSample> = Vec::new();
     let mut unit = unit;
-    let mut line = String::new();
+    let mut raw = Vec::new();
     let (mut line_number, mut bytes, mut reported) = (0_usize, 0_u64, 0_u64);
     loop {
-        line.clear();
-        let read = reader.read_line(&mut line).map_err(io_error)?;
+        raw.clear();
+        let read = reader.read_until(b'\n', &mut raw).map_err(io_error)?;
         if read == 0 {
             break;
         }
         line_number += 1;
+        let line = crate::text::utf8(path, std::mem::take(&mut raw), line_number)?;
         bytes += read as u64;
         if bytes - reported >= 1 << 20 {
             reported = bytes;
@@ -121,8 +123,13 @@ pub fn read_csv_with(
                 ))
             })?;
             *value = field
-                .parse()
-                .map_err(|e| parse_error(format!("column {}: {field:?}: {e}", k + 2)))?;
+                .parse::<f64>()
+                .map_err(|e| parse_error(format!("column {}: {field:?}: {e}", k + 2)))
+                .and_then(|v| {
+                    v.is_finite().then_some(v).ok_or_else(|| {
+                        parse_error(format!("column {}: {field:?} is not finite", k + 2))
+                    })
+                })?;
         }
         let [gx, gy, gz, ax, ay, az] = values;
         samples.push(ImuSample::new(
