@@ -11,6 +11,6 @@ mod sequence;
 
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
 pub use error::{Error, Result};
-pub use report::{Accuracy, RunReport, Timing};
+pub use report::{Accuracy, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence, TruthFrame};

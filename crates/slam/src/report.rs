@@ -3,17 +3,25 @@
 
 use slam_eval::Evaluation;
 
+/// How many of the skipped frames the human summary lists with their reasons.
+const SKIPPED_SHOWN: usize = 3;
+
 /// The figures of one run over a sequence.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunReport {
     /// What ran (a folder, or the simulated scenario with its seed).
     pub sequence: String,
-    /// Frames given to the tracker.
+    /// Frames of the sequence: given to the tracker or skipped.
     pub frames: usize,
     /// Frames with a pose.
     pub tracked: usize,
     /// Frames lost.
     pub lost: usize,
+    /// Frames skipped as bad input, never given to the tracker (see [`SkippedFrame`]).
+    pub skipped_frames: usize,
+    /// Why each was skipped, in frame order.
+    #[serde(skip)]
+    pub skipped: Vec<SkippedFrame>,
     /// Keyframes in the map at the end.
     pub keyframes: usize,
     /// Map points at the end.
@@ -24,6 +32,28 @@ pub struct RunReport {
     /// How long frames and local BAs took.
     #[serde(flatten)]
     pub timing: Timing,
+}
+
+/// A frame the run skipped: an image that is missing, does not decode or has the wrong sample
+/// depth, or that the front end refused (the wrong size, a depth image without depth).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedFrame {
+    /// Its index in the sequence.
+    pub index: usize,
+    /// Its stamp, seconds.
+    pub stamp: f64,
+    /// Why, naming the file and the value.
+    pub reason: String,
+}
+
+impl std::fmt::Display for SkippedFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "frame {} at {:.6} s: {}",
+            self.index, self.stamp, self.reason
+        )
+    }
 }
 
 /// The trajectory's accuracy against the ground truth (`null`s without one).
@@ -94,11 +124,21 @@ impl RunReport {
             frames: frame_ms.len(),
             tracked,
             lost,
+            skipped_frames: 0,
+            skipped: Vec::new(),
             keyframes,
             map_points,
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
         }
+    }
+
+    /// The report with the frames the run skipped (counted in `frames`, not timed).
+    pub(crate) fn with_skipped(mut self, skipped: Vec<SkippedFrame>) -> Self {
+        self.frames += skipped.len();
+        self.skipped_frames = skipped.len();
+        self.skipped = skipped;
+        self
     }
 
     /// The report with local mapping's figures.
@@ -117,6 +157,19 @@ impl std::fmt::Display for RunReport {
             "{}: {} frames, {} tracked, {} lost",
             self.sequence, self.frames, self.tracked, self.lost
         )?;
+        if self.skipped_frames > 0 {
+            writeln!(f, "skipped {} frames (bad input):", self.skipped_frames)?;
+            for skipped in self.skipped.iter().take(SKIPPED_SHOWN) {
+                writeln!(f, "  {skipped}")?;
+            }
+            if let Some(more) = self
+                .skipped_frames
+                .checked_sub(SKIPPED_SHOWN)
+                .filter(|&n| n > 0)
+            {
+                writeln!(f, "  and {more} more")?;
+            }
+        }
         writeln!(
             f,
             "map: {} keyframes, {} points",
@@ -173,11 +226,49 @@ mod tests {
             "p99_frame_ms",
             "scale_error",
             "sequence",
+            "skipped_frames",
             "tracked",
         ];
         assert_eq!(keys, expected);
         assert!(json["ate_rmse"].is_null() && json["local_ba_ms"].is_null());
+        assert_eq!(json["skipped_frames"], 0);
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
+    }
+
+    /// Skipped frames count in `frames`, not in the timing, and the summary names the first
+    /// few with their reasons.
+    #[test]
+    fn skipped_frames_are_counted_and_named() {
+        let skipped: Vec<SkippedFrame> = (0..5)
+            .map(|index| SkippedFrame {
+                index,
+                stamp: index as f64 * 0.05,
+                reason: format!("cam0/data/{index}.png: image file not found"),
+            })
+            .collect();
+        let report = RunReport::new(
+            "seq".into(),
+            vec![1.0; 10],
+            (10, 0),
+            (2, 40),
+            (None, None),
+            "all",
+        )
+        .with_skipped(skipped);
+        assert_eq!((report.frames, report.skipped_frames), (15, 5));
+        assert_eq!(report.timing.median_frame_ms, Some(1.0));
+        let json = serde_json::to_value(&report).unwrap();
+        assert_eq!(json["skipped_frames"], 5);
+        let text = report.to_string();
+        assert!(text.contains("skipped 5 frames"), "{text}");
+        assert!(
+            text.contains("frame 2 at 0.100000 s: cam0/data/2.png"),
+            "{text}"
+        );
+        assert!(
+            !text.contains("3.png") && text.contains("and 2 more"),
+            "{text}"
+        );
     }
 }

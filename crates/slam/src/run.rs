@@ -16,7 +16,7 @@ use slam_vio::{
 
 use crate::config::{Cameras, RgbdCalibration};
 use crate::error::Result;
-use crate::report::RunReport;
+use crate::report::{RunReport, SkippedFrame};
 use crate::sequence::{Images, Sequence, TruthFrame};
 
 /// Settings of a run.
@@ -46,8 +46,13 @@ pub struct Run {
 }
 
 /// Runs visual odometry over `sequence`; `on_frame(i, result)` sees each frame's result (for
-/// a progress display; `None` for a rejected frame). A frame the front end rejects (a depth image without depth, an image
-/// of the wrong size) counts as lost; an image that cannot be read stops the run.
+/// a progress display; `None` for a skipped frame).
+///
+/// Bad input is skipped, not fatal: a frame whose image is missing, does not decode or has the
+/// wrong sample depth, or that the front end refuses (an image of the wrong size, a depth
+/// image without depth), is never given to the tracker; the run goes on with the next frame
+/// and the report counts and names it ([`RunReport::skipped`]), so what was tracked before is
+/// kept. A sequence whose every frame is skipped is an error (a wrong folder, not a bad frame).
 pub fn run(
     name: String,
     sequence: &Sequence,
@@ -81,8 +86,24 @@ pub fn run(
     };
     let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
     let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
+    let mut skipped = Vec::new();
     for i in 0..sequence.len() {
-        let (stamp_ns, images) = sequence.images(i)?;
+        let mut skip = |reason: String| {
+            let stamp = sequence.stamp_ns(i).map_or(f64::NAN, |ns| ns as f64 * 1e-9);
+            skipped.push(SkippedFrame {
+                index: i,
+                stamp,
+                reason,
+            });
+            on_frame(i, None);
+        };
+        let (stamp_ns, images) = match sequence.images(i) {
+            Ok(read) => read,
+            Err(e) => {
+                skip(e.to_string());
+                continue;
+            }
+        };
         let t = stamp_ns as f64 * 1e-9;
         let start = Instant::now();
         let frame = match (&images, &stereo, &rgbd) {
@@ -95,21 +116,39 @@ pub fn run(
             }
             _ => return Err(crate::Error::Rig("images do not fit the rig".into())),
         };
-        let result = frame.ok().map(|frame| {
-            let result = tracker.track(frame);
-            mapping.after_frame();
-            result
-        });
+        let frame = match frame {
+            Ok(frame) => frame,
+            Err(e) => {
+                let files: Vec<String> = sequence
+                    .image_files(i)
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect();
+                skip(if files.is_empty() {
+                    e.to_string()
+                } else {
+                    format!("{}: {e}", files.join(", "))
+                });
+                continue;
+            }
+        };
+        let result = tracker.track(frame);
+        mapping.after_frame();
         frame_ms.push(start.elapsed().as_secs_f64() * 1e3);
-        match result.as_ref().map_or(TrackingState::Lost, |r| r.state) {
+        match result.state {
             TrackingState::Ok => tracked += 1,
             TrackingState::Lost => lost += 1,
             TrackingState::NotInitialized => {}
         }
-        on_frame(i, result.as_ref());
-        if let Some(result) = result.filter(|r| r.t_cw.is_some()) {
+        on_frame(i, Some(&result));
+        if result.t_cw.is_some() {
             frames.push((t, i as u64, result));
         }
+    }
+    if let Some(first) = skipped.first().filter(|_| skipped.len() == sequence.len()) {
+        return Err(crate::Error::Rig(format!(
+            "every frame of the sequence was skipped, the first: {first}"
+        )));
     }
     let stats = mapping.finish();
     let map = tracker.map().read();
@@ -124,7 +163,8 @@ pub fn run(
         evaluations,
         timed,
     )
-    .with_mapping(&stats);
+    .with_mapping(&stats)
+    .with_skipped(skipped);
     Ok(Run { trajectory, report })
 }
 

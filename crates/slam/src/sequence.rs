@@ -1,6 +1,8 @@
 //! Where a run's frames come from: a EuRoC, KITTI or TUM RGB-D folder, or a simulation, with
 //! its ground truth in the frame it was recorded in.
 
+use std::path::Path;
+
 use image::GrayImage;
 use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
@@ -76,7 +78,8 @@ impl Sequence {
     }
 
     /// The rig. A TUM folder has no calibration: `rgbd` gives its camera model, `bf`, depth
-    /// noise and registration (the image size is the first colour image's); a simulated RGB-D
+    /// noise and registration (the image size is the first colour image's whose header reads:
+    /// a missing or corrupt first image is a skipped frame, not a failed run); a simulated RGB-D
     /// rig takes `bf` and the depth noise and registration from it too (ORB-SLAM2's 40 and the
     /// simulation's defaults without it).
     pub fn rig(&self, rgbd: Option<RgbdCalibration>) -> Result<Rig> {
@@ -86,15 +89,20 @@ impl Sequence {
             Self::Tum(s, pairs) => {
                 let RgbdCalibration { camera, bf, depth } =
                     rgbd.ok_or_else(|| Error::Rig("a TUM RGB-D sequence needs its camera".into()))?;
-                let &(first, _) = pairs
-                    .first()
-                    .ok_or_else(|| Error::Rig("no associated colour/depth pairs".into()))?;
-                let path = &s.rgb[first].path;
-                let size =
+                let mut sizes = pairs.iter().map(|&(c, _)| {
+                    let path = &s.rgb[c].path;
                     image::image_dimensions(path).map_err(|source| slam_dataset::Error::Image {
                         path: path.clone(),
                         source,
-                    })?;
+                    })
+                });
+                let first = sizes
+                    .next()
+                    .ok_or_else(|| Error::Rig("no associated colour/depth pairs".into()))?;
+                let size = match first {
+                    Ok(size) => size,
+                    Err(e) => sizes.find_map(|size| size.ok()).ok_or(e)?,
+                };
                 let calibration =
                     CameraCalibration::new(camera, size, Se3::identity(), TUM_RATE_HZ)?;
                 Ok(Rig::rgbd(calibration, bf, depth.sensor(false)))
@@ -107,7 +115,38 @@ impl Sequence {
         }
     }
 
-    /// Stamp (ns) and images of frame `i`.
+    /// The stamp (ns) of frame `i`, known without reading its images.
+    pub fn stamp_ns(&self, i: usize) -> Option<i64> {
+        match self {
+            Self::Euroc(s) => s.stereo.get(i).map(|f| f.stamp_ns),
+            Self::Kitti(s) => s.stereo.get(i).map(|f| f.stamp_ns),
+            Self::Tum(s, pairs) => pairs
+                .get(i)
+                .map(|&(c, _)| (s.rgb[c].stamp * 1e9).round() as i64),
+            Self::Simulated(s) => s.camera_stamps.get(i).copied(),
+        }
+    }
+
+    /// The image files of frame `i` (none for a simulation), to name in a message about it.
+    pub fn image_files(&self, i: usize) -> Vec<&Path> {
+        match self {
+            Self::Euroc(s) => s
+                .stereo
+                .get(i)
+                .map_or(Vec::new(), |f| vec![f.left.as_path(), f.right.as_path()]),
+            Self::Kitti(s) => s
+                .stereo
+                .get(i)
+                .map_or(Vec::new(), |f| vec![f.left.as_path(), f.right.as_path()]),
+            Self::Tum(s, pairs) => pairs.get(i).map_or(Vec::new(), |&(c, d)| {
+                vec![s.rgb[c].path.as_path(), s.depth[d].path.as_path()]
+            }),
+            Self::Simulated(_) => Vec::new(),
+        }
+    }
+
+    /// Stamp (ns) and images of frame `i`. A missing, corrupt or 16-bit image is an error
+    /// naming its file (the run skips that frame).
     pub fn images(&self, i: usize) -> Result<(i64, Images)> {
         let out_of_range = || Error::Rig(format!("frame {i} of {}", self.len()));
         match self {
@@ -127,10 +166,8 @@ impl Sequence {
                 let gray = image::DynamicImage::ImageRgb8(rgb.load_rgb()?).into_luma8();
                 let (_, _, depth) = s.depth[d].load_depth()?;
                 let lag = s.depth[d].stamp - rgb.stamp;
-                Ok((
-                    (rgb.stamp * 1e9).round() as i64,
-                    Images::Rgbd(gray, depth, lag),
-                ))
+                let stamp_ns = self.stamp_ns(i).ok_or_else(out_of_range)?;
+                Ok((stamp_ns, Images::Rgbd(gray, depth, lag)))
             }
             Self::Simulated(s) => {
                 let f = s.frame(i).ok_or_else(out_of_range)?;
