@@ -1,12 +1,13 @@
 //! Bad frames in the middle of a sequence on disk (written by slam-sim): a corrupt PNG, a
 //! missing image, a 16-bit image, an image of the wrong size, a depth image without depth.
 //! The run goes on to the end, tracks the other frames as it does on the intact sequence,
-//! and counts and names each skipped frame.
+//! and counts and names each skipped frame. The same on a copy of the real KITTI clip (ignored
+//! without `SLAM_DATA_DIR`).
 
 use std::path::{Path, PathBuf};
 
 use slam::{Cameras, RgbdCalibration, Run, RunSettings, Sequence, run};
-use slam_dataset::{Euroc, TumRgbd};
+use slam_dataset::{Euroc, Kitti, TumRgbd};
 use slam_sim::{Scenario, Simulation, writer};
 
 /// A fresh folder with the `preset` scenario written in its dataset layout.
@@ -36,7 +37,7 @@ fn run_on(sequence: &Sequence, rgbd: Option<RgbdCalibration>) -> Run {
 /// sequence's end.
 fn assert_went_on(intact: &Run, broken: &Run, bad: &[usize], names: &[&str]) {
     let (ok, report) = (&intact.report, &broken.report);
-    eprintln!("{report}");
+    eprintln!("intact: {ok}\nbroken: {report}");
     assert_eq!(report.frames, ok.frames, "every frame counted");
     assert_eq!(report.skipped_frames, bad.len());
     let skipped: Vec<usize> = report.skipped.iter().map(|s| s.index).collect();
@@ -130,4 +131,40 @@ fn rgbd_frames_of_the_wrong_size_depth_or_sample_depth_are_skipped() {
     let depth = seq.depth[20].path.display().to_string();
     let small = format!("{}x{}", w / 2, h / 2);
     assert_went_on(&intact, &broken, &[20, 35, 60], &[&depth, &small, "L16"]);
+}
+
+/// Copies the files of `from` (and of its folders, one level down) into `to`.
+fn copy_folder(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("dir");
+    for entry in std::fs::read_dir(from).expect("readable") {
+        let path = entry.expect("entry").path();
+        let target = to.join(path.file_name().expect("name"));
+        if path.is_dir() {
+            copy_folder(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).expect("copied");
+        }
+    }
+}
+
+#[test]
+#[ignore = "needs SLAM_DATA_DIR"]
+fn real_kitti_clip_with_a_corrupt_and_a_missing_image_runs_to_the_end() {
+    let real = PathBuf::from(std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR"))
+        .join("kitti/stereo_clip_a");
+    let intact = run_on(
+        &Sequence::Kitti(Box::new(Kitti::open(&real).expect("opens"))),
+        None,
+    );
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bad_frames_kitti");
+    let _ = std::fs::remove_dir_all(&dir);
+    copy_folder(&real, &dir);
+    let copy = Kitti::open(&dir).expect("opens");
+    let (corrupt, missing) = (&copy.stereo[20].left, &copy.stereo[35].right);
+    let bytes = std::fs::read(corrupt).expect("png");
+    std::fs::write(corrupt, &bytes[..bytes.len() / 2]).expect("truncated");
+    std::fs::remove_file(missing).expect("removed");
+    let broken = run_on(&Sequence::Kitti(Box::new(copy.clone())), None);
+    let names = [corrupt.display().to_string(), missing.display().to_string()];
+    assert_went_on(&intact, &broken, &[20, 35], &[&names[0], &names[1]]);
 }
