@@ -15,8 +15,8 @@
 //! field count, a stamp that is not an integer, a stamp not after the previous one, bytes that
 //! are not UTF-8) refuses the sequence with the file, line and value, since a guess would pair
 //! the wrong images. `imu0/data.csv` is a record of samples: a row whose fields do not parse
-//! (a wrong field count, a value that is not a finite number) is one bad sample, dropped and
-//! listed in [`SensorFolder::skipped`]; a stamp not after the previous one still refuses the
+//! (a wrong field count, a value that is not a finite number, bytes that are not UTF-8) is one
+//! bad sample, dropped and listed in [`SensorFolder::skipped`]; a stamp not after the previous one still refuses the
 //! file (dropping every row after one corrupted stamp far ahead would lose the record's rest).
 
 use std::path::{Path, PathBuf};
@@ -359,7 +359,10 @@ fn read_sensor_folder<C, T>(
     if !csv.is_file() {
         return Ok(None);
     }
-    let file = TextFile::read(&csv)?;
+    let file = match bad {
+        BadRow::Refuse => TextFile::read(&csv)?,
+        BadRow::Skip => TextFile::read_lossy(&csv)?,
+    };
     let (separator, order, stamp) = (Separator::Comma, Monotonic::strict(), |row: &Row<'_>| {
         row.i64(0)
     });

@@ -35,6 +35,16 @@ impl TextFile {
         })
     }
 
+    /// Reads a record of samples: bytes that are not UTF-8 become U+FFFD, so that their row
+    /// fails to parse on its own (see [`TextFile::sample_rows`]) instead of the whole file.
+    pub fn read_lossy(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(Error::io(path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text: String::from_utf8_lossy(&bytes).into_owned(),
+        })
+    }
+
     /// The data rows: blank lines and `#` comments are skipped, a UTF-8 BOM and `\r` removed.
     pub fn rows(&self, separator: Separator) -> impl Iterator<Item = Row<'_>> {
         let text = self.text.strip_prefix('\u{feff}').unwrap_or(&self.text);

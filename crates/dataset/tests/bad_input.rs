@@ -157,10 +157,18 @@ fn euroc_imu_rows_that_do_not_parse_are_dropped_and_listed() {
         );
         assert_names(Euroc::open(&mav0), &csv, 4, value);
     }
+    // Bytes that are not UTF-8 spoil their row only.
     let mut bytes = format!("{IMU_HEADER}{good}").into_bytes();
     bytes.extend_from_slice(b"150,0.1,\xc3(,0.3,0.0,0.0,9.81\n");
+    bytes.extend_from_slice(last.as_bytes());
     write(&csv, bytes);
-    assert_names(Euroc::open(&mav0), &csv, 4, "0xc3");
+    let imu = Euroc::open(&mav0).expect("opens").imu.expect("imu0");
+    assert_eq!((imu.rows.len(), imu.skipped.len()), (3, 1));
+    let skipped = imu.skipped[0].to_string();
+    assert!(
+        skipped.contains(&format!("{}:4:", csv.display())) && skipped.contains('\u{fffd}'),
+        "{skipped}"
+    );
 }
 
 #[test]
