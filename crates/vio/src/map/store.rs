@@ -16,9 +16,10 @@ use slam_optim::lie::{LieGroup, Se3};
 
 use super::covisibility::CovisibilityGraph;
 use super::ids::{KeyFrameId, MapPointId};
-use super::keyframe::KeyFrame;
+use super::keyframe::{KeyFrame, KeyFrameImu};
 use super::map_point::MapPoint;
 use crate::frame::Frame;
+use crate::inertial::{ImuInitialisation, ImuState};
 
 /// The map: keyframes and map points addressed by ids, and their covisibility graph.
 #[derive(Debug, Clone, Default)]
@@ -32,12 +33,45 @@ pub struct Map {
     erased: BTreeMap<KeyFrameId, (KeyFrameId, Se3)>,
     next_keyframe: u64,
     next_point: u64,
+    /// The IMU initialisation, once accepted.
+    imu: Option<ImuInitialisation>,
 }
 
 impl Map {
     /// An empty map.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The IMU initialisation, once local mapping has one.
+    pub fn imu_initialisation(&self) -> Option<&ImuInitialisation> {
+        self.imu.as_ref()
+    }
+
+    /// Where the IMU initialisation stands.
+    pub fn imu_state(&self) -> ImuState {
+        if self.imu.is_some() {
+            ImuState::Initialised
+        } else {
+            ImuState::NotInitialised
+        }
+    }
+
+    /// Sets the velocity and IMU bias of keyframe `kf`; `false` if it is missing.
+    pub fn set_keyframe_imu(&mut self, kf: KeyFrameId, imu: KeyFrameImu) -> bool {
+        match self.keyframes.get_mut(&kf) {
+            Some(k) => {
+                k.set_imu(imu);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Records an accepted IMU initialisation (the poses stay in the map's world frame; the
+    /// estimate's `r_wg` says where gravity is in it).
+    pub fn set_imu_initialisation(&mut self, initialisation: ImuInitialisation) {
+        self.imu = Some(initialisation);
     }
 
     /// Number of keyframes.
