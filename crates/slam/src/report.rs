@@ -1,6 +1,7 @@
 //! What a run counted, with the keys of the examples' `--json` contract (a key whose value is
 //! not known is `null`).
 
+use slam_dataset::SkippedRow;
 use slam_eval::Evaluation;
 
 /// How many of the skipped frames the human summary lists with their reasons.
@@ -22,6 +23,12 @@ pub struct RunReport {
     /// Why each was skipped, in frame order.
     #[serde(skip)]
     pub skipped: Vec<SkippedFrame>,
+    /// IMU samples dropped as bad input (rows of the record that do not parse); `null` when
+    /// the run uses no IMU.
+    pub skipped_imu_samples: Option<usize>,
+    /// Those rows, with their file, line and value.
+    #[serde(skip)]
+    pub skipped_imu: Vec<SkippedRow>,
     /// Keyframes in the map at the end.
     pub keyframes: usize,
     /// Map points at the end.
@@ -143,6 +150,8 @@ impl RunReport {
             lost,
             skipped_frames: 0,
             skipped: Vec::new(),
+            skipped_imu_samples: None,
+            skipped_imu: Vec::new(),
             keyframes,
             map_points,
             accuracy: Accuracy::new(se3, sim3),
@@ -151,11 +160,18 @@ impl RunReport {
         }
     }
 
-    /// The report with the frames the run skipped (counted in `frames`, not timed).
-    pub(crate) fn with_skipped(mut self, skipped: Vec<SkippedFrame>) -> Self {
+    /// The report with the frames the run skipped (counted in `frames`, not timed) and, when
+    /// it used the IMU, the IMU samples dropped.
+    pub(crate) fn with_skipped(
+        mut self,
+        skipped: Vec<SkippedFrame>,
+        imu: Option<Vec<SkippedRow>>,
+    ) -> Self {
         self.frames += skipped.len();
         self.skipped_frames = skipped.len();
         self.skipped = skipped;
+        self.skipped_imu_samples = imu.as_ref().map(Vec::len);
+        self.skipped_imu = imu.unwrap_or_default();
         self
     }
 
@@ -181,19 +197,8 @@ impl std::fmt::Display for RunReport {
             "{}: {} frames, {} tracked, {} lost",
             self.sequence, self.frames, self.tracked, self.lost
         )?;
-        if self.skipped_frames > 0 {
-            writeln!(f, "skipped {} frames (bad input):", self.skipped_frames)?;
-            for skipped in self.skipped.iter().take(SKIPPED_SHOWN) {
-                writeln!(f, "  {skipped}")?;
-            }
-            if let Some(more) = self
-                .skipped_frames
-                .checked_sub(SKIPPED_SHOWN)
-                .filter(|&n| n > 0)
-            {
-                writeln!(f, "  and {more} more")?;
-            }
-        }
+        list_skipped(f, "frames", &self.skipped)?;
+        list_skipped(f, "IMU samples", &self.skipped_imu)?;
         writeln!(
             f,
             "map: {} keyframes, {} points",
@@ -234,6 +239,26 @@ impl std::fmt::Display for RunReport {
     }
 }
 
+/// The count of `skipped` items (`what`) and the first few of them, one a line; nothing
+/// when there are none.
+fn list_skipped(
+    f: &mut std::fmt::Formatter<'_>,
+    what: &str,
+    skipped: &[impl std::fmt::Display],
+) -> std::fmt::Result {
+    if skipped.is_empty() {
+        return Ok(());
+    }
+    writeln!(f, "skipped {} {what} (bad input):", skipped.len())?;
+    for item in skipped.iter().take(SKIPPED_SHOWN) {
+        writeln!(f, "  {item}")?;
+    }
+    if skipped.len() > SKIPPED_SHOWN {
+        writeln!(f, "  and {} more", skipped.len() - SKIPPED_SHOWN)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -268,11 +293,13 @@ mod tests {
             "scale_error",
             "sequence",
             "skipped_frames",
+            "skipped_imu_samples",
             "tracked",
         ];
         assert_eq!(keys, expected);
         assert!(json["ate_rmse"].is_null() && json["local_ba_ms"].is_null());
         assert_eq!(json["skipped_frames"], 0);
+        assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
@@ -289,6 +316,11 @@ mod tests {
                 reason: format!("cam0/data/{index}.png: image file not found"),
             })
             .collect();
+        let imu_row = SkippedRow {
+            path: "imu0/data.csv".into(),
+            line: 7,
+            reason: "field 2 is not finite: \"nan\"".into(),
+        };
         let report = RunReport::new(
             "seq".into(),
             vec![1.0; 10],
@@ -297,11 +329,12 @@ mod tests {
             (None, None),
             "all",
         )
-        .with_skipped(skipped);
+        .with_skipped(skipped, Some(vec![imu_row]));
         assert_eq!((report.frames, report.skipped_frames), (15, 5));
         assert_eq!(report.timing.median_frame_ms, Some(1.0));
         let json = serde_json::to_value(&report).unwrap();
         assert_eq!(json["skipped_frames"], 5);
+        assert_eq!(json["skipped_imu_samples"], 1);
         let text = report.to_string();
         assert!(text.contains("skipped 5 frames"), "{text}");
         assert!(

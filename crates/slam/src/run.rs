@@ -185,7 +185,11 @@ pub fn run(
         timed,
     )
     .with_mapping(&stats)
-    .with_skipped(skipped)
+    .with_skipped(
+        skipped,
+        mode.inertial()
+            .then(|| sequence.skipped_imu_rows().to_vec()),
+    )
     .with_imu(imu_figures);
     Ok(Run { trajectory, report })
 }

@@ -237,6 +237,15 @@ impl Sequence {
         }
     }
 
+    /// The rows of its IMU record dropped as bad samples when it was read (EuRoC's
+    /// `imu0/data.csv`, see `slam_dataset::euroc`), each with its file, line and value.
+    pub fn skipped_imu_rows(&self) -> &[slam_dataset::SkippedRow] {
+        match self {
+            Self::Euroc(s) => s.imu.as_ref().map_or(&[], |imu| &imu.skipped),
+            Self::Simulated(_) | Self::Kitti(_) | Self::Tum(..) => &[],
+        }
+    }
+
     /// The true body orientation `R_wb` nearest time `t` (s) and the IMU bias there, where the
     /// ground truth has them.
     pub fn imu_truth(&self, t: f64) -> Option<(So3, Option<ImuBias>)> {

@@ -1,5 +1,6 @@
 //! Bad frames in the middle of a sequence on disk (written by slam-sim): a corrupt PNG, a
-//! missing image, a 16-bit image, an image of the wrong size, a depth image without depth.
+//! missing image, a 16-bit image, an image of the wrong size, a depth image without depth, and
+//! a bad row of the IMU record (the EuRoC sequence runs stereo-inertial).
 //! The run goes on to the end, tracks the other frames as it does on the intact sequence,
 //! and counts and names each skipped frame. The same on a copy of the real KITTI clip (ignored
 //! without `SLAM_DATA_DIR`).
@@ -89,10 +90,28 @@ fn a_corrupt_and_a_missing_image_are_skipped_and_the_run_goes_on() {
     std::fs::write(&corrupt, &bytes[..bytes.len() / 3]).expect("truncated");
     let missing = euroc_image(&mav0, "cam1", 50);
     std::fs::remove_file(&missing).expect("removed");
+    // And a row of the IMU record with a value that is not a number.
+    let imu = mav0.join("imu0/data.csv");
+    let record = std::fs::read_to_string(&imu).expect("imu csv");
+    let mut rows: Vec<String> = record.lines().map(str::to_string).collect();
+    let stamp = rows[300].split(',').next().expect("stamp").to_string();
+    rows[300] = format!("{stamp},0.1,0.2,#,0,0,9.8");
+    std::fs::write(&imu, rows.join("\n") + "\n").expect("written");
     let broken = run_on(&open(), None);
     let names = [corrupt.display().to_string(), missing.display().to_string()];
     assert_went_on(&intact, &broken, &[30, 50], &[&names[0], &names[1]]);
-    assert!(broken.report.to_string().contains("skipped 2 frames"));
+    assert_eq!(intact.report.skipped_imu_samples, Some(0));
+    assert_eq!(broken.report.skipped_imu_samples, Some(1));
+    let summary = broken.report.to_string();
+    assert!(summary.contains("skipped 2 frames"), "{summary}");
+    let row = format!(
+        "skipped 1 IMU samples (bad input):\n  {}:301:",
+        imu.display()
+    );
+    assert!(
+        summary.contains(&row) && summary.contains("\"#\""),
+        "{summary}"
+    );
 }
 
 #[test]
