@@ -14,6 +14,6 @@ mod sequence;
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
 pub use error::{Error, Result};
 pub use mode::Mode;
-pub use report::{Accuracy, ImuFigures, RunReport, Timing};
+pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence, TruthFrame};

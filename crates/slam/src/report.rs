@@ -1,19 +1,34 @@
 //! What a run counted, with the keys of the examples' `--json` contract (a key whose value is
 //! not known is `null`).
 
+use slam_dataset::SkippedRow;
 use slam_eval::Evaluation;
+
+/// How many of the skipped frames the human summary lists with their reasons.
+const SKIPPED_SHOWN: usize = 3;
 
 /// The figures of one run over a sequence.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunReport {
     /// What ran (a folder, or the simulated scenario with its seed).
     pub sequence: String,
-    /// Frames given to the tracker.
+    /// Frames of the sequence: given to the tracker or skipped.
     pub frames: usize,
     /// Frames with a pose.
     pub tracked: usize,
     /// Frames lost.
     pub lost: usize,
+    /// Frames skipped as bad input, never given to the tracker (see [`SkippedFrame`]).
+    pub skipped_frames: usize,
+    /// Why each was skipped, in frame order.
+    #[serde(skip)]
+    pub skipped: Vec<SkippedFrame>,
+    /// IMU samples dropped as bad input (rows of the record that do not parse); `null` when
+    /// the run uses no IMU.
+    pub skipped_imu_samples: Option<usize>,
+    /// Those rows, with their file, line and value.
+    #[serde(skip)]
+    pub skipped_imu: Vec<SkippedRow>,
     /// Keyframes in the map at the end.
     pub keyframes: usize,
     /// Map points at the end.
@@ -41,6 +56,28 @@ pub struct ImuFigures {
     pub gyro_bias_error: Option<f64>,
     /// Norm of the accelerometer bias error at the initialisation, m/s².
     pub accel_bias_error: Option<f64>,
+}
+
+/// A frame the run skipped: an image that is missing, does not decode or has the wrong sample
+/// depth, or that the front end refused (the wrong size, a depth image without depth).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkippedFrame {
+    /// Its index in the sequence.
+    pub index: usize,
+    /// Its stamp, seconds.
+    pub stamp: f64,
+    /// Why, naming the file and the value.
+    pub reason: String,
+}
+
+impl std::fmt::Display for SkippedFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "frame {} at {:.6} s: {}",
+            self.index, self.stamp, self.reason
+        )
+    }
 }
 
 /// The trajectory's accuracy against the ground truth (`null`s without one).
@@ -111,12 +148,31 @@ impl RunReport {
             frames: frame_ms.len(),
             tracked,
             lost,
+            skipped_frames: 0,
+            skipped: Vec::new(),
+            skipped_imu_samples: None,
+            skipped_imu: Vec::new(),
             keyframes,
             map_points,
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
             imu: ImuFigures::default(),
         }
+    }
+
+    /// The report with the frames the run skipped (counted in `frames`, not timed) and, when
+    /// it used the IMU, the IMU samples dropped.
+    pub(crate) fn with_skipped(
+        mut self,
+        skipped: Vec<SkippedFrame>,
+        imu: Option<Vec<SkippedRow>>,
+    ) -> Self {
+        self.frames += skipped.len();
+        self.skipped_frames = skipped.len();
+        self.skipped = skipped;
+        self.skipped_imu_samples = imu.as_ref().map(Vec::len);
+        self.skipped_imu = imu.unwrap_or_default();
+        self
     }
 
     /// The report with the IMU initialisation's figures.
@@ -141,6 +197,8 @@ impl std::fmt::Display for RunReport {
             "{}: {} frames, {} tracked, {} lost",
             self.sequence, self.frames, self.tracked, self.lost
         )?;
+        list_skipped(f, "frames", &self.skipped)?;
+        list_skipped(f, "IMU samples", &self.skipped_imu)?;
         writeln!(
             f,
             "map: {} keyframes, {} points",
@@ -181,6 +239,26 @@ impl std::fmt::Display for RunReport {
     }
 }
 
+/// The count of `skipped` items (`what`) and the first few of them, one a line; nothing
+/// when there are none.
+fn list_skipped(
+    f: &mut std::fmt::Formatter<'_>,
+    what: &str,
+    skipped: &[impl std::fmt::Display],
+) -> std::fmt::Result {
+    if skipped.is_empty() {
+        return Ok(());
+    }
+    writeln!(f, "skipped {} {what} (bad input):", skipped.len())?;
+    for item in skipped.iter().take(SKIPPED_SHOWN) {
+        writeln!(f, "  {item}")?;
+    }
+    if skipped.len() > SKIPPED_SHOWN {
+        writeln!(f, "  and {} more", skipped.len() - SKIPPED_SHOWN)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,12 +292,58 @@ mod tests {
             "p99_frame_ms",
             "scale_error",
             "sequence",
+            "skipped_frames",
+            "skipped_imu_samples",
             "tracked",
         ];
         assert_eq!(keys, expected);
         assert!(json["ate_rmse"].is_null() && json["local_ba_ms"].is_null());
+        assert_eq!(json["skipped_frames"], 0);
+        assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
+    }
+
+    /// Skipped frames count in `frames`, not in the timing, and the summary names the first
+    /// few with their reasons.
+    #[test]
+    fn skipped_frames_are_counted_and_named() {
+        let skipped: Vec<SkippedFrame> = (0..5)
+            .map(|index| SkippedFrame {
+                index,
+                stamp: index as f64 * 0.05,
+                reason: format!("cam0/data/{index}.png: image file not found"),
+            })
+            .collect();
+        let imu_row = SkippedRow {
+            path: "imu0/data.csv".into(),
+            line: 7,
+            reason: "field 2 is not finite: \"nan\"".into(),
+        };
+        let report = RunReport::new(
+            "seq".into(),
+            vec![1.0; 10],
+            (10, 0),
+            (2, 40),
+            (None, None),
+            "all",
+        )
+        .with_skipped(skipped, Some(vec![imu_row]));
+        assert_eq!((report.frames, report.skipped_frames), (15, 5));
+        assert_eq!(report.timing.median_frame_ms, Some(1.0));
+        let json = serde_json::to_value(&report).unwrap();
+        assert_eq!(json["skipped_frames"], 5);
+        assert_eq!(json["skipped_imu_samples"], 1);
+        let text = report.to_string();
+        assert!(text.contains("skipped 5 frames"), "{text}");
+        assert!(
+            text.contains("frame 2 at 0.100000 s: cam0/data/2.png"),
+            "{text}"
+        );
+        assert!(
+            !text.contains("3.png") && text.contains("and 2 more"),
+            "{text}"
+        );
     }
 }
