@@ -434,6 +434,7 @@ impl Tracker {
         };
         let Some(t_lw) = last.t_cw else { return false };
         if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
+            let t_cl = motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp);
             frame.t_cw = Some(t_cl.compose(&t_lw));
             let window = self.config.motion_window;
             let mut matched = search_from_last_frame(frame, last, &map, window);
@@ -565,6 +566,21 @@ impl Tracker {
             .is_some_and(|(now, then)| (now - then).abs() > RECALIBRATION_PIXELS);
         ((timeout || idle || weak) && c2) || (recalibrated && idle)
     }
+}
+
+/// Shortest and longest gap between frames, relative to the motion model's interval, for which
+/// the model is taken as it is: a frame rate's jitter (TUM's stamps step 32–36 ms at 30 Hz).
+const MOTION_GAP_RATIOS: (f64, f64) = (0.75, 1.33);
+
+/// The constant-velocity motion `T_cl` (over `interval` seconds) carried over a gap of `gap`
+/// seconds: as it is at the frame rate, scaled on the manifold when frames were dropped or
+/// skipped between (twice the gap, twice the motion).
+fn motion_over(t_cl: &Se3, interval: f64, gap: f64) -> Se3 {
+    let ratio = gap / interval;
+    if !ratio.is_finite() || (MOTION_GAP_RATIOS.0..=MOTION_GAP_RATIOS.1).contains(&ratio) {
+        return *t_cl;
+    }
+    Se3::exp(&(t_cl.log() * ratio.max(0.0)))
 }
 
 /// Pose optimisation of `frame` on its matches; the outliers' matches are dropped (as ORB-SLAM2
