@@ -11,6 +11,7 @@
 
 use std::path::Path;
 
+use mcap::sans_io::{LinearReaderOptions, MessageReadEvent, MessageReader};
 use nalgebra::Vector3;
 use slam_preint::ImuSample;
 
@@ -47,7 +48,7 @@ pub fn read_mcap_with(
         Some(t) => t.to_string(),
         None => {
             let mut topics = std::collections::BTreeSet::new();
-            for message in mcap::MessageStream::new(&bytes).map_err(|e| error(e.to_string()))? {
+            for message in messages(&bytes) {
                 let message = message.map_err(|e| error(e.to_string()))?;
                 if is_imu(&message.channel) {
                     topics.insert(message.channel.topic.clone());
@@ -62,7 +63,7 @@ pub fn read_mcap_with(
     };
     let mut samples: Vec<ImuSample> = Vec::new();
     let mut count = 0_u64;
-    for message in mcap::MessageStream::new(&bytes).map_err(|e| error(e.to_string()))? {
+    for message in messages(&bytes) {
         let message = message.map_err(|e| error(e.to_string()))?;
         if message.channel.topic != topic {
             continue;
@@ -92,6 +93,35 @@ pub fn read_mcap_with(
     }
     progress(count, 0);
     Ok(samples)
+}
+
+/// The most a record inside a chunk may declare, unless the file itself is larger: enough for
+/// any message of a real recording (a 4K RGB image is 25 MB).
+const MAX_RECORD_BYTES: usize = 256 << 20;
+
+/// The messages of an MCAP file in file order, with their channels, as `mcap::MessageStream`
+/// gives them, but refusing a record inside a chunk longer than [`MAX_RECORD_BYTES`] before
+/// reserving it: `MessageStream` reserves whatever length such a record declares, so a corrupt
+/// length aborted the process (a fuzz finding).
+fn messages(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<mcap::Message<'static>>> + '_ {
+    let options =
+        LinearReaderOptions::default().with_record_length_limit(bytes.len().max(MAX_RECORD_BYTES));
+    let mut reader = MessageReader::new_with_options(options);
+    let mut rest = bytes;
+    std::iter::from_fn(move || {
+        loop {
+            match reader.next_event()? {
+                Ok(MessageReadEvent::ReadRequest(wanted)) => {
+                    let n = wanted.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                Ok(MessageReadEvent::Message(message)) => return Some(Ok(message)),
+                Err(e) => return Some(Err(e)),
+            }
+        }
+    })
 }
 
 #[derive(Clone, Copy)]
@@ -288,5 +318,75 @@ mod tests {
         ));
         assert!(decode(&encode(Layout::Cdr, 1)[..60], Layout::Cdr).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Fuzz finding (`fuzz/`, target `imu_mcap`): a 42-byte file whose Header record declares
+    /// a 2.7 GB profile string. The mcap crate reserves the declared length before reading it
+    /// (address space it never touches), then fails: an error naming the file, no abort.
+    #[test]
+    fn a_string_longer_than_the_file_is_an_error() {
+        const INPUT: [u8; 42] = [
+            137, 77, 67, 65, 80, 48, 13, 10, 1, 24, 0, 0, 0, 0, 0, 0, 0, 0, 0, 44, 161, 7, 64, 237,
+            175, 77, 181, 131, 12, 109, 148, 231, 79, 133, 137, 77, 67, 65, 80, 48, 13, 10,
+        ];
+        let path = std::env::temp_dir().join(format!(
+            "slam-dataset-mcap-string-{}.mcap",
+            std::process::id()
+        ));
+        std::fs::write(&path, INPUT).unwrap();
+        let result = read_mcap(&path);
+        std::fs::remove_file(&path).unwrap();
+        match result {
+            Err(Error::Mcap { path: named, .. }) => assert_eq!(named, path),
+            other => panic!("expected an MCAP error naming the file, got {other:?}"),
+        }
+    }
+
+    /// Fuzz finding (`fuzz/`, target `imu_mcap`): a record inside a zstd chunk declaring a
+    /// length of petabytes made `mcap::MessageStream` reserve it, and the process abort. The
+    /// chunk here holds a zstd frame with one raw block: a message record's opcode and length.
+    #[test]
+    fn a_record_longer_than_its_chunk_is_an_error() {
+        let declared: u64 = 0x0013_0001_0028_0320;
+        let mut inner = vec![0x05]; // message
+        inner.extend(declared.to_le_bytes());
+        inner.extend([0; 8]);
+        let mut frame = vec![0x28, 0xb5, 0x2f, 0xfd, 0x00, 0x00]; // magic, descriptor, window
+        let block = (inner.len() as u32) << 3 | 1; // last block, raw, its size
+        frame.extend(&block.to_le_bytes()[..3]);
+        frame.extend(&inner);
+        let mut chunk = Vec::new();
+        chunk.extend(0_u64.to_le_bytes()); // message start time
+        chunk.extend(0_u64.to_le_bytes()); // message end time
+        chunk.extend((inner.len() as u64).to_le_bytes()); // uncompressed size
+        chunk.extend(0_u32.to_le_bytes()); // uncompressed CRC (none)
+        chunk.extend(4_u32.to_le_bytes());
+        chunk.extend(b"zstd");
+        chunk.extend((frame.len() as u64).to_le_bytes());
+        chunk.extend(&frame);
+        let magic = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
+        let mut file = magic.to_vec();
+        for (opcode, body) in [(0x01, vec![0; 8]), (0x06, chunk)] {
+            file.push(opcode);
+            file.extend((body.len() as u64).to_le_bytes());
+            file.extend(body);
+        }
+        let path = std::env::temp_dir().join(format!(
+            "slam-dataset-mcap-chunk-{}.mcap",
+            std::process::id()
+        ));
+        std::fs::write(&path, &file).unwrap();
+        let result = read_mcap(&path);
+        std::fs::remove_file(&path).unwrap();
+        match result {
+            Err(Error::Mcap {
+                path: named,
+                message,
+            }) => {
+                assert_eq!(named, path);
+                assert!(message.contains(&declared.to_string()), "{message}");
+            }
+            other => panic!("expected an MCAP error naming the file, got {other:?}"),
+        }
     }
 }
