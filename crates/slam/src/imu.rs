@@ -11,7 +11,7 @@ use slam_vio::{Map, Tracker};
 use crate::config::Rig;
 use crate::error::{Error, Result};
 use crate::report::ImuFigures;
-use crate::sequence::Sequence;
+use crate::sequence::{Sequence, nearest_index};
 
 /// Keyframes at least this often (s) until the IMU is initialised (ORB-SLAM3's 0.25 s for
 /// stereo-inertial: the initialisation needs 10 keyframes over 2 s, standing still too).
@@ -91,12 +91,6 @@ pub(crate) fn figures(
 
 /// The pose of `trajectory` nearest time `t`.
 fn pose_at(trajectory: &Trajectory, t: f64) -> Option<Se3> {
-    let stamps = trajectory.stamps.as_ref()?;
-    let i = stamps.partition_point(|&s| s < t);
-    [i.checked_sub(1), Some(i)]
-        .into_iter()
-        .flatten()
-        .filter(|&i| i < stamps.len())
-        .min_by(|&a, &b| (stamps[a] - t).abs().total_cmp(&(stamps[b] - t).abs()))
-        .and_then(|i| trajectory.poses.get(i).copied())
+    let i = nearest_index(trajectory.stamps.as_ref()?, t)?;
+    trajectory.poses.get(i).copied()
 }

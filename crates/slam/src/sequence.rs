@@ -249,14 +249,7 @@ impl Sequence {
     /// The true body orientation `R_wb` nearest time `t` (s) and the IMU bias there, where the
     /// ground truth has them.
     pub fn imu_truth(&self, t: f64) -> Option<(So3, Option<ImuBias>)> {
-        let nearest = |stamps: &[i64]| {
-            let ns = (t * 1e9).round() as i64;
-            let i = stamps.partition_point(|&s| s < ns);
-            [i.checked_sub(1), Some(i).filter(|&i| i < stamps.len())]
-                .into_iter()
-                .flatten()
-                .min_by_key(|&i| (stamps[i] - ns).abs())
-        };
+        let nearest = |stamps: &[i64]| nearest_index(stamps, (t * 1e9).round() as i64);
         match self {
             Self::Euroc(s) => {
                 let states = &s.ground_truth.as_ref()?.states;
@@ -301,5 +294,39 @@ impl Sequence {
                 Some((Trajectory::stamped(stamps, poses)?, frame))
             }
         }
+    }
+}
+
+/// The index of the stamp of the sorted `stamps` nearest `t` (the earlier one on a tie); `None`
+/// when there is none.
+pub(crate) fn nearest_index<T>(stamps: &[T], t: T) -> Option<usize>
+where
+    T: Copy + PartialOrd + std::ops::Sub<Output = T>,
+{
+    let i = stamps.partition_point(|&s| s < t);
+    match (i.checked_sub(1), (i < stamps.len()).then_some(i)) {
+        (Some(before), Some(after)) => Some(if t - stamps[before] <= stamps[after] - t {
+            before
+        } else {
+            after
+        }),
+        (before, after) => before.or(after),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nearest_index;
+
+    #[test]
+    fn the_nearest_stamp_takes_the_earlier_one_on_a_tie() {
+        let stamps = [10_i64, 20, 30];
+        assert_eq!(nearest_index(&stamps, 24), Some(1));
+        assert_eq!(nearest_index(&stamps, 26), Some(2));
+        assert_eq!(nearest_index(&stamps, 25), Some(1));
+        assert_eq!(nearest_index(&stamps, -5), Some(0));
+        assert_eq!(nearest_index(&stamps, 99), Some(2));
+        assert_eq!(nearest_index(&[0.5_f64], 0.0), Some(0));
+        assert_eq!(nearest_index::<f64>(&[], 1.0), None);
     }
 }

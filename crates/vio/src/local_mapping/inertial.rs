@@ -33,13 +33,7 @@ impl Chain {
     /// initialised, with fewer than two keyframes, or where the IMU record has a gap.
     pub fn of(map: &Map, imu: &ImuInitialiser) -> Option<Self> {
         let gravity = imu.gravity_in_world(map.imu_initialisation()?);
-        let mut states: Vec<(f64, KeyFrameId, KeyFrameImu)> = map
-            .keyframes()
-            .filter_map(|k| Some((k.frame().stamp, k.id(), *k.imu()?)))
-            .collect();
-        states.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let skip = states.len().saturating_sub(CHAIN_LENGTH + 1);
-        let states = &states[skip..];
+        let states = chain_states(map);
         if states.len() < 2 {
             return None;
         }
@@ -56,14 +50,19 @@ impl Chain {
 
 /// The time of the oldest keyframe of the chain [`Chain::of`] builds now.
 pub(super) fn chain_start(map: &Map) -> Option<f64> {
-    let mut stamps: Vec<f64> = map
+    chain_states(map).first().map(|s| s.0)
+}
+
+/// The newest [`CHAIN_LENGTH`] + 1 keyframes with an inertial state, oldest first: time, id,
+/// state.
+fn chain_states(map: &Map) -> Vec<(f64, KeyFrameId, KeyFrameImu)> {
+    let mut states: Vec<(f64, KeyFrameId, KeyFrameImu)> = map
         .keyframes()
-        .filter(|k| k.imu().is_some())
-        .map(|k| k.frame().stamp)
+        .filter_map(|k| Some((k.frame().stamp, k.id(), *k.imu()?)))
         .collect();
-    stamps.sort_by(f64::total_cmp);
-    let skip = stamps.len().saturating_sub(CHAIN_LENGTH + 1);
-    stamps.get(skip).copied()
+    states.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let skip = states.len().saturating_sub(CHAIN_LENGTH + 1);
+    states.split_off(skip)
 }
 
 /// Gives the window keyframes of an accepted initialisation their estimated velocities and
