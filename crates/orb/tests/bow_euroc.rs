@@ -1,5 +1,5 @@
 //! Place recognition on the 95 real EuRoC V1_01 stereo frames with a vocabulary trained on
-//! slam-sim renders only (`tools/fixtures/bow/sim_k10_l4.bin`, made by
+//! slam-sim renders only (`crates/slam/assets/sim_k10_l4.bin`, made by
 //! `tools/fixtures/bow/make_sim_vocabulary.sh`): every image of both cameras is queried
 //! against all 189 others. Prints the rank of the same-instant frame of the other camera
 //! and the score distribution.
@@ -28,8 +28,7 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 fn sim_trained_vocabulary_recognises_real_euroc_frames() {
     let data = std::env::var("SLAM_DATA_DIR").expect("SLAM_DATA_DIR");
     let mav = Path::new(&data).join("euroc/V1_01_easy_head/mav0");
-    let fixture =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tools/fixtures/bow/sim_k10_l4.bin");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("../slam/assets/sim_k10_l4.bin");
     let voc = Vocabulary::load_binary(&fixture).expect("the committed vocabulary");
     let cam0 = frames(&mav.join("cam0/data"));
     let cam1 = frames(&mav.join("cam1/data"));

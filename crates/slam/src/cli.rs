@@ -104,6 +104,13 @@ pub struct RunFlags {
     /// one).
     #[arg(long, value_enum)]
     pub mode: Option<Mode>,
+    /// Run without loop closing (local mapping only).
+    #[arg(long)]
+    pub no_loop_closing: bool,
+    /// The bag-of-words vocabulary of loop closing (DBoW2 text such as ORB-SLAM2's
+    /// `ORBvoc.txt`, or slam-orb's binary); default: the built-in one.
+    #[arg(long)]
+    pub vocabulary: Option<PathBuf>,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -118,6 +125,12 @@ pub fn run_sequence(
     let settings = RunSettings {
         deterministic: flags.deterministic || settings.deterministic,
         mode: flags.mode.or(settings.mode),
+        loop_closing: (!flags.no_loop_closing)
+            .then(|| settings.loop_closing.clone().unwrap_or_default()),
+        vocabulary: match (&flags.vocabulary, &settings.vocabulary) {
+            (Some(file), _) => Some(crate::load_vocabulary(Some(file))?),
+            (None, given) => given.clone(),
+        },
         ..settings.clone()
     };
     let run = run(name, sequence, &settings, |_, _| bar.inc(1))?;

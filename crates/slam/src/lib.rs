@@ -10,6 +10,7 @@ mod mode;
 mod report;
 mod run;
 mod sequence;
+mod vocabulary;
 
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
 pub use error::{Error, Result};
@@ -17,3 +18,4 @@ pub use mode::Mode;
 pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence, TruthFrame};
+pub use vocabulary::load_vocabulary;

@@ -33,6 +33,14 @@ pub struct RunReport {
     pub keyframes: usize,
     /// Map points at the end.
     pub map_points: usize,
+    /// Maps at the end (one: a lost map is not replaced).
+    pub maps: usize,
+    /// Loops closed over the run; `null` when loop closing was off.
+    pub loops_closed: Option<usize>,
+    /// Frames tracked again after a lost stretch.
+    pub relocalisations: usize,
+    /// Times the map was thrown away and started again (never).
+    pub map_resets: usize,
     /// The trajectory's accuracy.
     #[serde(flatten)]
     pub accuracy: Accuracy,
@@ -154,6 +162,10 @@ impl RunReport {
             skipped_imu: Vec::new(),
             keyframes,
             map_points,
+            maps: 1,
+            loops_closed: None,
+            relocalisations: 0,
+            map_resets: 0,
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
             imu: ImuFigures::default(),
@@ -178,6 +190,18 @@ impl RunReport {
     /// The report with the IMU initialisation's figures.
     pub(crate) fn with_imu(mut self, imu: ImuFigures) -> Self {
         self.imu = imu;
+        self
+    }
+
+    /// The report with loop closing's figures.
+    pub(crate) fn with_loops(mut self, stats: Option<&slam_vio::LoopStats>) -> Self {
+        self.loops_closed = stats.map(|s| s.corrections.len());
+        self
+    }
+
+    /// The report with the number of recoveries from a lost stretch.
+    pub(crate) fn with_relocalisations(mut self, relocalisations: usize) -> Self {
+        self.relocalisations = relocalisations;
         self
     }
 

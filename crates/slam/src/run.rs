@@ -3,15 +3,17 @@
 //! thread, the trajectory and its evaluation against the ground truth.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 use slam_dataset::Trajectory;
 use slam_eval::{Alignment, EvalSettings, evaluate};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
+use slam_orb::bow::Vocabulary;
 use slam_vio::{
-    KeyFrameId, LocalMapping, LocalMappingConfig, Map, MappingStats, TrackerConfig, TrackingResult,
-    TrackingState,
+    KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats, Map,
+    MappingStats, TrackerConfig, TrackingResult, TrackingState,
 };
 
 use crate::config::{Cameras, RgbdCalibration};
@@ -38,6 +40,10 @@ pub struct RunSettings {
     /// The sensors to use; `None`: the most capable the sequence allows, the IMU whenever
     /// there is one ([`Mode::resolve`]).
     pub mode: Option<Mode>,
+    /// Loop closing's settings; `None`: no loop closing.
+    pub loop_closing: Option<LoopClosingConfig>,
+    /// The vocabulary of loop closing; `None`: the built-in one ([`crate::load_vocabulary`]).
+    pub vocabulary: Option<Arc<Vocabulary>>,
 }
 
 /// The outcome of a run.
@@ -100,9 +106,21 @@ pub fn run(
     } else {
         (None, local_mapping)
     };
+    let local_mapping = match &settings.loop_closing {
+        Some(config) => {
+            let vocabulary = match &settings.vocabulary {
+                Some(v) => Arc::clone(v),
+                None => crate::load_vocabulary(None)?,
+            };
+            let map = Arc::clone(local_mapping.map());
+            local_mapping.with_loop_closing(LoopClosing::new(map, vocabulary, config.clone()))
+        }
+        None => local_mapping,
+    };
     let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
     let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
     let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
+    let (mut relocalisations, mut was_lost) = (0, false);
     let mut skipped = Vec::new();
     for i in 0..sequence.len() {
         let mut skip = |reason: String| {
@@ -156,8 +174,15 @@ pub fn run(
         mapping.after_frame();
         frame_ms.push(start.elapsed().as_secs_f64() * 1e3);
         match result.state {
-            TrackingState::Ok => tracked += 1,
-            TrackingState::Lost => lost += 1,
+            TrackingState::Ok => {
+                tracked += 1;
+                relocalisations += usize::from(was_lost);
+                was_lost = false;
+            }
+            TrackingState::Lost => {
+                lost += 1;
+                was_lost = true;
+            }
             TrackingState::NotInitialized => {}
         }
         on_frame(i, Some(&result));
@@ -170,7 +195,7 @@ pub fn run(
             "every frame of the sequence was skipped, the first: {first}"
         )));
     }
-    let stats = mapping.finish();
+    let (stats, loops) = mapping.finish();
     let map = tracker.map().read();
     let trajectory = final_trajectory(&map, &frames)?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
@@ -186,6 +211,8 @@ pub fn run(
         timed,
     )
     .with_mapping(&stats)
+    .with_loops(loops.as_ref())
+    .with_relocalisations(relocalisations)
     .with_skipped(
         skipped,
         mode.inertial()
@@ -219,11 +246,15 @@ impl Mapping {
         }
     }
 
-    /// Maps what is left and returns the statistics.
-    fn finish(self) -> MappingStats {
+    /// Maps what is left and returns the statistics of local mapping and loop closing.
+    fn finish(self) -> (MappingStats, Option<LoopStats>) {
+        let stats = |m: &LocalMapping| {
+            let loops = m.loop_closing().map(|l| l.stats().clone());
+            (m.stats().clone(), loops)
+        };
         match self {
-            Self::Sequential(m) => m.stats().clone(),
-            Self::Threaded(t) => t.finish().map(|m| m.stats().clone()).unwrap_or_default(),
+            Self::Sequential(m) => stats(&m),
+            Self::Threaded(t) => t.finish().map(|m| stats(&m)).unwrap_or_default(),
         }
     }
 }

@@ -7,6 +7,7 @@ pub mod frontend;
 pub mod geometry;
 pub mod inertial;
 pub mod local_mapping;
+pub mod loop_closing;
 pub mod map;
 pub mod matcher;
 #[cfg(test)]
@@ -19,6 +20,7 @@ pub use frontend::{KINECT_DEPTH_NOISE, KINECT_REGISTRATION_PX, RgbdFrontEnd, Ste
 pub use local_mapping::{
     LocalMapping, LocalMappingConfig, LocalMappingThread, MappingStats, pipeline,
 };
+pub use loop_closing::{LoopClosing, LoopClosingConfig, LoopCorrection, LoopStats};
 pub use map::{KeyFrame, KeyFrameId, Map, MapPoint, MapPointId, MapStore};
 pub use tracking::{
     KeyFrameRequest, KeyFrameSink, Tracker, TrackerConfig, TrackingResult, TrackingState,

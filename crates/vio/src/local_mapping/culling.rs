@@ -75,7 +75,8 @@ pub(super) fn cull_keyframes(
             continue;
         }
         let cullable = |map: &Map| {
-            is_redundant(map, kf, close_depth_baselines, config.redundancy)
+            !map.has_loop_edge(kf)
+                && is_redundant(map, kf, close_depth_baselines, config.redundancy)
                 && max_imu_gap.is_none_or(|gap| gap_without(map, kf) <= gap)
         };
         if cullable(&store.read()) {

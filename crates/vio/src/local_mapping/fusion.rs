@@ -80,8 +80,8 @@ fn fuse(store: &MapStore, kf: KeyFrameId, points: &[MapPointId]) -> usize {
         .sum()
 }
 
-/// [`fuse`] of one batch, under one write lock.
-fn fuse_batch(map: &mut Map, kf: KeyFrameId, points: &[MapPointId]) -> usize {
+/// [`fuse`] of one batch, under one write lock (loop closing fuses with it too).
+pub(crate) fn fuse_batch(map: &mut Map, kf: KeyFrameId, points: &[MapPointId]) -> usize {
     let mut fused = 0;
     for &mp in points {
         let Some(target) = best_keypoint(map, kf, mp) else {

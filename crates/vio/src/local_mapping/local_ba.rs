@@ -85,7 +85,30 @@ pub(super) fn run(
     interrupt: &AtomicBool,
     imu: Option<&ImuInitialiser>,
 ) -> LocalBaOutcome {
-    let Some(mut window) = window(&store.read(), kf, imu) else {
+    let local = covisible_window(&store.read(), kf);
+    run_over(store, &local, config.ba_iterations, interrupt, imu)
+}
+
+/// Global bundle adjustment (after a loop correction, ORB-SLAM2's `RunGlobalBundleAdjustment`):
+/// [`run`] with every keyframe free but the map's first.
+pub(crate) fn run_global(
+    store: &MapStore,
+    iterations: (usize, usize),
+    interrupt: &AtomicBool,
+) -> LocalBaOutcome {
+    let all: BTreeSet<KeyFrameId> = store.read().keyframes().map(|k| k.id()).collect();
+    run_over(store, &all, iterations, interrupt, None)
+}
+
+/// [`run`] with the keyframes `local` free, `iterations` before and after the outliers go.
+fn run_over(
+    store: &MapStore,
+    local: &BTreeSet<KeyFrameId>,
+    iterations: (usize, usize),
+    interrupt: &AtomicBool,
+    imu: Option<&ImuInitialiser>,
+) -> LocalBaOutcome {
+    let Some(mut window) = window(&store.read(), local, imu) else {
         return LocalBaOutcome::Skipped;
     };
     let mut inliers: Vec<bool> = window
@@ -93,14 +116,14 @@ pub(super) fn run(
         .iter()
         .map(|o| chi2_ok(&window, o))
         .collect();
-    if optimise(&mut window, &inliers, config.ba_iterations.0, interrupt).is_none() {
+    if optimise(&mut window, &inliers, iterations.0, interrupt).is_none() {
         return LocalBaOutcome::Skipped;
     }
     if !interrupt.load(Ordering::Acquire) {
         for (inlier, o) in inliers.iter_mut().zip(&window.observations) {
             *inlier = *inlier && chi2_ok(&window, o);
         }
-        if optimise(&mut window, &inliers, config.ba_iterations.1, interrupt).is_none() {
+        if optimise(&mut window, &inliers, iterations.1, interrupt).is_none() {
             return LocalBaOutcome::Skipped;
         }
     }
@@ -113,15 +136,19 @@ pub(super) fn run(
     }
 }
 
-/// The window of `kf`: it and its covisible keyframes free (the map's first keyframe always
-/// fixed), their points, and the other keyframes that see those points fixed. `None` without
-/// a free keyframe.
-fn window(map: &Map, kf: KeyFrameId, imu: Option<&ImuInitialiser>) -> Option<Window> {
-    let first = map.keyframes().next().map(|k| k.id());
-    let local: BTreeSet<KeyFrameId> = std::iter::once(kf)
+/// `kf` and its covisible keyframes: the free keyframes of its local BA.
+fn covisible_window(map: &Map, kf: KeyFrameId) -> BTreeSet<KeyFrameId> {
+    std::iter::once(kf)
         .chain(map.covisibility().neighbours(kf).map(|n| n.0))
         .filter(|k| map.keyframe(*k).is_some())
-        .collect();
+        .collect()
+}
+
+/// The window of the keyframes `local`: they free (the map's first keyframe always fixed),
+/// their points, and the other keyframes that see those points fixed. `None` without a free
+/// keyframe.
+fn window(map: &Map, local: &BTreeSet<KeyFrameId>, imu: Option<&ImuInitialiser>) -> Option<Window> {
+    let first = map.keyframes().next().map(|k| k.id());
     if local.iter().all(|k| Some(*k) == first) {
         return None;
     }

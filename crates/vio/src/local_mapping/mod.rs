@@ -18,14 +18,14 @@
 //! or on its own thread ([`LocalMapping::spawn`]).
 
 mod culling;
-mod fusion;
+pub(crate) mod fusion;
 mod inertial;
 mod insertion;
-mod local_ba;
+pub(crate) mod local_ba;
 #[cfg(test)]
 mod tests;
 mod thread;
-mod triangulation;
+pub(crate) mod triangulation;
 
 pub use local_ba::LocalBaOutcome;
 pub use thread::LocalMappingThread;
@@ -36,6 +36,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use crate::inertial::ImuInitialiser;
+use crate::loop_closing::LoopClosing;
 use crate::map::{KeyFrameId, MapPointId, MapStore};
 use crate::tracking::{KeyFrameQueue, KeyFrameRequest, Tracker, TrackerConfig, keyframe_channel};
 
@@ -138,6 +139,8 @@ pub struct LocalMapping {
     recent: Vec<MapPointId>,
     /// The IMU initialisation, for a rig with an IMU.
     imu: Option<ImuInitialiser>,
+    /// Loop closing, which takes each keyframe once it is mapped.
+    loop_closing: Option<LoopClosing>,
     stats: MappingStats,
 }
 
@@ -158,6 +161,7 @@ impl LocalMapping {
             far_points: tracker.far_points,
             recent: Vec::new(),
             imu: None,
+            loop_closing: None,
             stats: MappingStats::default(),
         }
     }
@@ -167,6 +171,17 @@ impl LocalMapping {
     pub fn with_imu(mut self, initialiser: ImuInitialiser) -> Self {
         self.imu = Some(initialiser);
         self
+    }
+
+    /// The same, handing each mapped keyframe to `loop_closing` (on the same map).
+    pub fn with_loop_closing(mut self, loop_closing: LoopClosing) -> Self {
+        self.loop_closing = Some(loop_closing);
+        self
+    }
+
+    /// Loop closing, if it runs.
+    pub fn loop_closing(&self) -> Option<&LoopClosing> {
+        self.loop_closing.as_ref()
     }
 
     /// The map.
@@ -225,6 +240,9 @@ impl LocalMapping {
             if untriangulated.is_empty() && self.requests.is_empty() {
                 self.refine(kf);
                 self.initialise_imu();
+            }
+            if let Some(loop_closing) = self.loop_closing.as_mut() {
+                loop_closing.process(kf);
             }
         }
         inserted

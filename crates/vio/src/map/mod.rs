@@ -7,6 +7,7 @@
 //! map points only by [`MapPointId`].
 
 mod covisibility;
+mod database;
 pub mod ids;
 mod keyframe;
 mod map_point;
@@ -15,6 +16,7 @@ mod store;
 mod tests;
 
 pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
+pub use database::{KeyFrameDatabase, PlaceCandidate};
 pub use ids::{KeyFrameId, MapPointId};
 pub use keyframe::{KeyFrame, KeyFrameImu};
 pub use map_point::MapPoint;

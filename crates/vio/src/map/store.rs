@@ -6,15 +6,17 @@
 //! observations; each point's descriptor, viewing direction and distances are those of its
 //! observations; the covisibility graph keeps the properties its module states.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::ops::{Deref, DerefMut};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{PoisonError, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
 use nalgebra::Vector3;
 use slam_optim::lie::{LieGroup, Se3};
+use slam_orb::bow::{BowVector, FeatureVector, Scoring};
 
 use super::covisibility::CovisibilityGraph;
+use super::database::KeyFrameDatabase;
 use super::ids::{KeyFrameId, MapPointId};
 use super::keyframe::{KeyFrame, KeyFrameImu};
 use super::map_point::MapPoint;
@@ -35,6 +37,13 @@ pub struct Map {
     next_point: u64,
     /// The IMU initialisation, once accepted.
     imu: Option<ImuInitialisation>,
+    /// The keyframes' bag-of-words vectors, once loop closing gives them.
+    database: Option<KeyFrameDatabase>,
+    /// The pairs of keyframes a closed loop joined (lower id first).
+    loop_edges: BTreeSet<(KeyFrameId, KeyFrameId)>,
+    /// Loop corrections so far: poses moved at once, which a tracker holding the pose of its
+    /// last frame must follow.
+    corrections: u64,
 }
 
 impl Map {
@@ -72,6 +81,56 @@ impl Map {
     /// estimate's `r_wg` says where gravity is in it).
     pub fn set_imu_initialisation(&mut self, initialisation: ImuInitialisation) {
         self.imu = Some(initialisation);
+    }
+
+    /// The keyframe database (none until place recognition is enabled).
+    pub fn database(&self) -> Option<&KeyFrameDatabase> {
+        self.database.as_ref()
+    }
+
+    /// Adds keyframe `kf`'s bag-of-words and feature vectors to the keyframe database (made
+    /// with `scoring` if there is none); `false` if the keyframe is missing.
+    pub fn add_to_database(
+        &mut self,
+        kf: KeyFrameId,
+        bow: BowVector,
+        features: FeatureVector,
+        scoring: Scoring,
+    ) -> bool {
+        if !self.keyframes.contains_key(&kf) {
+            return false;
+        }
+        self.database
+            .get_or_insert_with(|| KeyFrameDatabase::new(scoring))
+            .add(kf, bow, features);
+        true
+    }
+
+    /// Records that a loop joined keyframes `a` and `b`; such keyframes are never culled.
+    pub fn add_loop_edge(&mut self, a: KeyFrameId, b: KeyFrameId) {
+        if a != b && self.keyframes.contains_key(&a) && self.keyframes.contains_key(&b) {
+            self.loop_edges.insert((a.min(b), a.max(b)));
+        }
+    }
+
+    /// The pairs of keyframes closed loops joined (lower id first).
+    pub fn loop_edges(&self) -> impl Iterator<Item = (KeyFrameId, KeyFrameId)> + '_ {
+        self.loop_edges.iter().copied()
+    }
+
+    /// Whether a closed loop joined `kf` to another keyframe.
+    pub fn has_loop_edge(&self, kf: KeyFrameId) -> bool {
+        self.loop_edges.iter().any(|&(a, b)| a == kf || b == kf)
+    }
+
+    /// Loop corrections so far (see [`Map::mark_corrected`]).
+    pub fn corrections(&self) -> u64 {
+        self.corrections
+    }
+
+    /// Counts a loop correction: the poses of the map moved at once.
+    pub fn mark_corrected(&mut self) {
+        self.corrections += 1;
     }
 
     /// Number of keyframes.
@@ -341,6 +400,9 @@ impl Map {
         }
         self.keyframes.remove(&kf);
         self.covisibility.remove_keyframe(kf);
+        if let Some(database) = self.database.as_mut() {
+            database.remove(kf);
+        }
         if let Some((p, t_pw)) = parent.and_then(|p| Some((p, *self.keyframes.get(&p)?.t_cw()))) {
             self.erased.insert(kf, (p, t_cw.compose(&t_pw.inverse())));
         }

@@ -136,7 +136,7 @@ pub(super) fn points_of(map: &Map, keyframes: &[KeyFrameId]) -> Vec<MapPointId> 
 }
 
 /// Projections of the local points not yet matched in the frame.
-pub(super) fn project(map: &Map, frame: &Frame, points: &[MapPointId]) -> Vec<Projection> {
+pub(crate) fn project(map: &Map, frame: &Frame, points: &[MapPointId]) -> Vec<Projection> {
     let Some(t_cw) = frame.t_cw else {
         return Vec::new();
     };

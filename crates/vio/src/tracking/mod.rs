@@ -47,7 +47,8 @@ use crate::frame::Frame;
 use crate::inertial::ImuState;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
-use local_map::{keyframes_of, local_keyframes, points_of, project, viewing_keyframes};
+pub(crate) use local_map::project;
+use local_map::{keyframes_of, local_keyframes, points_of, viewing_keyframes};
 
 /// Where tracking stands after a frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,6 +236,10 @@ pub struct Tracker {
     keyframe_disparity_offset: Option<f32>,
     /// IMU samples received since the last keyframe request, which takes them.
     imu: Vec<ImuSample>,
+    /// The last tracked frame's reference keyframe and `T_cr` to it.
+    last_reference: Option<(KeyFrameId, Se3)>,
+    /// The map's loop corrections the last frame's pose follows.
+    corrections: u64,
 }
 
 impl Tracker {
@@ -257,6 +262,8 @@ impl Tracker {
             disparity_offset: DisparityOffset::default(),
             keyframe_disparity_offset: None,
             imu: Vec::new(),
+            last_reference: None,
+            corrections: 0,
         }
     }
 
@@ -358,6 +365,7 @@ impl Tracker {
         }
         self.state = TrackingState::Ok;
         self.last = Some(frame);
+        self.last_reference = reference;
         result
     }
 
@@ -377,6 +385,7 @@ impl Tracker {
         self.state = TrackingState::Ok;
         let t_cw = frame.t_cw;
         self.last = Some(frame);
+        self.last_reference = None;
         TrackingResult {
             state: TrackingState::Ok,
             t_cw,
@@ -421,6 +430,21 @@ impl Tracker {
         self.requested = None;
     }
 
+    /// After a loop correction moved the map, the last frame takes its place again from its
+    /// reference keyframe (ORB-SLAM2's `UpdateLastFrame`), so that the motion model predicts
+    /// in the corrected map.
+    fn follow_corrections(&mut self, map: &Map) {
+        if map.corrections() == self.corrections {
+            return;
+        }
+        self.corrections = map.corrections();
+        if let (Some(last), Some((r, t_lr))) = (self.last.as_mut(), self.last_reference)
+            && let Some(t_rw) = map.keyframe_pose(r)
+        {
+            last.t_cw = Some(t_lr.compose(&t_rw));
+        }
+    }
+
     /// Stage 1: the motion model; without one (the second frame, after a loss) or when it
     /// fails, the reference keyframe by descriptor (`tracking/reference.rs`); when that fails too, a wide
     /// search of the reference keyframe's local map around the last pose. Each ends in a pose
@@ -429,6 +453,7 @@ impl Tracker {
         let store = Arc::clone(&self.map);
         let map = store.read();
         self.adopt_requested_keyframe(&map);
+        self.follow_corrections(&map);
         let Some(last) = self.last.as_ref() else {
             return false;
         };
@@ -586,7 +611,7 @@ fn motion_over(t_cl: &Se3, interval: f64, gap: f64) -> Se3 {
 /// Pose optimisation of `frame` on its matches; the outliers' matches are dropped (as ORB-SLAM2
 /// does after the motion-model and, for stereo, the local-map optimisation). Returns the
 /// inliers.
-fn optimize(frame: &mut Frame, map: &Map, options: &PoseOnlyOptions) -> usize {
+pub(crate) fn optimize(frame: &mut Frame, map: &Map, options: &PoseOnlyOptions) -> usize {
     let mut index = Vec::new();
     let mut observations = Vec::new();
     for (i, mp) in frame.map_points.iter().enumerate() {

@@ -1,0 +1,134 @@
+//! Loop detection (ORB-SLAM2's `DetectLoop` and `KeyFrameDatabase::DetectLoopCandidates`):
+//! the keyframes that look like the new one more than its own covisible neighbours do, grouped
+//! with their neighbours, and kept only when consecutive keyframes keep finding the same group
+//! (a place seen once by chance does not persist; a revisited one does).
+
+use std::collections::BTreeSet;
+
+use slam_orb::bow::BowVector;
+
+use crate::map::{KeyFrameId, Map, PlaceCandidate};
+
+/// Share of the most common words a candidate needs (ORB-SLAM2: 0.8).
+const COMMON_WORDS_RATIO: f64 = 0.8;
+/// Share of the best group score a group needs (ORB-SLAM2: 0.75).
+const GROUP_SCORE_RATIO: f64 = 0.75;
+/// Neighbours whose scores add to a candidate's (ORB-SLAM2: 10).
+const GROUP_NEIGHBOURS: usize = 10;
+
+/// The keyframes of the database that may close a loop with `kf` (bag-of-words vector `bow`):
+/// not `kf` nor a covisible neighbour, sharing at least 0.8 of the most shared words, scoring
+/// at least the lowest score of `kf`'s neighbours; of each candidate's group (itself and its
+/// ten best neighbours among the candidates) only the best, and only groups scoring 0.75 of
+/// the best group. Best first.
+pub(super) fn candidates(map: &Map, kf: KeyFrameId, bow: &BowVector) -> Vec<KeyFrameId> {
+    let Some(database) = map.database() else {
+        return Vec::new();
+    };
+    let graph = map.covisibility();
+    let connected: BTreeSet<KeyFrameId> = graph
+        .neighbours(kf)
+        .map(|n| n.0)
+        .chain(std::iter::once(kf))
+        .collect();
+    // The lowest similarity of a keyframe that shares points with `kf`: a loop candidate must
+    // look at least as much like it.
+    let min_score = connected
+        .iter()
+        .filter(|&&n| n != kf)
+        .filter_map(|&n| database.bow(n))
+        .map(|b| database.score(bow, b))
+        .reduce(f64::min);
+    let Some(min_score) = min_score else {
+        return Vec::new();
+    };
+    let found = database.query(bow, |k| !connected.contains(&k));
+    let Some(most_common) = found.iter().map(|c| c.common_words).max() else {
+        return Vec::new();
+    };
+    let min_common = COMMON_WORDS_RATIO * f64::from(most_common);
+    let kept: Vec<PlaceCandidate> = found
+        .into_iter()
+        .filter(|c| f64::from(c.common_words) > min_common && c.score >= min_score)
+        .collect();
+    let score_of = |k: KeyFrameId| kept.iter().find(|c| c.keyframe == k).map(|c| c.score);
+    let groups: Vec<(f64, KeyFrameId)> = kept
+        .iter()
+        .map(|c| {
+            let (mut total, mut best) = (c.score, (c.score, c.keyframe));
+            for n in graph.best_covisible(c.keyframe, GROUP_NEIGHBOURS) {
+                if let Some(s) = score_of(n) {
+                    total += s;
+                    if s > best.0 {
+                        best = (s, n);
+                    }
+                }
+            }
+            (total, best.1)
+        })
+        .collect();
+    let best_total = groups.iter().map(|g| g.0).fold(0.0, f64::max);
+    let mut chosen = Vec::new();
+    for (total, keyframe) in groups {
+        if total >= GROUP_SCORE_RATIO * best_total && !chosen.contains(&keyframe) {
+            chosen.push(keyframe);
+        }
+    }
+    chosen
+}
+
+/// The groups of candidates consecutive keyframes have found (ORB-SLAM2's
+/// `mvConsistentGroups`): each a candidate with its covisible neighbours, and for how many
+/// keyframes in a row a group overlapping it was found.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Consistency {
+    groups: Vec<(BTreeSet<KeyFrameId>, usize)>,
+}
+
+impl Consistency {
+    /// Takes the candidates of the next keyframe and returns those whose group overlaps a
+    /// group found `required` keyframes in a row before.
+    pub(super) fn update(
+        &mut self,
+        map: &Map,
+        candidates: &[KeyFrameId],
+        required: usize,
+    ) -> Vec<KeyFrameId> {
+        let mut next: Vec<(BTreeSet<KeyFrameId>, usize)> = Vec::new();
+        let mut continued = vec![false; self.groups.len()];
+        let mut enough = Vec::new();
+        for &candidate in candidates {
+            let group: BTreeSet<KeyFrameId> = map
+                .covisibility()
+                .neighbours(candidate)
+                .map(|n| n.0)
+                .chain(std::iter::once(candidate))
+                .collect();
+            let mut consistent = false;
+            for (i, (previous, count)) in self.groups.iter().enumerate() {
+                if group.is_disjoint(previous) {
+                    continue;
+                }
+                consistent = true;
+                let count = count + 1;
+                if !continued[i] {
+                    next.push((group.clone(), count));
+                    continued[i] = true;
+                }
+                if count >= required && !enough.contains(&candidate) {
+                    enough.push(candidate);
+                }
+            }
+            if !consistent {
+                next.push((group, 0));
+            }
+        }
+        self.groups = next;
+        enough
+    }
+
+    /// Forgets the groups (after a loop is closed, or a keyframe without candidates).
+    pub(super) fn clear(&mut self) {
+        self.groups.clear();
+    }
+}

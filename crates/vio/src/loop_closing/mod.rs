@@ -1,0 +1,180 @@
+//! Loop closing, ORB-SLAM2's third stage, for stereo and RGB-D maps (the scale is known, so
+//! loops are SE3): each new keyframe gets its bag-of-words vectors and goes into the map's
+//! keyframe database; a place it revisits is detected there (`detection`: candidates scoring
+//! above its own neighbours, consistent over consecutive keyframes), verified geometrically
+//! (`alignment`: BoW matches, RANSAC on the 3-D pairs, search by projection and pose
+//! optimisation) and corrected (`correction`: the new side moved onto the old, the duplicated
+//! points fused, the essential graph optimised).
+//!
+//! [`LoopClosing::process`] runs after local mapping has mapped the keyframe, on local
+//! mapping's thread (sequentially in the deterministic mode), so no other stage changes the
+//! map during a correction; tracking follows the corrected map through
+//! [`Map::corrections`](crate::map::Map::corrections). A global bundle adjustment after the
+//! correction is not run yet.
+
+mod alignment;
+mod correction;
+mod detection;
+mod window;
+
+pub use correction::LoopCorrection;
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use slam_orb::bow::Vocabulary;
+
+use crate::local_mapping::local_ba;
+use crate::map::{KeyFrameId, MapStore};
+
+/// Settings of loop closing (ORB-SLAM2's values by default).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LoopClosingConfig {
+    /// Keyframes the map needs, and that must follow a closed loop, before the next detection
+    /// (ORB-SLAM2: 10).
+    pub min_keyframes_between: usize,
+    /// Consecutive keyframes that must find the same place (ORB-SLAM2: 3).
+    pub consistency: usize,
+    /// Depth of the vocabulary's nodes whose features BoW matching compares (ORB-SLAM2: 2,
+    /// four levels above the leaves of its six-level vocabulary).
+    pub feature_node_depth: usize,
+    /// Bag-of-words matches a candidate needs (ORB-SLAM2: 20).
+    pub min_bow_matches: usize,
+    /// RANSAC inliers a candidate needs (ORB-SLAM2: 20).
+    pub min_ransac_inliers: usize,
+    /// Inliers of the final pose, after the search by projection (ORB-SLAM2: 40).
+    pub min_inliers: usize,
+    /// Covisible neighbours of the candidate whose points the search projects (ORB-SLAM2's
+    /// connected keyframes; 10).
+    pub neighbourhood: usize,
+    /// Shared points that make a covisibility edge part of the essential graph (ORB-SLAM2: 100).
+    pub essential_min_weight: usize,
+    /// Iterations of the global bundle adjustment after a correction, before and after its
+    /// outliers go (ORB-SLAM2: 10 in all); `(0, 0)`: none.
+    pub global_ba_iterations: (usize, usize),
+}
+
+impl Default for LoopClosingConfig {
+    fn default() -> Self {
+        Self {
+            min_keyframes_between: 10,
+            consistency: 3,
+            feature_node_depth: 2,
+            min_bow_matches: 20,
+            min_ransac_inliers: 20,
+            min_inliers: 40,
+            neighbourhood: 10,
+            essential_min_weight: 100,
+            global_ba_iterations: (5, 10),
+        }
+    }
+}
+
+/// What loop closing has done so far.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LoopStats {
+    /// Keyframes it processed.
+    pub keyframes: usize,
+    /// Candidates that passed the consistency check and were verified geometrically.
+    pub verified: usize,
+    /// The corrections, in order.
+    pub corrections: Vec<LoopCorrection>,
+    /// Wall-clock milliseconds of each keyframe's detection and verification.
+    pub detection_ms: Vec<f64>,
+    /// Wall-clock milliseconds of each global bundle adjustment.
+    pub global_ba_ms: Vec<f64>,
+}
+
+/// The loop-closing stage of one map.
+#[derive(Debug)]
+pub struct LoopClosing {
+    map: Arc<MapStore>,
+    vocabulary: Arc<Vocabulary>,
+    config: LoopClosingConfig,
+    consistency: detection::Consistency,
+    /// Keyframes processed since the last closed loop (or the start).
+    since_loop: usize,
+    stats: LoopStats,
+}
+
+impl LoopClosing {
+    /// Loop closing on `map` with the bag-of-words `vocabulary`.
+    pub fn new(map: Arc<MapStore>, vocabulary: Arc<Vocabulary>, config: LoopClosingConfig) -> Self {
+        Self {
+            map,
+            vocabulary,
+            config,
+            consistency: detection::Consistency::default(),
+            since_loop: 0,
+            stats: LoopStats::default(),
+        }
+    }
+
+    /// What it has done so far.
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// Adds keyframe `kf` to the keyframe database and closes the loop it detects, if any.
+    pub fn process(&mut self, kf: KeyFrameId) -> Option<LoopCorrection> {
+        let start = Instant::now();
+        self.stats.keyframes += 1;
+        self.since_loop += 1;
+        let levels_up = self
+            .vocabulary
+            .shape()
+            .levels
+            .saturating_sub(self.config.feature_node_depth);
+        let (bow, features) = {
+            let map = self.map.read();
+            let keyframe = map.keyframe(kf)?;
+            self.vocabulary.transform(keyframe.descriptors(), levels_up)
+        };
+        let accepted = {
+            let map = self.map.read();
+            if self.since_loop <= self.config.min_keyframes_between {
+                Vec::new()
+            } else {
+                let candidates = detection::candidates(&map, kf, &bow);
+                if candidates.is_empty() {
+                    self.consistency.clear();
+                }
+                self.consistency
+                    .update(&map, &candidates, self.config.consistency)
+            }
+        };
+        let alignment = {
+            let map = self.map.read();
+            let frame = map.keyframe(kf)?.frame().clone();
+            accepted.iter().find_map(|&candidate| {
+                self.stats.verified += 1;
+                let seed = kf.0 ^ candidate.0.rotate_left(32);
+                let aligned =
+                    alignment::align(&map, &frame, &features, candidate, &self.config, seed)?;
+                window::refine(&map, kf, &aligned, &self.config)
+            })
+        };
+        let scoring = self.vocabulary.scoring();
+        let mut map = self.map.write();
+        map.add_to_database(kf, bow, features, scoring);
+        self.stats
+            .detection_ms
+            .push(start.elapsed().as_secs_f64() * 1e3);
+        let corrected = correction::correct(&mut map, kf, &alignment?, &self.config)?;
+        drop(map);
+        if self.config.global_ba_iterations != (0, 0) {
+            let ba_start = Instant::now();
+            let never = AtomicBool::new(false);
+            local_ba::run_global(&self.map, self.config.global_ba_iterations, &never);
+            self.stats
+                .global_ba_ms
+                .push(ba_start.elapsed().as_secs_f64() * 1e3);
+        }
+        self.consistency.clear();
+        self.since_loop = 0;
+        self.stats.corrections.push(corrected.clone());
+        Some(corrected)
+    }
+}
