@@ -239,3 +239,70 @@ fn move_points(
         map.set_point_position(mp, position);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector6;
+
+    /// Keyframes on a circle of radius 2 m looking outwards, `T_cw`.
+    fn circle(n: usize) -> Vec<Se3> {
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                let t_wc = Se3::exp(&Vector6::new(0.0, a, 0.0, 0.0, 0.0, 0.0))
+                    .compose(&Se3::exp(&Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, -2.0)));
+                t_wc.inverse()
+            })
+            .collect()
+    }
+
+    /// The essential graph spreads a loop's correction along the drifted chain: with the last
+    /// keyframe moved back onto the first's part of the map, the largest error of the chain
+    /// (21 cm of odometry drift) is less than half what odometry left, and the last keyframe
+    /// stays where the loop put it.
+    #[test]
+    fn essential_graph_spreads_the_correction() {
+        let n = 24;
+        let truth = circle(n);
+        // Odometry that drifts: every step a little too long and turning a little too much.
+        let step_error = Se3::exp(&Vector6::new(0.0, 0.004, 0.0, 0.01, 0.0, 0.0));
+        let mut drifted = vec![truth[0]];
+        for i in 1..n {
+            let t_prev_i = truth[i - 1].compose(&truth[i].inverse());
+            let t_iw = t_prev_i
+                .compose(&step_error)
+                .inverse()
+                .compose(&drifted[i - 1]);
+            drifted.push(t_iw);
+        }
+        let id = |i: usize| KeyFrameId(i as u64);
+        let original: BTreeMap<KeyFrameId, Se3> = drifted
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (id(i), *p))
+            .collect();
+        let mut initial = original.clone();
+        initial.insert(id(n - 1), truth[n - 1]);
+        let mut edges: BTreeSet<(KeyFrameId, KeyFrameId)> =
+            (1..n).map(|i| (id(i - 1), id(i))).collect();
+        let loop_links = BTreeSet::from([(id(0), id(n - 1))]);
+        edges.extend(loop_links.iter().copied());
+        let optimised = optimise(&initial, &original, &edges, &loop_links, id(0)).expect("solves");
+        let error = |poses: &BTreeMap<KeyFrameId, Se3>, i: usize| {
+            let origin = Vector3::zeros();
+            (poses[&id(i)].inverse_act(&origin) - truth[i].inverse_act(&origin)).norm()
+        };
+        let worst =
+            |poses: &BTreeMap<KeyFrameId, Se3>| (0..n).map(|i| error(poses, i)).fold(0.0, f64::max);
+        eprintln!(
+            "largest error: odometry {:.3} m, optimised {:.3} m",
+            worst(&original),
+            worst(&optimised)
+        );
+        assert!(worst(&original) > 0.1);
+        assert!(worst(&optimised) < worst(&original) / 2.0);
+        assert!(error(&optimised, n - 1) < 0.02);
+        assert!(error(&optimised, 0) < 1e-9, "the loop keyframe is held");
+    }
+}

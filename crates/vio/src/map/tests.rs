@@ -361,3 +361,39 @@ fn a_new_disparity_offset_slides_points_along_their_rays_beyond_the_tolerance_on
     }
     check_consistent(&map);
 }
+
+#[test]
+fn the_keyframe_database_follows_the_keyframes_and_the_map_keeps_loop_edges() {
+    use slam_orb::bow::{BowVector, FeatureVector, Scoring};
+    let mut map = Map::new();
+    let ([a, b, c], _) = three_keyframes(&mut map);
+    let bow = |words: &[u32]| BowVector::from_pairs(words.iter().map(|&w| (w, 1.0)).collect());
+    let scoring = Scoring::L1;
+    assert!(map.add_to_database(a, bow(&[1, 2, 3]), FeatureVector::default(), scoring));
+    assert!(map.add_to_database(b, bow(&[3, 4]), FeatureVector::default(), scoring));
+    assert!(map.add_to_database(c, bow(&[7]), FeatureVector::default(), scoring));
+    assert!(!map.add_to_database(KeyFrameId(99), bow(&[1]), FeatureVector::default(), scoring));
+    let database = map.database().expect("made by the first addition");
+    let found: Vec<KeyFrameId> = database
+        .query(&bow(&[3]), |_| true)
+        .iter()
+        .map(|c| c.keyframe)
+        .collect();
+    assert_eq!(found.len(), 2);
+    assert!(found.contains(&a) && found.contains(&b));
+    let others: Vec<KeyFrameId> = database
+        .query(&bow(&[3]), |k| k != a)
+        .iter()
+        .map(|c| c.keyframe)
+        .collect();
+    assert_eq!(others, vec![b]);
+    map.erase_keyframe(b);
+    let database = map.database().expect("kept");
+    assert_eq!(database.len(), 2);
+    assert!(!database.contains(b));
+    assert!(database.query(&bow(&[4]), |_| true).is_empty());
+    map.add_loop_edge(c, a);
+    assert!(map.has_loop_edge(a) && map.has_loop_edge(c));
+    assert_eq!(map.loop_edges().collect::<Vec<_>>(), vec![(a, c)]);
+    check_consistent(&map);
+}
