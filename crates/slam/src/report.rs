@@ -119,6 +119,11 @@ pub struct Timing {
     pub p99_frame_ms: Option<f64>,
     /// Median wall-clock time of a local BA, milliseconds (null without one).
     pub local_ba_ms: Option<f64>,
+    /// Median time of loop detection and verification per keyframe, milliseconds (null
+    /// without loop closing).
+    pub loop_detection_ms: Option<f64>,
+    /// Largest time of a global BA after a loop, milliseconds (null without one).
+    pub global_ba_ms: Option<f64>,
     /// What the frame time covers.
     #[serde(skip)]
     pub timed: &'static str,
@@ -135,6 +140,8 @@ impl Timing {
         Self {
             median_frame_ms: frame_ms.get(frame_ms.len() / 2).copied(),
             p99_frame_ms: quantile(0.99),
+            loop_detection_ms: None,
+            global_ba_ms: None,
             local_ba_ms: None,
             timed,
         }
@@ -196,6 +203,12 @@ impl RunReport {
     /// The report with loop closing's figures.
     pub(crate) fn with_loops(mut self, stats: Option<&slam_vio::LoopStats>) -> Self {
         self.loops_closed = stats.map(|s| s.corrections.len());
+        if let Some(stats) = stats {
+            let mut detection = stats.detection_ms.clone();
+            detection.sort_by(f64::total_cmp);
+            self.timing.loop_detection_ms = detection.get(detection.len() / 2).copied();
+            self.timing.global_ba_ms = stats.global_ba_ms.iter().copied().reduce(f64::max);
+        }
         self
     }
 
@@ -238,6 +251,21 @@ impl std::fmt::Display for RunReport {
         }
         if let Some(ba) = timing.local_ba_ms {
             writeln!(f, "local BA median {ba:.2} ms per keyframe")?;
+        }
+        if let Some(loops) = self.loops_closed {
+            write!(
+                f,
+                "loops closed: {loops}, relocalisations: {}",
+                self.relocalisations
+            )?;
+            if let Some(ms) = timing.loop_detection_ms {
+                write!(f, " (loop detection median {ms:.2} ms per keyframe")?;
+                if let Some(ba) = timing.global_ba_ms {
+                    write!(f, ", global BA up to {ba:.0} ms")?;
+                }
+                write!(f, ")")?;
+            }
+            writeln!(f)?;
         }
         if let Some(t) = self.imu.imu_initialised_s {
             let shown =
