@@ -42,7 +42,8 @@ pub struct RunSettings {
     pub mode: Option<Mode>,
     /// Loop closing's settings; `None`: no loop closing.
     pub loop_closing: Option<LoopClosingConfig>,
-    /// The vocabulary of loop closing; `None`: the built-in one ([`crate::load_vocabulary`]).
+    /// The vocabulary of the keyframe database (loop closing, relocalisation); `None`: the
+    /// built-in one ([`crate::load_vocabulary`]).
     pub vocabulary: Option<Arc<Vocabulary>>,
 }
 
@@ -78,7 +79,7 @@ pub fn run(
             .imu_keyframe_interval
             .get_or_insert(crate::imu::KEYFRAME_INTERVAL);
     }
-    let (mut tracker, local_mapping) = slam_vio::pipeline(tracker_config, settings.mapping.clone());
+    let (tracker, local_mapping) = slam_vio::pipeline(tracker_config, settings.mapping.clone());
     let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
         (Cameras::Rgbd { .. }, deterministic) => (
             None,
@@ -106,14 +107,16 @@ pub fn run(
     } else {
         (None, local_mapping)
     };
+    let vocabulary = match &settings.vocabulary {
+        Some(v) => Arc::clone(v),
+        None => crate::load_vocabulary(None)?,
+    };
+    let mut tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
+    let local_mapping = local_mapping.with_vocabulary(vocabulary);
     let local_mapping = match &settings.loop_closing {
         Some(config) => {
-            let vocabulary = match &settings.vocabulary {
-                Some(v) => Arc::clone(v),
-                None => crate::load_vocabulary(None)?,
-            };
             let map = Arc::clone(local_mapping.map());
-            local_mapping.with_loop_closing(LoopClosing::new(map, vocabulary, config.clone()))
+            local_mapping.with_loop_closing(LoopClosing::new(map, config.clone()))
         }
         None => local_mapping,
     };

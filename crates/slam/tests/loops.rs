@@ -1,10 +1,11 @@
-//! Loop closing through the whole pipeline on simulated sequences that revisit their room:
-//! a loop is closed, the trajectory comes out more accurate than without loop closing, the
-//! deterministic mode stays bit-identical, and the threaded mode closes the loop too.
+//! Loop closing and relocalisation through the whole pipeline on simulated sequences that
+//! revisit their room: a loop is closed, the trajectory comes out more accurate than without
+//! loop closing, the deterministic mode stays bit-identical, the threaded mode closes the loop
+//! too, and a frame lost after a black outage is placed again by place recognition.
 
 use slam::{Mode, Run, RunSettings, Sequence, run};
-use slam_sim::{Scenario, Simulation};
-use slam_vio::LoopClosingConfig;
+use slam_sim::{Outage, OutageKind, Scenario, Simulation};
+use slam_vio::{LoopClosingConfig, TrackingState};
 
 fn simulated(name: &str, seconds: f64, seed: u64) -> Sequence {
     let scenario = Scenario::preset(name, seconds, seed).expect("preset");
@@ -59,4 +60,47 @@ fn threaded_mode_closes_the_loop() {
     assert!(threaded.report.loops_closed.is_some_and(|n| n >= 1));
     assert_eq!(threaded.report.lost, 0);
     assert!(ate(&threaded) < 0.01);
+}
+
+/// indoor-easy seed 0 with the images black from 12 s to 14 s (the camera moves on meanwhile,
+/// about 0.5 m and 0.5 rad): tracking finds the frames after the outage again within five
+/// frames (the reference keyframe by descriptor, then relocalisation by the keyframe database
+/// if that fails; here the first suffices).
+#[test]
+fn a_black_outage_is_recovered_by_relocalisation() {
+    let mut scenario = Scenario::preset("indoor-easy", 20.0, 0).expect("preset");
+    scenario.effects.outages.push(Outage {
+        start: 12.0,
+        end: 14.0,
+        kind: OutageKind::Black,
+    });
+    let sequence = Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")));
+    let settings = RunSettings {
+        deterministic: true,
+        mode: Some(Mode::Stereo),
+        loop_closing: Some(LoopClosingConfig::default()),
+        ..RunSettings::default()
+    };
+    let mut states = Vec::new();
+    let run = run("sim".into(), &sequence, &settings, |i, r| {
+        states.push((i, r.map(|r| r.state)));
+    })
+    .expect("run");
+    // Frames at 20 Hz: the images return at frame 280.
+    let first_back = states
+        .iter()
+        .filter(|(i, _)| *i >= 280)
+        .find(|(_, s)| *s == Some(TrackingState::Ok))
+        .map(|(i, _)| *i)
+        .expect("tracked again");
+    eprintln!(
+        "tracked again at frame {first_back}; relocalisations {}, ATE {:?}",
+        run.report.relocalisations, run.report.accuracy.ate_rmse
+    );
+    assert!(
+        first_back < 285,
+        "relocalised within 5 frames of the images returning"
+    );
+    assert!(run.report.relocalisations >= 1);
+    assert!(ate(&run) < 0.015);
 }

@@ -37,8 +37,9 @@ use std::time::Instant;
 
 use crate::inertial::ImuInitialiser;
 use crate::loop_closing::LoopClosing;
-use crate::map::{KeyFrameId, MapPointId, MapStore};
+use crate::map::{KeyFrameId, MapPointId, MapStore, image_vectors};
 use crate::tracking::{KeyFrameQueue, KeyFrameRequest, Tracker, TrackerConfig, keyframe_channel};
+use slam_orb::bow::Vocabulary;
 
 /// Longest time between consecutive keyframes that keyframe culling leaves with an IMU,
 /// seconds (ORB-SLAM3's 0.5 before its visual-inertial refinements).
@@ -139,6 +140,8 @@ pub struct LocalMapping {
     recent: Vec<MapPointId>,
     /// The IMU initialisation, for a rig with an IMU.
     imu: Option<ImuInitialiser>,
+    /// The vocabulary whose vectors of each keyframe go into the map's keyframe database.
+    vocabulary: Option<Arc<Vocabulary>>,
     /// Loop closing, which takes each keyframe once it is mapped.
     loop_closing: Option<LoopClosing>,
     stats: MappingStats,
@@ -161,6 +164,7 @@ impl LocalMapping {
             far_points: tracker.far_points,
             recent: Vec::new(),
             imu: None,
+            vocabulary: None,
             loop_closing: None,
             stats: MappingStats::default(),
         }
@@ -173,7 +177,15 @@ impl LocalMapping {
         self
     }
 
-    /// The same, handing each mapped keyframe to `loop_closing` (on the same map).
+    /// The same, adding each keyframe's bag-of-words vectors to the map's keyframe database
+    /// (for loop closing and relocalisation).
+    pub fn with_vocabulary(mut self, vocabulary: Arc<Vocabulary>) -> Self {
+        self.vocabulary = Some(vocabulary);
+        self
+    }
+
+    /// The same, handing each mapped keyframe to `loop_closing` (on the same map; it needs
+    /// [`LocalMapping::with_vocabulary`] for the keyframe database).
     pub fn with_loop_closing(mut self, loop_closing: LoopClosing) -> Self {
         self.loop_closing = Some(loop_closing);
         self
@@ -278,6 +290,11 @@ impl LocalMapping {
             self.stats.dropped_imu_samples += imu.extend(&request.imu);
         }
         let (kf, made) = insertion::insert(&mut self.map.write(), request, &settings)?;
+        if let Some(vocabulary) = &self.vocabulary {
+            let (bow, features) = image_vectors(vocabulary, &request.frame.descriptors);
+            let scoring = vocabulary.scoring();
+            self.map.write().add_to_database(kf, bow, features, scoring);
+        }
         if let Some(imu) = self.imu.as_ref() {
             inertial::predict_state(&mut self.map.write(), imu, kf);
         }

@@ -17,7 +17,6 @@ use slam_optim::pose_only::PoseOnlyOptions;
 use slam_orb::bow::FeatureVector;
 use slam_orb::{BruteForceMatcher, RotationHistogram, TH_LOW};
 
-use super::LoopClosingConfig;
 use crate::frame::Frame;
 use crate::map::{KeyFrameId, Map, MapPointId};
 use crate::matcher::search_local_points;
@@ -34,6 +33,16 @@ const RANSAC_ITERATIONS: usize = 300;
 /// Window factor of the search by projection (the tracker's local-map search uses 1; the
 /// first loop pose is off by the RANSAC's error).
 pub(super) const SEARCH_WINDOW: f32 = 3.0;
+
+/// What a placement needs: matches by bag of words, RANSAC inliers, final inliers, and how many
+/// of the candidate's covisible keyframes lend their points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Thresholds {
+    pub(crate) min_bow_matches: usize,
+    pub(crate) min_ransac_inliers: usize,
+    pub(crate) min_inliers: usize,
+    pub(crate) neighbourhood: usize,
+}
 
 /// A frame placed in the map by a candidate keyframe.
 #[derive(Debug, Clone)]
@@ -54,7 +63,7 @@ pub(crate) fn align(
     frame: &Frame,
     features: &FeatureVector,
     candidate: KeyFrameId,
-    config: &LoopClosingConfig,
+    config: &Thresholds,
     seed: u64,
 ) -> Option<Alignment> {
     let pairs = bow_matches(map, frame, features, candidate);
@@ -74,7 +83,7 @@ pub(crate) fn align(
     }
     let options = PoseOnlyOptions::default();
     optimize(&mut placed, map, &options);
-    let points = loop_points(map, candidate, config);
+    let points = loop_points(map, candidate, config.neighbourhood);
     let projections = project(map, &placed, &points);
     search_local_points(&mut placed, &projections, map, SEARCH_WINDOW);
     let inliers = optimize(&mut placed, map, &options);
@@ -94,20 +103,17 @@ pub(crate) fn align(
     })
 }
 
-/// The points of `candidate` and its `config.neighbourhood` best covisible keyframes, each
-/// once: the old side of a loop.
+/// The points of `candidate` and its `neighbourhood` best covisible keyframes, each once: the
+/// old side of a loop.
 pub(super) fn loop_points(
     map: &Map,
     candidate: KeyFrameId,
-    config: &LoopClosingConfig,
+    neighbourhood: usize,
 ) -> Vec<MapPointId> {
-    let mut neighbourhood = vec![candidate];
-    neighbourhood.extend(
-        map.covisibility()
-            .best_covisible(candidate, config.neighbourhood),
-    );
+    let mut keyframes = vec![candidate];
+    keyframes.extend(map.covisibility().best_covisible(candidate, neighbourhood));
     let mut seen = BTreeSet::new();
-    neighbourhood
+    keyframes
         .iter()
         .filter_map(|k| map.keyframe(*k))
         .flat_map(|k| k.map_points().iter().flatten().copied())

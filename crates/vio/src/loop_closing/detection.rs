@@ -43,6 +43,24 @@ pub(super) fn candidates(map: &Map, kf: KeyFrameId, bow: &BowVector) -> Vec<KeyF
         return Vec::new();
     };
     let found = database.query(bow, |k| !connected.contains(&k));
+    best_of_groups(map, found, min_score)
+}
+
+/// The keyframes of the database that may place a lost frame with bag-of-words vector `bow`
+/// (ORB-SLAM2's `DetectRelocalizationCandidates`): [`candidates`] without a lowest score and
+/// without keyframes to leave out. Best first.
+pub(crate) fn relocalisation_candidates(map: &Map, bow: &BowVector) -> Vec<KeyFrameId> {
+    match map.database() {
+        Some(database) => best_of_groups(map, database.query(bow, |_| true), f64::NEG_INFINITY),
+        None => Vec::new(),
+    }
+}
+
+/// Of the database's answers `found`, those sharing 0.8 of the most shared words and scoring
+/// at least `min_score`; of each one's group (itself and its ten best neighbours among them)
+/// the best, for the groups scoring 0.75 of the best group.
+fn best_of_groups(map: &Map, found: Vec<PlaceCandidate>, min_score: f64) -> Vec<KeyFrameId> {
+    let graph = map.covisibility();
     let Some(most_common) = found.iter().map(|c| c.common_words).max() else {
         return Vec::new();
     };

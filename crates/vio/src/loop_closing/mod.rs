@@ -12,9 +12,9 @@
 //! [`Map::corrections`](crate::map::Map::corrections). A global bundle adjustment after the
 //! correction is not run yet.
 
-mod alignment;
+pub(crate) mod alignment;
 mod correction;
-mod detection;
+pub(crate) mod detection;
 mod window;
 
 pub use correction::LoopCorrection;
@@ -22,8 +22,6 @@ pub use correction::LoopCorrection;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
-
-use slam_orb::bow::Vocabulary;
 
 use crate::local_mapping::local_ba;
 use crate::map::{KeyFrameId, MapStore};
@@ -37,9 +35,6 @@ pub struct LoopClosingConfig {
     pub min_keyframes_between: usize,
     /// Consecutive keyframes that must find the same place (ORB-SLAM2: 3).
     pub consistency: usize,
-    /// Depth of the vocabulary's nodes whose features BoW matching compares (ORB-SLAM2: 2,
-    /// four levels above the leaves of its six-level vocabulary).
-    pub feature_node_depth: usize,
     /// Bag-of-words matches a candidate needs (ORB-SLAM2: 20).
     pub min_bow_matches: usize,
     /// RANSAC inliers a candidate needs (ORB-SLAM2: 20).
@@ -56,12 +51,23 @@ pub struct LoopClosingConfig {
     pub global_ba_iterations: (usize, usize),
 }
 
+impl LoopClosingConfig {
+    /// What the geometric check of a candidate needs.
+    fn thresholds(&self) -> alignment::Thresholds {
+        alignment::Thresholds {
+            min_bow_matches: self.min_bow_matches,
+            min_ransac_inliers: self.min_ransac_inliers,
+            min_inliers: self.min_inliers,
+            neighbourhood: self.neighbourhood,
+        }
+    }
+}
+
 impl Default for LoopClosingConfig {
     fn default() -> Self {
         Self {
             min_keyframes_between: 10,
             consistency: 3,
-            feature_node_depth: 2,
             min_bow_matches: 20,
             min_ransac_inliers: 20,
             min_inliers: 40,
@@ -91,7 +97,6 @@ pub struct LoopStats {
 #[derive(Debug)]
 pub struct LoopClosing {
     map: Arc<MapStore>,
-    vocabulary: Arc<Vocabulary>,
     config: LoopClosingConfig,
     consistency: detection::Consistency,
     /// Keyframes processed since the last closed loop (or the start).
@@ -100,11 +105,11 @@ pub struct LoopClosing {
 }
 
 impl LoopClosing {
-    /// Loop closing on `map` with the bag-of-words `vocabulary`.
-    pub fn new(map: Arc<MapStore>, vocabulary: Arc<Vocabulary>, config: LoopClosingConfig) -> Self {
+    /// Loop closing on `map`, whose keyframe database local mapping fills
+    /// ([`LocalMapping::with_vocabulary`](crate::LocalMapping::with_vocabulary)).
+    pub fn new(map: Arc<MapStore>, config: LoopClosingConfig) -> Self {
         Self {
             map,
-            vocabulary,
             config,
             consistency: detection::Consistency::default(),
             since_loop: 0,
@@ -117,20 +122,15 @@ impl LoopClosing {
         &self.stats
     }
 
-    /// Adds keyframe `kf` to the keyframe database and closes the loop it detects, if any.
+    /// Closes the loop keyframe `kf` (in the keyframe database) detects, if any.
     pub fn process(&mut self, kf: KeyFrameId) -> Option<LoopCorrection> {
         let start = Instant::now();
         self.stats.keyframes += 1;
         self.since_loop += 1;
-        let levels_up = self
-            .vocabulary
-            .shape()
-            .levels
-            .saturating_sub(self.config.feature_node_depth);
         let (bow, features) = {
             let map = self.map.read();
-            let keyframe = map.keyframe(kf)?;
-            self.vocabulary.transform(keyframe.descriptors(), levels_up)
+            let database = map.database()?;
+            (database.bow(kf)?.clone(), database.features(kf)?.clone())
         };
         let accepted = {
             let map = self.map.read();
@@ -151,19 +151,16 @@ impl LoopClosing {
             accepted.iter().find_map(|&candidate| {
                 self.stats.verified += 1;
                 let seed = kf.0 ^ candidate.0.rotate_left(32);
+                let thresholds = self.config.thresholds();
                 let aligned =
-                    alignment::align(&map, &frame, &features, candidate, &self.config, seed)?;
+                    alignment::align(&map, &frame, &features, candidate, &thresholds, seed)?;
                 window::refine(&map, kf, &aligned, &self.config)
             })
         };
-        let scoring = self.vocabulary.scoring();
-        let mut map = self.map.write();
-        map.add_to_database(kf, bow, features, scoring);
         self.stats
             .detection_ms
             .push(start.elapsed().as_secs_f64() * 1e3);
-        let corrected = correction::correct(&mut map, kf, &alignment?, &self.config)?;
-        drop(map);
+        let corrected = correction::correct(&mut self.map.write(), kf, &alignment?, &self.config)?;
         if self.config.global_ba_iterations != (0, 0) {
             let ba_start = Instant::now();
             let never = AtomicBool::new(false);

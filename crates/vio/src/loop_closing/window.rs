@@ -44,7 +44,7 @@ pub(super) fn refine(
 ) -> Option<Alignment> {
     let t_cw_old = *map.keyframe(kf)?.t_cw();
     let t_wc_old = t_cw_old.inverse();
-    let points = loop_points(map, alignment.keyframe, config);
+    let points = loop_points(map, alignment.keyframe, config.neighbourhood);
     let mut matches: Vec<WindowMatch> = alignment
         .matches
         .iter()

@@ -5,9 +5,24 @@
 
 use std::collections::BTreeMap;
 
-use slam_orb::bow::{BowVector, Database, EntryId, FeatureVector, Scoring};
+use slam_orb::Descriptor;
+use slam_orb::bow::{BowVector, Database, EntryId, FeatureVector, Scoring, Vocabulary};
 
 use super::ids::KeyFrameId;
+
+/// Depth of the vocabulary's nodes that index the features for BoW-guided matching
+/// (ORB-SLAM2's: four levels above the leaves of its six-level vocabulary).
+pub const FEATURE_NODE_DEPTH: usize = 2;
+
+/// The bag-of-words and feature vectors of an image's descriptors, as the database keeps them
+/// (features indexed at [`FEATURE_NODE_DEPTH`]).
+pub fn image_vectors(
+    vocabulary: &Vocabulary,
+    descriptors: &[Descriptor],
+) -> (BowVector, FeatureVector) {
+    let levels_up = vocabulary.shape().levels.saturating_sub(FEATURE_NODE_DEPTH);
+    vocabulary.transform(descriptors, levels_up)
+}
 
 /// One keyframe's answer to a query.
 #[derive(Debug, Clone, Copy, PartialEq)]

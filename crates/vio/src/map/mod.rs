@@ -16,7 +16,7 @@ mod store;
 mod tests;
 
 pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
-pub use database::{KeyFrameDatabase, PlaceCandidate};
+pub use database::{FEATURE_NODE_DEPTH, KeyFrameDatabase, PlaceCandidate, image_vectors};
 pub use ids::{KeyFrameId, MapPointId};
 pub use keyframe::{KeyFrame, KeyFrameImu};
 pub use map_point::MapPoint;

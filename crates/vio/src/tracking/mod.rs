@@ -26,6 +26,7 @@ mod disparity_offset;
 mod keyframe_request;
 mod local_map;
 mod reference;
+mod relocalisation;
 mod support;
 #[cfg(test)]
 mod tests;
@@ -41,6 +42,7 @@ use std::sync::Arc;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_optim::pose_only::{PoseObservation, PoseOnlyOptions, optimize_pose};
 
+use slam_orb::bow::Vocabulary;
 use slam_preint::ImuSample;
 
 use crate::frame::Frame;
@@ -240,6 +242,8 @@ pub struct Tracker {
     last_reference: Option<(KeyFrameId, Se3)>,
     /// The map's loop corrections the last frame's pose follows.
     corrections: u64,
+    /// The vocabulary of the map's keyframe database, for relocalisation.
+    vocabulary: Option<Arc<Vocabulary>>,
 }
 
 impl Tracker {
@@ -264,7 +268,15 @@ impl Tracker {
             imu: Vec::new(),
             last_reference: None,
             corrections: 0,
+            vocabulary: None,
         }
+    }
+
+    /// The same, relocalising a lost frame by place recognition in the map's keyframe database
+    /// (which local mapping fills with the same `vocabulary`).
+    pub fn with_vocabulary(mut self, vocabulary: Arc<Vocabulary>) -> Self {
+        self.vocabulary = Some(vocabulary);
+        self
     }
 
     /// Takes an IMU sample (give them in time order, those up to a frame's stamp before the
@@ -484,8 +496,13 @@ impl Tracker {
         let points = self.local_map_points(&map, frame, &seeds);
         let projections = project(&map, frame, &points);
         let matched = search_local_points(frame, &projections, &map, self.config.recovery_window);
-        matched >= self.config.min_motion_matches
+        if matched >= self.config.min_motion_matches
             && optimize(frame, &map, &self.config.pose) >= self.config.pose.min_inliers
+        {
+            return true;
+        }
+        // Lost, and nothing near the last pose: place recognition over the whole map.
+        self.state == TrackingState::Lost && self.relocalise(frame, &map)
     }
 
     /// Stage 2: matches the local map's points and optimises the pose again; counts the
