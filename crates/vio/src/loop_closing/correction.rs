@@ -93,7 +93,8 @@ pub(super) fn correct(
     loop_links.insert((kf.min(alignment.keyframe), kf.max(alignment.keyframe)));
     let initial: BTreeMap<KeyFrameId, Se3> = map.keyframes().map(|k| (k.id(), *k.t_cw())).collect();
     let edges = essential_edges(map, config.essential_min_weight, &loop_links);
-    let optimised = optimise(&initial, &original, &edges, &loop_links, alignment.keyframe)?;
+    let optimised =
+        optimise_essential_graph(&initial, &original, &edges, &loop_links, alignment.keyframe)?;
     for (&k, t_cw) in &optimised {
         map.set_keyframe_pose(k, *t_cw);
     }
@@ -177,10 +178,13 @@ fn essential_edges(
     edges
 }
 
-/// The essential graph over the poses `T_wc` from `initial`, each edge measuring the relative
-/// pose of its keyframes before the correction (`original`), a loop link the corrected one,
-/// `fixed` held; the optimised `T_cw` of every keyframe.
-fn optimise(
+/// The essential graph (ORB-SLAM2's `OptimizeEssentialGraph` in SE3) over the keyframe poses
+/// `T_cw` from `initial`: each edge measures the relative pose of its keyframes before the
+/// correction (`original`), an edge of `loop_links` the corrected one (`initial`); `fixed`
+/// held, unit information on every edge, 20 Levenberg-Marquardt iterations. The optimised
+/// `T_cw` of every keyframe; `None` if an edge names a keyframe without a pose or the solver
+/// fails.
+pub fn optimise_essential_graph(
     initial: &BTreeMap<KeyFrameId, Se3>,
     original: &BTreeMap<KeyFrameId, Se3>,
     edges: &BTreeSet<(KeyFrameId, KeyFrameId)>,
@@ -288,7 +292,8 @@ mod tests {
             (1..n).map(|i| (id(i - 1), id(i))).collect();
         let loop_links = BTreeSet::from([(id(0), id(n - 1))]);
         edges.extend(loop_links.iter().copied());
-        let optimised = optimise(&initial, &original, &edges, &loop_links, id(0)).expect("solves");
+        let optimised = optimise_essential_graph(&initial, &original, &edges, &loop_links, id(0))
+            .expect("solves");
         let error = |poses: &BTreeMap<KeyFrameId, Se3>, i: usize| {
             let origin = Vector3::zeros();
             (poses[&id(i)].inverse_act(&origin) - truth[i].inverse_act(&origin)).norm()

@@ -17,7 +17,7 @@ mod correction;
 pub(crate) mod detection;
 mod window;
 
-pub use correction::LoopCorrection;
+pub use correction::{LoopCorrection, optimise_essential_graph};
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
