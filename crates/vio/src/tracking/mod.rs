@@ -1,6 +1,5 @@
-//! Stereo / RGB-D visual odometry: ORB-SLAM2's tracking thread without relocalisation by bag of
-//! words. The first frame with enough depth starts the map; every later frame goes through three
-//! stages, each under one read guard of the map: the motion model (predicted by constant
+//! Stereo / RGB-D tracking: ORB-SLAM2's tracking thread. The first frame with enough depth
+//! starts the map; every later frame goes through three stages, each under one read guard of the map: the motion model (predicted by constant
 //! velocity, matched to the previous frame's points by projection, rotation consistent,
 //! pose-optimised; without a velocity, or when it fails, the reference keyframe matched by
 //! descriptor, see `tracking/reference.rs`), the local map (matched to the points of the keyframes that
@@ -18,8 +17,9 @@
 //!
 //! When a frame cannot be tracked the state is `Lost`; the following frames are matched to the
 //! reference keyframe by descriptor from the last tracked pose, then, failing that, searched
-//! with wide windows against the local map of the last keyframe (a stand-in for ORB-SLAM2's
-//! relocalisation, which needs a vocabulary), and tracking resumes when that succeeds.
+//! with wide windows against the local map of the last keyframe, and last (with a vocabulary,
+//! [`Tracker::with_vocabulary`]) relocalised by place recognition in the map's keyframe
+//! database (`tracking/relocalisation.rs`); tracking resumes when one succeeds.
 
 mod depth_lag;
 mod disparity_offset;
