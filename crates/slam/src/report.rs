@@ -37,6 +37,8 @@ pub struct RunReport {
     pub maps: usize,
     /// Loops closed over the run; `null` when loop closing was off.
     pub loops_closed: Option<usize>,
+    /// The sequence time of each closed loop's keyframe, seconds from the first frame.
+    pub loop_times_s: Vec<f64>,
     /// Frames tracked again after a lost stretch.
     pub relocalisations: usize,
     /// Times the map was thrown away and started again (never).
@@ -171,6 +173,7 @@ impl RunReport {
             map_points,
             maps: 1,
             loops_closed: None,
+            loop_times_s: Vec::new(),
             relocalisations: 0,
             map_resets: 0,
             accuracy: Accuracy::new(se3, sim3),
@@ -201,8 +204,11 @@ impl RunReport {
     }
 
     /// The report with loop closing's figures.
-    pub(crate) fn with_loops(mut self, stats: Option<&slam_vio::LoopStats>) -> Self {
+    pub(crate) fn with_loops(mut self, stats: Option<&slam_vio::LoopStats>, t0: f64) -> Self {
         self.loops_closed = stats.map(|s| s.corrections.len());
+        self.loop_times_s = stats
+            .map(|s| s.corrections.iter().map(|c| c.stamp - t0).collect())
+            .unwrap_or_default();
         if let Some(stats) = stats {
             let mut detection = stats.detection_ms.clone();
             detection.sort_by(f64::total_cmp);
@@ -253,11 +259,16 @@ impl std::fmt::Display for RunReport {
             writeln!(f, "local BA median {ba:.2} ms per keyframe")?;
         }
         if let Some(loops) = self.loops_closed {
-            write!(
-                f,
-                "loops closed: {loops}, relocalisations: {}",
-                self.relocalisations
-            )?;
+            write!(f, "loops closed: {loops}")?;
+            if !self.loop_times_s.is_empty() {
+                let times: Vec<String> = self
+                    .loop_times_s
+                    .iter()
+                    .map(|t| format!("{t:.2} s"))
+                    .collect();
+                write!(f, " (at {})", times.join(", "))?;
+            }
+            write!(f, ", relocalisations: {}", self.relocalisations)?;
             if let Some(ms) = timing.loop_detection_ms {
                 write!(f, " (loop detection median {ms:.2} ms per keyframe")?;
                 if let Some(ba) = timing.global_ba_ms {

@@ -214,7 +214,7 @@ pub fn run(
         timed,
     )
     .with_mapping(&stats)
-    .with_loops(loops.as_ref())
+    .with_loops(loops.as_ref(), t0)
     .with_relocalisations(relocalisations)
     .with_skipped(
         skipped,

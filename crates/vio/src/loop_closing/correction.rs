@@ -24,6 +24,8 @@ use crate::map::{KeyFrameId, Map, MapPointId};
 pub struct LoopCorrection {
     /// The new keyframe.
     pub keyframe: KeyFrameId,
+    /// The new keyframe's timestamp, seconds.
+    pub stamp: f64,
     /// The old keyframe it closed the loop with.
     pub loop_keyframe: KeyFrameId,
     /// How far the new keyframe moved, metres.
@@ -105,6 +107,7 @@ pub(super) fn correct(
         (optimised.get(&kf)?.inverse_act(&origin) - t_cw_old.inverse_act(&origin)).norm();
     Some(LoopCorrection {
         keyframe: kf,
+        stamp: map.keyframe(kf)?.stamp(),
         loop_keyframe: alignment.keyframe,
         translation,
         fused,
