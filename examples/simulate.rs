@@ -1,14 +1,16 @@
 //! Writes a synthetic EuRoC (stereo) or TUM (RGB-D) dataset with exact ground truth.
 //!
 //! `cargo run --release --example simulate -- --scenario indoor-easy --seconds 60 --out /tmp/sim`
-//! `--list` names the scenarios; `--json` prints one JSON object (with timings) instead of text.
+//! `--outage 15:2:black` (repeatable) breaks the images over an interval; `--list` names the
+//! scenarios; `--json` prints one JSON object (with timings) instead of text.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
 use slam::cli;
-use slam_sim::writer::{Presets, write_preset};
+use slam_sim::writer::{Presets, write_scenario};
+use slam_sim::{Outage, Scenario};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -24,6 +26,9 @@ struct Args {
     /// Seed of textures, layout, trajectory and noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Break the images over START..START+SECONDS (black by default, or blurred); repeatable.
+    #[arg(long, value_name = "START:SECONDS[:black|blur]")]
+    outage: Vec<Outage>,
     /// Output directory (EuRoC: DIR/mav0/...; TUM: DIR/rgb, DIR/depth, ...).
     #[arg(long, required_unless_present = "list")]
     out: Option<PathBuf>,
@@ -42,16 +47,14 @@ fn main() -> ExitCode {
         }
         let Some(out) = &args.out else { return Ok(()) };
         let bar = cli::progress(0, args.json);
-        let report = write_preset(
-            &args.scenario,
-            args.seconds,
-            args.seed,
-            out,
-            &mut |done, all| {
-                bar.set_length(all as u64);
-                bar.set_position(done as u64);
-            },
-        )?;
+        let scenario = args.outage.iter().fold(
+            Scenario::preset(&args.scenario, args.seconds, args.seed)?,
+            |scenario, &outage| scenario.with_outage(outage),
+        );
+        let report = write_scenario(&scenario, out, &mut |done, all| {
+            bar.set_length(all as u64);
+            bar.set_position(done as u64);
+        })?;
         bar.finish_and_clear();
         cli::print(&report, args.json)
     })

@@ -27,6 +27,45 @@ pub struct Outage {
     pub kind: OutageKind,
 }
 
+impl std::str::FromStr for Outage {
+    type Err = Error;
+
+    /// `START:SECONDS[:black|blur]` (seconds from the start of the sequence, black by default),
+    /// the form of the command lines' `--outage`.
+    fn from_str(text: &str) -> Result<Self> {
+        let invalid = |reason| Error::InvalidOutage {
+            value: text.to_string(),
+            reason,
+        };
+        let mut fields = text.split(':');
+        let mut number = |what| {
+            let field = fields.next().ok_or_else(|| invalid(what))?;
+            field.trim().parse::<f64>().map_err(|_| invalid(what))
+        };
+        let start = number("START is not a number")?;
+        let seconds = number("SECONDS is not a number")?;
+        let kind = match fields.next().map(str::trim) {
+            None | Some("black") => OutageKind::Black,
+            Some("blur") => OutageKind::Blur,
+            Some(_) => return Err(invalid("the kind is neither black nor blur")),
+        };
+        if fields.next().is_some() {
+            return Err(invalid("too many fields"));
+        }
+        if !(start.is_finite() && start >= 0.0) {
+            return Err(invalid("START must be finite and >= 0"));
+        }
+        if !(seconds.is_finite() && seconds > 0.0) {
+            return Err(invalid("SECONDS must be finite and > 0"));
+        }
+        Ok(Outage {
+            start,
+            end: start + seconds,
+            kind,
+        })
+    }
+}
+
 /// How radiance becomes an 8-bit image.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -234,6 +273,33 @@ mod tests {
                 .sum::<i32>()
         };
         assert!(steps(&blurred) * 10 < steps(&clean));
+    }
+
+    #[test]
+    fn outages_parse_from_the_command_line_form() {
+        let parse = |s: &str| s.parse::<Outage>();
+        let black = Outage {
+            start: 15.0,
+            end: 17.0,
+            kind: OutageKind::Black,
+        };
+        assert_eq!(parse("15:2").unwrap(), black);
+        assert_eq!(parse("15:2:black").unwrap(), black);
+        assert_eq!(
+            parse("0.5:1.25:blur").unwrap(),
+            Outage {
+                start: 0.5,
+                end: 1.75,
+                kind: OutageKind::Blur,
+            }
+        );
+        for bad in [
+            "", "15", "15:", "x:2", "15:y", "15:2:dark", "15:2:black:1", "-1:2", "15:0", "15:-2",
+            "inf:2", "15:nan",
+        ] {
+            let err = parse(bad).expect_err(bad).to_string();
+            assert!(err.contains(&format!("{bad:?}")), "{err}");
+        }
     }
 
     #[test]

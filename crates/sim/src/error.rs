@@ -16,6 +16,14 @@ pub enum Error {
     /// The scenario name is not one of [`crate::Scenario::names`].
     #[error("unknown scenario {0:?} (known: {known})", known = crate::scenario::NAMES.join(", "))]
     UnknownScenario(String),
+    /// An outage written as text is not `START:SECONDS[:black|blur]`.
+    #[error("outage {value:?}: {reason} (expected START:SECONDS[:black|blur], e.g. 15:2:black)")]
+    InvalidOutage {
+        /// The text given.
+        value: String,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
     /// A file or directory could not be created or written.
     #[error("cannot write {path}: {source}")]
     Io {

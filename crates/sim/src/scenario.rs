@@ -15,12 +15,14 @@ use crate::trajectory::{State, Trajectory};
 use crate::world::World;
 
 /// The preset scenario names, for [`Scenario::preset`].
-pub const NAMES: [&str; 5] = [
+pub const NAMES: [&str; 7] = [
     "indoor-easy",
     "indoor-easy-rectified",
     "indoor-difficult",
+    "indoor-loop",
     "outdoor-gps",
     "rgbd-easy",
+    "rgbd-loop",
 ];
 
 /// Which preset world.
@@ -115,12 +117,16 @@ impl Scenario {
             "indoor-difficult" => {
                 "EuRoC-like room, ~1.5 m/s, spins > 2 rad/s, exposure changes, motion blur"
             }
+            "indoor-loop" => {
+                "EuRoC-like room gone round in 24 s laps (~0.6 m/s, looking outwards), each lap revisiting the first, raw stereo + IMU as indoor-easy"
+            }
             "outdoor-gps" => {
                 "buildings around a loop at ~4 m/s, stereo + IMU + 5 Hz GPS (noise, dropouts, outliers), a black-frame vision outage"
             }
             "rgbd-easy" => {
                 "EuRoC-like room, ~0.5 m/s, TUM-like RGB-D 640x480 @ 30 Hz (depth scale 5000), IMU 200 Hz"
             }
+            "rgbd-loop" => "indoor-loop's laps seen by rgbd-easy's RGB-D camera, IMU 200 Hz",
             _ => return None,
         })
     }
@@ -157,6 +163,10 @@ impl Scenario {
                 },
                 ..base
             },
+            "indoor-loop" => Scenario {
+                trajectory: Trajectory::indoor_loop(seed),
+                ..base
+            },
             "outdoor-gps" => Scenario {
                 world: WorldKind::Outdoor,
                 trajectory: Trajectory::outdoor_loop(seed),
@@ -182,8 +192,19 @@ impl Scenario {
                 imaging: Imaging::Rgbd(camera::tum_rgbd()),
                 ..base
             },
+            "rgbd-loop" => Scenario {
+                trajectory: Trajectory::indoor_loop(seed),
+                imaging: Imaging::Rgbd(camera::tum_rgbd()),
+                ..base
+            },
             _ => return Err(Error::UnknownScenario(name.to_string())),
         })
+    }
+
+    /// This scenario with its images also broken over `outage` (added to those it has).
+    pub fn with_outage(mut self, outage: Outage) -> Self {
+        self.effects.outages.push(outage);
+        self
     }
 
     /// Checks every setting.

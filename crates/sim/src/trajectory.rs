@@ -12,6 +12,12 @@ use rand::Rng;
 
 use crate::rng::{Stream, rng};
 
+/// Length of one lap of [`Trajectory::indoor_loop`], seconds.
+pub const LOOP_PERIOD: f64 = 24.0;
+
+/// Radius of the circle [`Trajectory::indoor_loop`] goes round, metres.
+const LOOP_RADIUS: f64 = 1.9;
+
 /// One sinusoid `amplitude · sin(frequency · t + phase)`; frequency in rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -230,6 +236,64 @@ impl Trajectory {
             yaw,
             pitch: channel(&mut r, 0.15, 0.0, &[(0.05, 0.9)]),
             roll: channel(&mut r, 0.0, 0.0, &[(0.06, 1.1)]),
+            mounting: euroc_mounting(),
+        }
+    }
+
+    /// Two or more laps of one circuit of [`crate::World::indoor_room`], [`LOOP_PERIOD`] seconds
+    /// each, for loop closing: a wavy circle of radius about 1.9 m at about 0.6 m/s, the camera
+    /// looking outwards at the walls with heading, height and tilt swinging along the lap. Every
+    /// term of the circuit repeats with the lap, so each lap revisits the places and viewing
+    /// directions of the first; a small wobble at unrelated frequencies (about 2 cm, 0.6°) keeps
+    /// the laps from being bit-identical copies.
+    pub fn indoor_loop(seed: u64) -> Self {
+        let mut r = rng(seed, Stream::World, 4);
+        let w = std::f64::consts::TAU / LOOP_PERIOD;
+        let phase = r.random_range(0.0..std::f64::consts::TAU);
+        // Terms `(amplitude, k)` going `k` times round per lap (amplitudes jittered, random
+        // phases), and a wobble of amplitude `wobble` that does not repeat with the lap.
+        let channel_of = |r: &mut rand_chacha::ChaCha8Rng,
+                          offset: f64,
+                          rate: f64,
+                          laps: &[(f64, f64)],
+                          wobble: f64| {
+            let mut harmonics: Vec<Harmonic> = laps
+                .iter()
+                .map(|&(amplitude, k)| Harmonic {
+                    amplitude: amplitude * r.random_range(0.85..1.15),
+                    frequency: k * w,
+                    phase: r.random_range(0.0..std::f64::consts::TAU),
+                })
+                .collect();
+            harmonics.push(harmonic(r, wobble, 0.93, 0.15));
+            Channel {
+                offset,
+                rate,
+                harmonics,
+            }
+        };
+        let circle = |shift: f64| Harmonic {
+            amplitude: LOOP_RADIUS,
+            frequency: w,
+            phase: phase + shift,
+        };
+        let mut x = channel_of(&mut r, 0.0, 0.0, &[(0.2, 3.0)], 0.012);
+        x.harmonics.push(circle(std::f64::consts::FRAC_PI_2));
+        let mut y = channel_of(&mut r, 0.0, 0.0, &[(0.2, 3.0)], 0.012);
+        y.harmonics.push(circle(0.0));
+        // Heading = angle of the position on the circle (outwards), swinging twice a lap.
+        let yaw = channel_of(
+            &mut r,
+            phase,
+            w,
+            &[(0.35, 2.0), (0.12, 5.0)],
+            0.006,
+        );
+        Trajectory {
+            position: [x, y, channel_of(&mut r, 1.5, 0.0, &[(0.3, 2.0)], 0.01)],
+            yaw,
+            pitch: channel_of(&mut r, 0.0, 0.0, &[(0.08, 3.0)], 0.004),
+            roll: channel_of(&mut r, 0.0, 0.0, &[(0.05, 2.0)], 0.004),
             mounting: euroc_mounting(),
         }
     }

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use slam_dataset::TrajectoryFormat;
-use slam_sim::{Scenario, Simulation};
+use slam_sim::{Outage, Scenario, Simulation};
 
 use crate::mode::Mode;
 use crate::run::{RunSettings, run};
@@ -65,11 +65,19 @@ pub struct SimulatedFlags {
     /// Seed of the simulated sequence.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Scenario of the simulated sequence (`simulate --list` names them; default: the
+    /// runner's own, indoor-easy or rgbd-easy).
+    #[arg(long, value_name = "NAME")]
+    pub scenario: Option<String>,
+    /// Break the simulated images over START..START+SECONDS (black by default, or blurred);
+    /// repeatable.
+    #[arg(long, value_name = "START:SECONDS[:black|blur]")]
+    pub outage: Vec<Outage>,
 }
 
 impl SimulatedFlags {
-    /// The folder's sequence (`open` reads it), or without one the simulated `preset`
-    /// scenario; with the name a report shows.
+    /// The folder's sequence (`open` reads it), or without one the simulated `--scenario`
+    /// (by default the `preset` scenario) with its `--outage`s; with the name a report shows.
     pub fn sequence_or_preset(
         &self,
         dir: Option<&Path>,
@@ -77,10 +85,23 @@ impl SimulatedFlags {
         preset: &str,
     ) -> crate::Result<(Sequence, String)> {
         if let Some(dir) = dir {
+            if self.scenario.is_some() || !self.outage.is_empty() {
+                return Err(crate::Error::Usage(format!(
+                    "--scenario and --outage make a simulated sequence: not with the folder {}",
+                    dir.display()
+                )));
+            }
             return Ok((open(dir)?, dir.display().to_string()));
         }
-        let scenario = Scenario::preset(preset, self.seconds, self.seed)?;
-        let name = format!("simulated {preset}, {} s, seed {}", self.seconds, self.seed);
+        let preset = self.scenario.as_deref().unwrap_or(preset);
+        let scenario = self.outage.iter().fold(
+            Scenario::preset(preset, self.seconds, self.seed)?,
+            |scenario, &outage| scenario.with_outage(outage),
+        );
+        let mut name = format!("simulated {preset}, {} s, seed {}", self.seconds, self.seed);
+        for o in &self.outage {
+            name += &format!(", {:?} outage {}-{} s", o.kind, o.start, o.end);
+        }
         Ok((
             Sequence::Simulated(Box::new(Simulation::new(&scenario)?)),
             name,

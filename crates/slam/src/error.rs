@@ -21,6 +21,9 @@ pub enum Error {
     /// The sensors of a sequence do not make the rig asked for.
     #[error("{0}")]
     Rig(String),
+    /// Flags that do not go together (a simulated sequence's flags given with a folder).
+    #[error("{0}")]
+    Usage(String),
 }
 
 /// `Result` with this crate's [`Error`].

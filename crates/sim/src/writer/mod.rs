@@ -14,7 +14,7 @@ use image::ImageEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use nalgebra::{Isometry3, UnitQuaternion};
 
-pub use report::{Presets, WriteReport, write_preset};
+pub use report::{Presets, WriteReport, write_preset, write_scenario};
 pub use tum::DEPTH_SCALE;
 
 use crate::error::{Error, Result};

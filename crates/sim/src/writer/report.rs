@@ -10,7 +10,7 @@ use super::{Summary, write};
 use crate::error::Result;
 use crate::scenario::{Scenario, Simulation};
 
-/// What [`write_preset`] simulated and wrote.
+/// What [`write_preset`] or [`write_scenario`] simulated and wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WriteReport {
     /// The preset's name.
@@ -52,9 +52,17 @@ pub fn write_preset(
     dir: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<WriteReport> {
+    write_scenario(&Scenario::preset(name, seconds, seed)?, dir, progress)
+}
+
+/// [`write_preset`] of any scenario (a preset with outages added, say).
+pub fn write_scenario(
+    scenario: &Scenario,
+    dir: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<WriteReport> {
     let start = Instant::now();
-    let scenario = Scenario::preset(name, seconds, seed)?;
-    let sim = Simulation::new(&scenario)?;
+    let sim = Simulation::new(scenario)?;
     let setup_seconds = start.elapsed().as_secs_f64();
     let summary = write(&sim, dir, progress)?;
     Ok(WriteReport {
