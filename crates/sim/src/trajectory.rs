@@ -13,10 +13,10 @@ use rand::Rng;
 use crate::rng::{Stream, rng};
 
 /// Length of one lap of [`Trajectory::indoor_loop`], seconds.
-pub const LOOP_PERIOD: f64 = 24.0;
+pub const LOOP_PERIOD: f64 = 20.0;
 
 /// Radius of the circle [`Trajectory::indoor_loop`] goes round, metres.
-const LOOP_RADIUS: f64 = 1.9;
+const LOOP_RADIUS: f64 = 2.1;
 
 /// One sinusoid `amplitude · sin(frequency · t + phase)`; frequency in rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -277,18 +277,12 @@ impl Trajectory {
             frequency: w,
             phase: phase + shift,
         };
-        let mut x = channel_of(&mut r, 0.0, 0.0, &[(0.2, 3.0)], 0.012);
+        let mut x = channel_of(&mut r, 0.0, 0.0, &[(0.15, 3.0)], 0.012);
         x.harmonics.push(circle(std::f64::consts::FRAC_PI_2));
-        let mut y = channel_of(&mut r, 0.0, 0.0, &[(0.2, 3.0)], 0.012);
+        let mut y = channel_of(&mut r, 0.0, 0.0, &[(0.15, 3.0)], 0.012);
         y.harmonics.push(circle(0.0));
-        // Heading = angle of the position on the circle (outwards), swinging twice a lap.
-        let yaw = channel_of(
-            &mut r,
-            phase,
-            w,
-            &[(0.35, 2.0), (0.12, 5.0)],
-            0.006,
-        );
+        // Heading = angle of the position on the circle (outwards), swinging along the lap.
+        let yaw = channel_of(&mut r, phase, w, &[(0.4, 2.0), (0.15, 5.0)], 0.006);
         Trajectory {
             position: [x, y, channel_of(&mut r, 1.5, 0.0, &[(0.3, 2.0)], 0.01)],
             yaw,
