@@ -294,8 +294,18 @@ mod tests {
             }
         );
         for bad in [
-            "", "15", "15:", "x:2", "15:y", "15:2:dark", "15:2:black:1", "-1:2", "15:0", "15:-2",
-            "inf:2", "15:nan",
+            "",
+            "15",
+            "15:",
+            "x:2",
+            "15:y",
+            "15:2:dark",
+            "15:2:black:1",
+            "-1:2",
+            "15:0",
+            "15:-2",
+            "inf:2",
+            "15:nan",
         ] {
             let err = parse(bad).expect_err(bad).to_string();
             assert!(err.contains(&format!("{bad:?}")), "{err}");

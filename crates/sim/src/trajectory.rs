@@ -357,6 +357,7 @@ mod tests {
             Trajectory::indoor_easy(3),
             Trajectory::indoor_difficult(3),
             Trajectory::outdoor_loop(3),
+            Trajectory::indoor_loop(3),
         ]
     }
 
