@@ -126,7 +126,9 @@ impl Scenario {
             "rgbd-easy" => {
                 "EuRoC-like room, ~0.5 m/s, TUM-like RGB-D 640x480 @ 30 Hz (depth scale 5000), IMU 200 Hz"
             }
-            "rgbd-loop" => "indoor-loop's laps seen by rgbd-easy's RGB-D camera, IMU 200 Hz",
+            "rgbd-loop" => {
+                "indoor-loop's laps with rgbd-easy's RGB-D camera tilted 17° down, IMU 200 Hz"
+            }
             _ => return None,
         })
     }
@@ -164,7 +166,7 @@ impl Scenario {
                 ..base
             },
             "indoor-loop" => Scenario {
-                trajectory: Trajectory::indoor_loop(seed),
+                trajectory: Trajectory::indoor_loop(seed, 0.0),
                 ..base
             },
             "outdoor-gps" => Scenario {
@@ -192,8 +194,10 @@ impl Scenario {
                 imaging: Imaging::Rgbd(camera::tum_rgbd()),
                 ..base
             },
+            // Tilted 17° down, as a hand-held RGB-D camera often is: its 62° field of view
+            // would be filled by the +y wall's plain panel.
             "rgbd-loop" => Scenario {
-                trajectory: Trajectory::indoor_loop(seed),
+                trajectory: Trajectory::indoor_loop(seed, 0.3),
                 imaging: Imaging::Rgbd(camera::tum_rgbd()),
                 ..base
             },

@@ -245,8 +245,10 @@ impl Trajectory {
     /// looking outwards at the walls with heading, height and tilt swinging along the lap. Every
     /// term of the circuit repeats with the lap, so each lap revisits the places and viewing
     /// directions of the first; a small wobble at unrelated frequencies (about 2 cm, 0.6°) keeps
-    /// the laps from being bit-identical copies.
-    pub fn indoor_loop(seed: u64) -> Self {
+    /// the laps from being bit-identical copies. `tilt` (radians, positive nose down) tilts the
+    /// camera towards the floor: a narrow camera facing the plain panel of the +y wall from 2 m
+    /// sees nothing else unless it also sees some floor.
+    pub fn indoor_loop(seed: u64, tilt: f64) -> Self {
         let mut r = rng(seed, Stream::World, 4);
         let w = std::f64::consts::TAU / LOOP_PERIOD;
         let phase = r.random_range(0.0..std::f64::consts::TAU);
@@ -286,7 +288,7 @@ impl Trajectory {
         Trajectory {
             position: [x, y, channel_of(&mut r, 1.5, 0.0, &[(0.3, 2.0)], 0.01)],
             yaw,
-            pitch: channel_of(&mut r, 0.0, 0.0, &[(0.08, 3.0)], 0.004),
+            pitch: channel_of(&mut r, tilt, 0.0, &[(0.08, 3.0)], 0.004),
             roll: channel_of(&mut r, 0.0, 0.0, &[(0.05, 2.0)], 0.004),
             mounting: euroc_mounting(),
         }
@@ -357,7 +359,7 @@ mod tests {
             Trajectory::indoor_easy(3),
             Trajectory::indoor_difficult(3),
             Trajectory::outdoor_loop(3),
-            Trajectory::indoor_loop(3),
+            Trajectory::indoor_loop(3, 0.3),
         ]
     }
 

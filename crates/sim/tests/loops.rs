@@ -11,7 +11,7 @@ const SECONDS: f64 = 60.0;
 #[test]
 fn the_circuit_stays_in_the_free_space_at_euroc_like_rates() {
     for seed in 0..8 {
-        let traj = Trajectory::indoor_loop(seed);
+        let traj = Trajectory::indoor_loop(seed, 0.3);
         for i in 0..(SECONDS * 20.0) as usize {
             let p = traj.state(i as f64 * 0.05).position;
             // The free space of World::indoor_room is |x|, |y| < 2.6, 0.3 < z < 2.7.
@@ -65,10 +65,12 @@ fn every_lap_revisits_the_first_one() {
 }
 
 #[test]
-fn the_rgbd_loop_is_the_indoor_loop_seen_by_the_rgbd_camera() {
+fn the_rgbd_loop_is_the_indoor_loop_tilted_down_for_the_rgbd_camera() {
     let stereo = Scenario::preset("indoor-loop", SECONDS, 3).unwrap();
     let rgbd = Scenario::preset("rgbd-loop", SECONDS, 3).unwrap();
-    assert_eq!(stereo.trajectory, rgbd.trajectory);
+    assert_eq!(stereo.trajectory.position, rgbd.trajectory.position);
+    assert_eq!(stereo.trajectory.yaw, rgbd.trajectory.yaw);
+    assert!((rgbd.trajectory.pitch.offset - stereo.trajectory.pitch.offset - 0.3).abs() < 1e-12);
     assert!(stereo.imaging.stereo().is_some() && rgbd.imaging.rgbd().is_some());
 }
 

@@ -104,7 +104,7 @@ fn noise_free_imu_preintegrated_reproduces_the_ground_truth_over_one_second() {
         ("easy", Trajectory::indoor_easy(9)),
         ("difficult", Trajectory::indoor_difficult(9)),
         ("outdoor", Trajectory::outdoor_loop(9)),
-        ("loop", Trajectory::indoor_loop(9)),
+        ("loop", Trajectory::indoor_loop(9, 0.3)),
     ] {
         for t0 in [0.0, 7.35, 41.2] {
             let (s0, s1) = (traj.state(t0), traj.state(t0 + 1.0));
