@@ -15,6 +15,16 @@ pub enum OutageKind {
     Blur,
 }
 
+impl std::fmt::Display for OutageKind {
+    /// `black` or `blur`, as `--outage` spells them.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            OutageKind::Black => "black",
+            OutageKind::Blur => "blur",
+        })
+    }
+}
+
 /// An interval `[start, end)` (seconds) of broken frames, to make tracking fail on purpose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -285,6 +295,9 @@ mod tests {
         };
         assert_eq!(parse("15:2").unwrap(), black);
         assert_eq!(parse("15:2:black").unwrap(), black);
+        for kind in [OutageKind::Black, OutageKind::Blur] {
+            assert_eq!(parse(&format!("1:2:{kind}")).unwrap().kind, kind);
+        }
         assert_eq!(
             parse("0.5:1.25:blur").unwrap(),
             Outage {

@@ -100,7 +100,7 @@ impl SimulatedFlags {
         );
         let mut name = format!("simulated {preset}, {} s, seed {}", self.seconds, self.seed);
         for o in &self.outage {
-            name += &format!(", {:?} outage {}-{} s", o.kind, o.start, o.end);
+            name += &format!(", {} outage {}-{} s", o.kind, o.start, o.end);
         }
         Ok((
             Sequence::Simulated(Box::new(Simulation::new(&scenario)?)),
