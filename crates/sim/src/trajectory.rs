@@ -12,6 +12,12 @@ use rand::Rng;
 
 use crate::rng::{Stream, rng};
 
+/// Length of one lap of [`Trajectory::indoor_loop`], seconds.
+pub const LOOP_PERIOD: f64 = 20.0;
+
+/// Radius of the circle [`Trajectory::indoor_loop`] goes round, metres.
+const LOOP_RADIUS: f64 = 2.1;
+
 /// One sinusoid `amplitude · sin(frequency · t + phase)`; frequency in rad/s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -234,6 +240,60 @@ impl Trajectory {
         }
     }
 
+    /// Two or more laps of one circuit of [`crate::World::indoor_room`], [`LOOP_PERIOD`] seconds
+    /// each, for loop closing: a wavy circle of radius about 1.9 m at about 0.6 m/s, the camera
+    /// looking outwards at the walls with heading, height and tilt swinging along the lap. Every
+    /// term of the circuit repeats with the lap, so each lap revisits the places and viewing
+    /// directions of the first; a small wobble at unrelated frequencies (about 2 cm, 0.6°) keeps
+    /// the laps from being bit-identical copies. `tilt` (radians, positive nose down) tilts the
+    /// camera towards the floor: a narrow camera facing the plain panel of the +y wall from 2 m
+    /// sees nothing else unless it also sees some floor.
+    pub fn indoor_loop(seed: u64, tilt: f64) -> Self {
+        let mut r = rng(seed, Stream::World, 4);
+        let w = std::f64::consts::TAU / LOOP_PERIOD;
+        let phase = r.random_range(0.0..std::f64::consts::TAU);
+        // Terms `(amplitude, k)` going `k` times round per lap (amplitudes jittered, random
+        // phases), and a wobble of amplitude `wobble` that does not repeat with the lap.
+        let channel_of = |r: &mut rand_chacha::ChaCha8Rng,
+                          offset: f64,
+                          rate: f64,
+                          laps: &[(f64, f64)],
+                          wobble: f64| {
+            let mut harmonics: Vec<Harmonic> = laps
+                .iter()
+                .map(|&(amplitude, k)| Harmonic {
+                    amplitude: amplitude * r.random_range(0.85..1.15),
+                    frequency: k * w,
+                    phase: r.random_range(0.0..std::f64::consts::TAU),
+                })
+                .collect();
+            harmonics.push(harmonic(r, wobble, 0.93, 0.15));
+            Channel {
+                offset,
+                rate,
+                harmonics,
+            }
+        };
+        let circle = |shift: f64| Harmonic {
+            amplitude: LOOP_RADIUS,
+            frequency: w,
+            phase: phase + shift,
+        };
+        let mut x = channel_of(&mut r, 0.0, 0.0, &[(0.15, 3.0)], 0.012);
+        x.harmonics.push(circle(std::f64::consts::FRAC_PI_2));
+        let mut y = channel_of(&mut r, 0.0, 0.0, &[(0.15, 3.0)], 0.012);
+        y.harmonics.push(circle(0.0));
+        // Heading = angle of the position on the circle (outwards), swinging along the lap.
+        let yaw = channel_of(&mut r, phase, w, &[(0.4, 2.0), (0.15, 5.0)], 0.006);
+        Trajectory {
+            position: [x, y, channel_of(&mut r, 1.5, 0.0, &[(0.3, 2.0)], 0.01)],
+            yaw,
+            pitch: channel_of(&mut r, tilt, 0.0, &[(0.08, 3.0)], 0.004),
+            roll: channel_of(&mut r, 0.0, 0.0, &[(0.05, 2.0)], 0.004),
+            mounting: euroc_mounting(),
+        }
+    }
+
     /// The state at time `t` (seconds), with exact derivatives.
     pub fn state(&self, t: f64) -> State {
         let p = self.position.each_ref().map(|c| c.eval(t));
@@ -299,6 +359,7 @@ mod tests {
             Trajectory::indoor_easy(3),
             Trajectory::indoor_difficult(3),
             Trajectory::outdoor_loop(3),
+            Trajectory::indoor_loop(3, 0.3),
         ]
     }
 
