@@ -46,6 +46,15 @@ pub enum Error {
     /// An ORB extractor could not be built.
     #[error("ORB extractor: {0}")]
     Orb(#[from] slam_orb::Error),
+    /// A map file could not be written or read back (see [`crate::map::file`]).
+    #[cfg(feature = "serde")]
+    #[error("map file {}: {problem}", path.display())]
+    MapFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        problem: crate::map::MapFileProblem,
+    },
 }
 
 /// `Result` with this crate's [`Error`].

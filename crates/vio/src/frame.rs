@@ -12,6 +12,7 @@ use crate::map::ids::MapPointId;
 
 /// One tracked image (pair).
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Frame {
     /// Sequence number given by the caller.
     pub id: u64,
@@ -40,7 +41,9 @@ pub struct Frame {
     /// synchronised depth. Tracking moves the depths to the colour instant
     /// (`tracking/depth_lag.rs`).
     pub depth_lag: f64,
-    /// Keypoints binned for search by projection.
+    /// Keypoints binned for search by projection. Not serialised: an index of `keypoints`
+    /// and `bounds`, rebuilt after loading ([`Frame::rebuild_grid`]).
+    #[cfg_attr(feature = "serde", serde(skip, default = "empty_grid"))]
     pub grid: FeatureGrid,
     /// `[min_x, max_x, min_y, max_y]` of the undistorted image.
     pub bounds: [f32; 4],
@@ -68,13 +71,7 @@ impl Frame {
         scale_factors: Vec<f32>,
     ) -> Self {
         let n = features.keypoints.len();
-        let grid = FeatureGrid::new(
-            &features.keypoints,
-            (bounds[0], bounds[1]),
-            (bounds[2], bounds[3]),
-            FeatureGrid::DEFAULT_COLS,
-            FeatureGrid::DEFAULT_ROWS,
-        );
+        let grid = grid_of(&features.keypoints, bounds);
         Self {
             id,
             stamp,
@@ -214,4 +211,26 @@ impl Frame {
         let b = self.bounds.map(f64::from);
         u >= b[0] && u < b[1] && v >= b[2] && v < b[3]
     }
+
+    /// Indexes the keypoints in the grid again (a frame read back from a file has none).
+    pub fn rebuild_grid(&mut self) {
+        self.grid = grid_of(&self.keypoints, self.bounds);
+    }
+}
+
+/// ORB-SLAM2's grid of `keypoints` over `bounds`.
+fn grid_of(keypoints: &[KeyPoint], bounds: [f32; 4]) -> FeatureGrid {
+    FeatureGrid::new(
+        keypoints,
+        (bounds[0], bounds[1]),
+        (bounds[2], bounds[3]),
+        FeatureGrid::DEFAULT_COLS,
+        FeatureGrid::DEFAULT_ROWS,
+    )
+}
+
+/// The grid of a frame just deserialised, until [`Frame::rebuild_grid`].
+#[cfg(feature = "serde")]
+fn empty_grid() -> FeatureGrid {
+    grid_of(&[], [0.0; 4])
 }

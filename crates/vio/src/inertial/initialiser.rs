@@ -17,6 +17,7 @@ const MAX_WINDOW_KEYFRAMES: usize = 40;
 
 /// An accepted initialisation.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ImuInitialisation {
     /// The newest keyframe's time when it was accepted, s.
     pub stamp: f64,

@@ -6,6 +6,7 @@ use slam_preint::ImuBias;
 
 /// What the initialisation found.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct InertialEstimate {
     /// `R_wg`, the gravity-aligned frame G (z up) in the world W: gravity in W is
     /// `r_wg · g_G`. Its rotation about G's z axis is the initial guess's (unobservable).

@@ -19,6 +19,7 @@ pub const COVISIBILITY_THRESHOLD: usize = 15;
 
 /// Covisibility weights and the spanning tree.
 #[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CovisibilityGraph {
     /// Points shared by each pair of keyframes that shares any (both directions).
     shared: BTreeMap<KeyFrameId, BTreeMap<KeyFrameId, usize>>,
@@ -71,6 +72,25 @@ impl CovisibilityGraph {
     /// The spanning-tree children of `kf`, in id order.
     pub fn children(&self, kf: KeyFrameId) -> impl Iterator<Item = KeyFrameId> + '_ {
         self.children.get(&kf).into_iter().flatten().copied()
+    }
+
+    /// Every keyframe the graph refers to (with repeats), for checking a loaded map.
+    pub(super) fn referenced(&self) -> Vec<KeyFrameId> {
+        let mut ids = Vec::new();
+        for (a, w) in &self.shared {
+            ids.push(*a);
+            ids.extend(w.keys());
+        }
+        for m in [&self.fallback, &self.parents] {
+            ids.extend(m.iter().flat_map(|(a, b)| [*a, *b]));
+        }
+        for m in [&self.fallback_of, &self.children] {
+            for (a, set) in m {
+                ids.push(*a);
+                ids.extend(set);
+            }
+        }
+        ids
     }
 
     /// Points `a` and `b` share (edge or not).

@@ -37,6 +37,7 @@ pub struct PlaceCandidate {
 
 /// The keyframes' bag-of-words vectors, indexed for queries.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct KeyFrameDatabase {
     index: Database,
     entries: BTreeMap<KeyFrameId, EntryId>,
@@ -61,6 +62,17 @@ impl KeyFrameDatabase {
     /// Whether it is empty.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
+    }
+
+    /// Whether its two indexes agree with each other and with the inverted index (a loaded
+    /// database), and the keyframes in it.
+    pub(super) fn checked_keyframes(&self) -> Option<impl Iterator<Item = KeyFrameId> + '_> {
+        let agree = self.entries.len() == self.keyframes.len()
+            && self.index.len() == self.entries.len()
+            && self.entries.iter().all(|(kf, e)| {
+                self.keyframes.get(e) == Some(kf) && self.index.bow_vector(*e).is_some()
+            });
+        agree.then(|| self.entries.keys().copied())
     }
 
     /// Whether keyframe `kf` is in it.

@@ -13,6 +13,7 @@ use crate::frame::Frame;
 
 /// A keyframe: a frame kept in the map.
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct KeyFrame {
     id: KeyFrameId,
     t_cw: Se3,
@@ -25,6 +26,7 @@ pub struct KeyFrame {
 
 /// The inertial state of a keyframe besides its pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct KeyFrameImu {
     /// Velocity of the body in the world, m/s.
     pub velocity: Vector3<f64>,
@@ -137,6 +139,11 @@ impl KeyFrame {
             }
             None => false,
         }
+    }
+
+    /// Indexes its keypoints in its frame's grid again (after loading).
+    pub(super) fn rebuild_grid(&mut self) {
+        self.frame.rebuild_grid();
     }
 
     /// Moves the keyframe to `t_cw`.

@@ -14,6 +14,7 @@ use super::keyframe::KeyFrame;
 
 /// A 3D point with the keyframes that observe it.
 #[derive(Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MapPoint {
     id: MapPointId,
     position: Vector3<f64>,

@@ -8,6 +8,10 @@
 
 mod covisibility;
 mod database;
+#[cfg(feature = "serde")]
+pub mod file;
+#[cfg(all(test, feature = "serde"))]
+mod file_tests;
 pub mod ids;
 mod keyframe;
 mod map_point;
@@ -17,6 +21,8 @@ mod tests;
 
 pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
 pub use database::{FEATURE_NODE_DEPTH, KeyFrameDatabase, PlaceCandidate, image_vectors};
+#[cfg(feature = "serde")]
+pub use file::{FORMAT_VERSION, MAGIC, MapFileProblem, VocabularyFingerprint};
 pub use ids::{KeyFrameId, MapPointId};
 pub use keyframe::{KeyFrame, KeyFrameImu};
 pub use map_point::MapPoint;

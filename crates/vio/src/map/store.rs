@@ -25,25 +25,27 @@ use crate::inertial::{ImuInitialisation, ImuState};
 
 /// The map: keyframes and map points addressed by ids, and their covisibility graph.
 #[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Map {
-    // Visible to the map's tests, which recompute the points' statistics from it.
+    // Visible to the map's modules: its tests recompute the points' statistics from them, its
+    // file checks a loaded map with them.
     pub(super) keyframes: BTreeMap<KeyFrameId, KeyFrame>,
-    points: BTreeMap<MapPointId, MapPoint>,
-    covisibility: CovisibilityGraph,
+    pub(super) points: BTreeMap<MapPointId, MapPoint>,
+    pub(super) covisibility: CovisibilityGraph,
     /// Each erased keyframe's spanning-tree parent at its erasure and `T_cp` to it, so that a
     /// frame tracked against it still finds its place ([`Map::keyframe_pose`]).
-    erased: BTreeMap<KeyFrameId, (KeyFrameId, Se3)>,
-    next_keyframe: u64,
-    next_point: u64,
+    pub(super) erased: BTreeMap<KeyFrameId, (KeyFrameId, Se3)>,
+    pub(super) next_keyframe: u64,
+    pub(super) next_point: u64,
     /// The IMU initialisation, once accepted.
-    imu: Option<ImuInitialisation>,
+    pub(super) imu: Option<ImuInitialisation>,
     /// The keyframes' bag-of-words vectors, once loop closing gives them.
-    database: Option<KeyFrameDatabase>,
+    pub(super) database: Option<KeyFrameDatabase>,
     /// The pairs of keyframes a closed loop joined (lower id first).
-    loop_edges: BTreeSet<(KeyFrameId, KeyFrameId)>,
+    pub(super) loop_edges: BTreeSet<(KeyFrameId, KeyFrameId)>,
     /// Loop corrections so far: poses moved at once, which a tracker holding the pose of its
     /// last frame must follow.
-    corrections: u64,
+    pub(super) corrections: u64,
 }
 
 impl Map {

@@ -13,7 +13,7 @@ use super::*;
 use crate::frame::Frame;
 
 /// A frame of `n` keypoints at `x` metres along the x axis, without depth.
-fn frame(n: usize, x: f64) -> Frame {
+pub(super) fn frame(n: usize, x: f64) -> Frame {
     let kps: Vec<KeyPoint> = (0..n)
         .map(|i| KeyPoint {
             x: 10.0 + i as f32,
@@ -51,7 +51,7 @@ fn frame(n: usize, x: f64) -> Frame {
 }
 
 /// Checks every invariant the map promises.
-fn check_consistent(map: &Map) {
+pub(super) fn check_consistent(map: &Map) {
     let mut shared: BTreeMap<(KeyFrameId, KeyFrameId), usize> = BTreeMap::new();
     for kf in map.keyframes() {
         for (i, mp) in kf.map_points().iter().enumerate() {
@@ -112,7 +112,7 @@ fn check_consistent(map: &Map) {
 }
 
 /// Keyframe a with 40 points; b sees the first 20 of them, c the first 10.
-fn three_keyframes(map: &mut Map) -> ([KeyFrameId; 3], Vec<MapPointId>) {
+pub(super) fn three_keyframes(map: &mut Map) -> ([KeyFrameId; 3], Vec<MapPointId>) {
     let a = map.add_keyframe(&frame(40, 0.0)).unwrap();
     let points: Vec<MapPointId> = (0..40)
         .map(|i| {

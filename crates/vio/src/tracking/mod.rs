@@ -122,6 +122,10 @@ pub struct TrackerConfig {
     pub viewing: ViewingKeyFrames,
     /// Schedule of each pose optimisation.
     pub pose: PoseOnlyOptions,
+    /// Track against the map as it is: no keyframe is ever requested (nor a map started), so
+    /// nothing changes the map (a loaded one, [`Map::load`](crate::Map)).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub localization_only: bool,
 }
 
 /// Which keyframes outside the covisible local map look at a frame's place: a camera that
@@ -174,6 +178,7 @@ impl Default for TrackerConfig {
             max_local_keyframes: 80,
             viewing: ViewingKeyFrames::default(),
             pose: PoseOnlyOptions::default(),
+            localization_only: false,
         }
     }
 }
@@ -248,13 +253,19 @@ pub struct Tracker {
 
 impl Tracker {
     /// A tracker that reads `map` and sends its keyframe requests to `keyframes`; the first
-    /// frame gets pose `T_cw` = identity.
+    /// frame gets pose `T_cw` = identity. On a map that has keyframes already (a loaded one)
+    /// it starts lost: the first frame is placed in that map by relocalisation.
     pub fn new(config: TrackerConfig, map: Arc<MapStore>, keyframes: KeyFrameSink) -> Self {
+        let state = if map.read().keyframe_count() > 0 {
+            TrackingState::Lost
+        } else {
+            TrackingState::NotInitialized
+        };
         Self {
             config,
             map,
             keyframes,
-            state: TrackingState::NotInitialized,
+            state,
             last: None,
             t_cl: None,
             t_cl_interval: 0.0,
@@ -282,7 +293,10 @@ impl Tracker {
     /// Takes an IMU sample (give them in time order, those up to a frame's stamp before the
     /// frame); the next keyframe request carries it to local mapping.
     pub fn push_imu(&mut self, sample: ImuSample) {
-        self.imu.push(sample);
+        // Without keyframes no request would ever take them.
+        if !self.config.localization_only {
+            self.imu.push(sample);
+        }
     }
 
     /// Sets the pose `T_cw` given to the first frame (e.g. from ground truth, to compare).
@@ -384,7 +398,8 @@ impl Tracker {
     /// Starts the map from the first frame with enough keypoints and depth: its keyframe
     /// makes a point of every keypoint with depth.
     fn initialize(&mut self, mut frame: Frame) -> TrackingResult {
-        if frame.len() < self.config.min_init_keypoints
+        if self.config.localization_only
+            || frame.len() < self.config.min_init_keypoints
             || frame.stereo_count() < self.config.min_init_depths
         {
             return TrackingResult::untracked(TrackingState::NotInitialized);
@@ -466,10 +481,10 @@ impl Tracker {
         let map = store.read();
         self.adopt_requested_keyframe(&map);
         self.follow_corrections(&map);
-        let Some(last) = self.last.as_ref() else {
-            return false;
+        let Some((last, t_lw)) = self.last.as_ref().and_then(|l| Some((l, l.t_cw?))) else {
+            // Started on a loaded map: nothing to search around but the whole map.
+            return self.state == TrackingState::Lost && self.relocalise(frame, &map);
         };
-        let Some(t_lw) = last.t_cw else { return false };
         if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
             let t_cl = motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp);
             frame.t_cw = Some(t_cl.compose(&t_lw));
@@ -557,6 +572,9 @@ impl Tracker {
     /// keyframe's is a keyframe when local mapping accepts one; with an IMU not initialised
     /// yet, so is a frame `imu_keyframe_interval` after the last keyframe (ORB-SLAM3).
     fn need_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
+        if self.config.localization_only {
+            return false;
+        }
         let map = self.map.read();
         if let Some(interval) = self.config.imu_keyframe_interval
             && map.imu_state() == ImuState::NotInitialised
