@@ -111,6 +111,16 @@ pub struct RunFlags {
     /// `ORBvoc.txt`, or slam-orb's binary); default: the built-in one.
     #[arg(long)]
     pub vocabulary: Option<PathBuf>,
+    /// After the run, write the final map to this file.
+    #[arg(long)]
+    pub save_map: Option<PathBuf>,
+    /// Start from the map of this file (saved by `--save-map` with the same vocabulary): the
+    /// first frame is placed in it by relocalisation.
+    #[arg(long)]
+    pub load_map: Option<PathBuf>,
+    /// Track against the loaded map without changing it (no keyframes, no mapping).
+    #[arg(long, requires = "load_map")]
+    pub localization_only: bool,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -131,6 +141,9 @@ pub fn run_sequence(
             (Some(file), _) => Some(crate::load_vocabulary(Some(file))?),
             (None, given) => given.clone(),
         },
+        load_map: flags.load_map.clone().or_else(|| settings.load_map.clone()),
+        save_map: flags.save_map.clone().or_else(|| settings.save_map.clone()),
+        localization_only: flags.localization_only || settings.localization_only,
         ..settings.clone()
     };
     let run = run(name, sequence, &settings, |_, _| bar.inc(1))?;

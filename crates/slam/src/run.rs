@@ -3,6 +3,7 @@
 //! thread, the trajectory and its evaluation against the ground truth.
 
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -13,7 +14,7 @@ use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
     KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats, Map,
-    MappingStats, TrackerConfig, TrackingResult, TrackingState,
+    MapStore, MappingStats, Tracker, TrackerConfig, TrackingResult, TrackingState,
 };
 
 use crate::config::{Cameras, RgbdCalibration};
@@ -45,6 +46,14 @@ pub struct RunSettings {
     /// The vocabulary of the keyframe database (loop closing, relocalisation); `None`: the
     /// built-in one ([`crate::load_vocabulary`]).
     pub vocabulary: Option<Arc<Vocabulary>>,
+    /// Start from the map of this file ([`Map::load`]; made with the same vocabulary): the
+    /// first frame is placed in it by relocalisation.
+    pub load_map: Option<PathBuf>,
+    /// Write the final map to this file ([`Map::save`]).
+    pub save_map: Option<PathBuf>,
+    /// Track against the (loaded) map without changing it: no keyframes, so local mapping and
+    /// loop closing have nothing to do ([`TrackerConfig::localization_only`]).
+    pub localization_only: bool,
 }
 
 /// The outcome of a run.
@@ -79,7 +88,27 @@ pub fn run(
             .imu_keyframe_interval
             .get_or_insert(crate::imu::KEYFRAME_INTERVAL);
     }
-    let (tracker, local_mapping) = slam_vio::pipeline(tracker_config, settings.mapping.clone());
+    tracker_config.localization_only |= settings.localization_only;
+    let vocabulary = match &settings.vocabulary {
+        Some(v) => Arc::clone(v),
+        None => crate::load_vocabulary(None)?,
+    };
+    let map = match &settings.load_map {
+        Some(file) => Map::load(file, Some(&vocabulary))?,
+        None => Map::new(),
+    };
+    // The frames of this run that became keyframes take the keyframes' final poses; those of
+    // a loaded map came from another run.
+    let first_new_keyframe = KeyFrameId(map.latest_keyframe().map_or(0, |k| k.id().0 + 1));
+    let store = Arc::new(MapStore::from(map));
+    let (sink, queue) = slam_vio::tracking::keyframe_channel();
+    let local_mapping = LocalMapping::new(
+        Arc::clone(&store),
+        queue,
+        &tracker_config,
+        settings.mapping.clone(),
+    );
+    let tracker = Tracker::new(tracker_config, store, sink);
     let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
         (Cameras::Rgbd { .. }, deterministic) => (
             None,
@@ -107,12 +136,8 @@ pub fn run(
     } else {
         (None, local_mapping)
     };
-    let vocabulary = match &settings.vocabulary {
-        Some(v) => Arc::clone(v),
-        None => crate::load_vocabulary(None)?,
-    };
     let mut tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
-    let local_mapping = local_mapping.with_vocabulary(vocabulary);
+    let local_mapping = local_mapping.with_vocabulary(Arc::clone(&vocabulary));
     let local_mapping = match &settings.loop_closing {
         Some(config) => {
             let map = Arc::clone(local_mapping.map());
@@ -200,7 +225,10 @@ pub fn run(
     }
     let (stats, loops) = mapping.finish();
     let map = tracker.map().read();
-    let trajectory = final_trajectory(&map, &frames)?;
+    if let Some(file) = &settings.save_map {
+        map.save(file, Some(&vocabulary))?;
+    }
+    let trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
     let evaluations = evaluation(sequence, &trajectory, &t_bc);
     let t0 = frames.first().map_or(0.0, |f| f.0);
     let imu_figures = crate::imu::figures(&map, sequence, &trajectory, t0, &t_bc);
@@ -265,10 +293,18 @@ impl Mapping {
 /// The camera trajectory `T_wc` at the end of the run, as ORB-SLAM2 saves it: a frame that
 /// became a keyframe takes the keyframe's final pose, any other its pose relative to its
 /// reference keyframe on that keyframe's final pose (so local BA's corrections reach every
-/// frame), and a frame without a reference its pose when tracked.
-fn final_trajectory(map: &Map, frames: &[(f64, u64, TrackingResult)]) -> Result<Trajectory> {
-    let keyframe_of: BTreeMap<u64, KeyFrameId> =
-        map.keyframes().map(|k| (k.frame_id(), k.id())).collect();
+/// frame), and a frame without a reference its pose when tracked. Keyframes before
+/// `first_new` (a loaded map's) are no frame's of this run.
+fn final_trajectory(
+    map: &Map,
+    frames: &[(f64, u64, TrackingResult)],
+    first_new: KeyFrameId,
+) -> Result<Trajectory> {
+    let keyframe_of: BTreeMap<u64, KeyFrameId> = map
+        .keyframes()
+        .filter(|k| k.id() >= first_new)
+        .map(|k| (k.frame_id(), k.id()))
+        .collect();
     let (stamps, t_wc) = frames
         .iter()
         .filter_map(|(t, id, result)| {
