@@ -482,8 +482,12 @@ impl Tracker {
         self.adopt_requested_keyframe(&map);
         self.follow_corrections(&map);
         let Some((last, t_lw)) = self.last.as_ref().and_then(|l| Some((l, l.t_cw?))) else {
-            // Started on a loaded map: nothing to search around but the whole map.
-            return self.state == TrackingState::Lost && self.relocalise(frame, &map);
+            // Started on a loaded map: around its first keyframe (where a run over the same
+            // path starts), then place recognition over the whole map.
+            let first = map.keyframes().next().map(|k| (k.id(), *k.t_cw()));
+            return self.state == TrackingState::Lost
+                && (first.is_some_and(|(kf, t_kw)| self.search_around(frame, &map, &[kf], t_kw))
+                    || self.relocalise(frame, &map));
         };
         if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
             let t_cl = motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp);
@@ -505,19 +509,25 @@ impl Tracker {
         }
         // The reference keyframe failed too: search its local map around the last pose with
         // wide windows.
-        frame.map_points.fill(None);
-        frame.t_cw = Some(t_lw);
         let seeds: Vec<KeyFrameId> = self.reference.into_iter().collect();
-        let points = self.local_map_points(&map, frame, &seeds);
-        let projections = project(&map, frame, &points);
-        let matched = search_local_points(frame, &projections, &map, self.config.recovery_window);
-        if matched >= self.config.min_motion_matches
-            && optimize(frame, &map, &self.config.pose) >= self.config.pose.min_inliers
-        {
+        if self.search_around(frame, &map, &seeds, t_lw) {
             return true;
         }
         // Lost, and nothing near the last pose: place recognition over the whole map.
         self.state == TrackingState::Lost && self.relocalise(frame, &map)
+    }
+
+    /// Searches the local map of keyframes `seeds` (and those viewing the place) with wide
+    /// windows from pose `t_cw`, then optimises the pose; whether enough matches and inliers
+    /// remain.
+    fn search_around(&self, frame: &mut Frame, map: &Map, seeds: &[KeyFrameId], t_cw: Se3) -> bool {
+        frame.map_points.fill(None);
+        frame.t_cw = Some(t_cw);
+        let points = self.local_map_points(map, frame, seeds);
+        let projections = project(map, frame, &points);
+        let matched = search_local_points(frame, &projections, map, self.config.recovery_window);
+        matched >= self.config.min_motion_matches
+            && optimize(frame, map, &self.config.pose) >= self.config.pose.min_inliers
     }
 
     /// Stage 2: matches the local map's points and optimises the pose again; counts the
