@@ -344,15 +344,22 @@ mod tests {
             "ate_rmse",
             "ate_sim3_rmse",
             "frames",
+            "global_ba_ms",
             "gravity_error_deg",
             "gyro_bias_error",
             "imu_initialised_s",
             "keyframes",
             "local_ba_ms",
+            "loop_detection_ms",
+            "loop_times_s",
+            "loops_closed",
             "lost",
             "map_points",
+            "map_resets",
+            "maps",
             "median_frame_ms",
             "p99_frame_ms",
+            "relocalisations",
             "scale_error",
             "sequence",
             "skipped_frames",
@@ -364,6 +371,11 @@ mod tests {
         assert_eq!(json["skipped_frames"], 0);
         assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
+        assert!(json["loops_closed"].is_null() && json["loop_detection_ms"].is_null());
+        assert_eq!(
+            (json["maps"].clone(), json["map_resets"].clone()),
+            (1.into(), 0.into())
+        );
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
     }
