@@ -283,6 +283,51 @@ impl Factor for CombinedImuFactor {
     }
 }
 
+/// A Gaussian prior on a bias variable: `r = b − b̄` with covariance `covariance` (the
+/// marginal of an earlier estimate, as ORB-SLAM3's tracking keeps the last frame's).
+#[derive(Debug, Clone)]
+pub struct BiasPrior {
+    keys: [VariableId; 1],
+    mean: Vector6<f64>,
+    sqrt_info: SqrtInformation<6>,
+}
+
+impl BiasPrior {
+    /// The prior `mean` on `bias`. Errors if `covariance` (gyroscope block first) is not
+    /// positive definite.
+    pub fn new(
+        bias: Key<ImuBias>,
+        mean: &ImuBias,
+        covariance: &SMatrix<f64, 6, 6>,
+    ) -> Result<Self> {
+        Ok(Self {
+            keys: [bias.id()],
+            mean: mean.to_vector(),
+            sqrt_info: sqrt_information(covariance, "bias prior")?,
+        })
+    }
+}
+
+impl Factor for BiasPrior {
+    fn keys(&self) -> &[VariableId] {
+        &self.keys
+    }
+
+    fn residual_dim(&self) -> usize {
+        6
+    }
+
+    fn evaluate(&self, vars: &Vars<'_>, out: &mut [f64], jacobian: JacobianOut<'_>) -> EvalResult {
+        let r = vars.get::<ImuBias>(0)?.to_vector() - self.mean;
+        out.copy_from_slice(self.sqrt_info.whiten(&r).as_slice());
+        if let Some(mut j) = jacobian {
+            j.fixed_view_mut::<6, 6>(0, 0)
+                .copy_from(self.sqrt_info.matrix());
+        }
+        Ok(())
+    }
+}
+
 /// The bias random walk between two bias variables: `r = b_j − b_i` with covariance
 /// `diag(σ_gw² Δt, σ_aw² Δt)` from the random-walk densities (the factor ORB-SLAM3 and the
 /// separate-bias GTSAM graphs add next to an [`ImuFactor`]).

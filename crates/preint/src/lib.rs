@@ -11,7 +11,9 @@ mod step;
 pub mod types;
 
 pub use error::{Error, Result};
-pub use factors::{BiasRandomWalkFactor, CombinedImuFactor, ImuFactor, InertialStateKeys};
+pub use factors::{
+    BiasPrior, BiasRandomWalkFactor, CombinedImuFactor, ImuFactor, InertialStateKeys,
+};
 pub use noise::ImuNoise;
 pub use preintegrated::{
     BiasJacobians, Covariance9, Covariance15, Delta, Preintegrated, PreintegratedDeltas,

@@ -8,7 +8,7 @@ use slam_optim::factors::Prior;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_optim::{Factor, FactorGraph, Solver, SqrtInformation, Values};
 use slam_preint::{
-    BiasRandomWalkFactor, CombinedImuFactor, ImuBias, ImuFactor, ImuNoise, ImuSample,
+    BiasPrior, BiasRandomWalkFactor, CombinedImuFactor, ImuBias, ImuFactor, ImuNoise, ImuSample,
     InertialStateKeys, NavState, Preintegrated, PreintegrationParams,
 };
 
@@ -110,6 +110,20 @@ proptest! {
         let (ka, kb) = (v.insert(a), v.insert(b));
         let f = BiasRandomWalkFactor::new(ka, kb, &ImuNoise::euroc(), dt).unwrap();
         assert_jacobians_match(&f, &v);
+    }
+
+    /// The prior's residual is the whitened difference to its mean, its Jacobian the numeric one.
+    #[test]
+    fn bias_prior_jacobian_and_residual(a in bias_strategy(), b in bias_strategy(), sigma in 1e-3..1.0f64) {
+        let mut v = Values::new();
+        let ka = v.insert(a);
+        let covariance = nalgebra::Matrix6::identity() * (sigma * sigma);
+        let f = BiasPrior::new(ka, &b, &covariance).unwrap();
+        assert_jacobians_match(&f, &v);
+        let mut r = [0.0; 6];
+        f.evaluate(&slam_optim::Vars::new(&v, f.keys()), &mut r, None).unwrap();
+        let expected = (a.to_vector() - b.to_vector()) / sigma;
+        prop_assert!(r.iter().zip(expected.iter()).all(|(x, e)| (x - e).abs() < 1e-9 * (1.0 + e.abs())));
     }
 
     /// At the predicted state the residual vanishes (for any bias variable, since the

@@ -41,6 +41,8 @@ pub struct RunReport {
     pub loop_times_s: Vec<f64>,
     /// Frames tracked again after a lost stretch.
     pub relocalisations: usize,
+    /// Of the tracked frames, those whose pose is the IMU's alone (vision lost them).
+    pub imu_only_frames: usize,
     /// Times the map was thrown away and started again (never).
     pub map_resets: usize,
     /// The trajectory's accuracy.
@@ -175,6 +177,7 @@ impl RunReport {
             loops_closed: None,
             loop_times_s: Vec::new(),
             relocalisations: 0,
+            imu_only_frames: 0,
             map_resets: 0,
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
@@ -224,6 +227,12 @@ impl RunReport {
         self
     }
 
+    /// The report with the number of frames whose pose the IMU alone gave.
+    pub(crate) fn with_imu_only_frames(mut self, frames: usize) -> Self {
+        self.imu_only_frames = frames;
+        self
+    }
+
     /// The report with local mapping's figures.
     pub(crate) fn with_mapping(mut self, stats: &slam_vio::MappingStats) -> Self {
         let mut ba = stats.local_ba_ms.clone();
@@ -235,11 +244,15 @@ impl RunReport {
 
 impl std::fmt::Display for RunReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(
+        write!(
             f,
             "{}: {} frames, {} tracked, {} lost",
             self.sequence, self.frames, self.tracked, self.lost
         )?;
+        if self.imu_only_frames > 0 {
+            write!(f, " ({} tracked by the IMU alone)", self.imu_only_frames)?;
+        }
+        writeln!(f)?;
         list_skipped(f, "frames", &self.skipped)?;
         list_skipped(f, "IMU samples", &self.skipped_imu)?;
         writeln!(
@@ -348,6 +361,7 @@ mod tests {
             "gravity_error_deg",
             "gyro_bias_error",
             "imu_initialised_s",
+            "imu_only_frames",
             "keyframes",
             "local_ba_ms",
             "loop_detection_ms",

@@ -108,7 +108,7 @@ pub fn run(
         &tracker_config,
         settings.mapping.clone(),
     );
-    let tracker = Tracker::new(tracker_config, store, sink);
+    let mut tracker = Tracker::new(tracker_config, store, sink);
     let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
         (Cameras::Rgbd { .. }, deterministic) => (
             None,
@@ -132,11 +132,12 @@ pub fn run(
     };
     let (mut imu, local_mapping) = if mode.inertial() {
         let (feed, initialiser) = ImuFeed::new(sequence, &rig, &t_bc)?;
+        tracker = tracker.with_imu(*initialiser.params(), *initialiser.t_bc());
         (Some(feed), local_mapping.with_imu(initialiser))
     } else {
         (None, local_mapping)
     };
-    let mut tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
+    tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
     let local_mapping = local_mapping.with_vocabulary(Arc::clone(&vocabulary));
     let local_mapping = match &settings.loop_closing {
         Some(config) => {
@@ -148,7 +149,7 @@ pub fn run(
     let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
     let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
     let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
-    let (mut relocalisations, mut was_lost) = (0, false);
+    let (mut relocalisations, mut was_lost, mut imu_only) = (0, false, 0);
     let mut skipped = Vec::new();
     for i in 0..sequence.len() {
         let mut skip = |reason: String| {
@@ -211,6 +212,12 @@ pub fn run(
                 lost += 1;
                 was_lost = true;
             }
+            // Tracked, by the IMU: vision comes back by a relocalisation.
+            TrackingState::ImuOnly => {
+                tracked += 1;
+                imu_only += 1;
+                was_lost = true;
+            }
             TrackingState::NotInitialized => {}
         }
         on_frame(i, Some(&result));
@@ -244,6 +251,7 @@ pub fn run(
     .with_mapping(&stats)
     .with_loops(loops.as_ref(), t0)
     .with_relocalisations(relocalisations)
+    .with_imu_only_frames(imu_only)
     .with_skipped(
         skipped,
         mode.inertial()

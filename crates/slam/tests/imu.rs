@@ -77,3 +77,94 @@ fn visual_inertial_local_ba_keeps_tracking_within_a_centimetre() {
     let ate = report.accuracy.ate_rmse.expect("a truth");
     assert!(ate < 0.01, "ATE {ate} m");
 }
+
+/// Issue 22's outage row: a second of black frames after the initialisation, carried by the
+/// IMU. Every frame of the outage has a pose from the IMU alone, vision takes over again within
+/// 5 frames of the images returning, and the camera's displacement over the outage (from the
+/// last frame vision tracked before it to the last IMU-only frame) is within 10 cm of the
+/// truth's.
+#[test]
+fn a_one_second_black_outage_is_carried_by_the_imu() {
+    use slam::Images;
+    use slam_optim::lie::{LieGroup, Se3};
+    use slam_sim::{Outage, OutageKind};
+    use slam_vio::TrackingState;
+
+    let (start, end) = (10.0, 11.0);
+    let outage = Outage {
+        start,
+        end,
+        kind: OutageKind::Black,
+    };
+    let scenario = Scenario::preset("indoor-easy", 13.0, 0)
+        .expect("preset")
+        .with_outage(outage);
+    let simulation = Simulation::new(&scenario).expect("simulation");
+    let stamps = simulation.camera_stamps.clone();
+    let truth: Vec<Se3> = stamps
+        .iter()
+        .map(|&ns| Se3::from_isometry(&simulation.camera_pose(0, ns).expect("pose")))
+        .collect();
+    let seconds: Vec<f64> = stamps.iter().map(|&ns| scenario.seconds(ns)).collect();
+    let sequence = Sequence::Simulated(Box::new(simulation));
+    assert!(matches!(sequence.images(0), Ok((_, Images::Stereo(..)))));
+    let settings = RunSettings {
+        deterministic: true,
+        ..RunSettings::default()
+    };
+    let mut states = vec![None; stamps.len()];
+    let run = run("sim".into(), &sequence, &settings, |i, r| {
+        states[i] = r.map(|r| r.state);
+    })
+    .expect("run");
+    let init = run.report.imu.imu_initialised_s.expect("initialised");
+    assert!(init < start, "initialised at {init} s");
+    let inside: Vec<usize> = (0..stamps.len())
+        .filter(|&i| (start..end).contains(&seconds[i]))
+        .collect();
+    for &i in &inside {
+        assert_eq!(states[i], Some(TrackingState::ImuOnly), "frame {i}");
+    }
+    let back = inside.last().expect("an outage") + 1;
+    let resumed = (back..states.len())
+        .find(|&i| states[i] == Some(TrackingState::Ok))
+        .expect("vision resumes");
+    assert!(
+        resumed - back < 5,
+        "vision resumed {} frames late",
+        resumed - back
+    );
+    // The displacement over the outage, estimated and true, from the last frame before it.
+    let before = inside[0] - 1;
+    let last = *inside.last().expect("an outage");
+    let pose_at = |i: usize| {
+        let t = stamps[i] as f64 * 1e-9;
+        let k = run
+            .trajectory
+            .stamps
+            .as_ref()
+            .expect("stamps")
+            .iter()
+            .position(|s| (s - t).abs() < 1e-6)
+            .expect("a pose");
+        run.trajectory.poses[k]
+    };
+    let moved = pose_at(before)
+        .inverse()
+        .compose(&pose_at(last))
+        .translation;
+    let truly = truth[before].inverse().compose(&truth[last]).translation;
+    let error = (moved - truly).norm();
+    assert!(
+        error <= 0.10,
+        "{error} m off after {} s on the IMU",
+        seconds[last] - seconds[before]
+    );
+    assert_eq!(run.report.lost, 0);
+    eprintln!(
+        "outage: {error:.4} m off over {:.2} s ({:.3} m moved), vision back {} frames after",
+        seconds[last] - seconds[before],
+        truly.norm(),
+        resumed - back
+    );
+}

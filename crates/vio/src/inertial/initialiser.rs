@@ -77,6 +77,11 @@ impl ImuInitialiser {
         dropped
     }
 
+    /// The IMU's noise and gravity magnitude.
+    pub fn params(&self) -> &PreintegrationParams {
+        &self.params
+    }
+
     /// The IMU's noise.
     pub fn noise(&self) -> &ImuNoise {
         &self.params.noise

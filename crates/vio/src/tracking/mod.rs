@@ -15,7 +15,13 @@
 //! than its colour image has its depths moved to the colour instant by the motion model
 //! (`tracking/depth_lag.rs`).
 //!
-//! When a frame cannot be tracked the state is `Lost`; the following frames are matched to the
+//! With an IMU ([`Tracker::with_imu`]) and once the map's IMU is initialised, the IMU
+//! preintegrated from the last tracked frame predicts the pose instead of constant velocity,
+//! a tracked frame's pose is refined with the IMU factor to the last tracked frame, and a frame
+//! vision cannot track takes the IMU's pose for up to [`TrackerConfig::imu_only_seconds`]
+//! (`ImuOnly`; `tracking/inertial.rs`).
+//!
+//! When a frame cannot be tracked the state is `Lost` (or `ImuOnly`); the following frames are matched to the
 //! reference keyframe by descriptor from the last tracked pose, then, failing that, searched
 //! with wide windows against the local map of the last keyframe, and last (with a vocabulary,
 //! [`Tracker::with_vocabulary`]) relocalised by place recognition in the map's keyframe
@@ -23,6 +29,7 @@
 
 mod depth_lag;
 mod disparity_offset;
+mod inertial;
 mod keyframe_request;
 mod local_map;
 mod reference;
@@ -43,12 +50,13 @@ use slam_optim::lie::{LieGroup, Se3};
 use slam_optim::pose_only::{PoseObservation, PoseOnlyOptions, optimize_pose};
 
 use slam_orb::bow::Vocabulary;
-use slam_preint::ImuSample;
+use slam_preint::{ImuSample, PreintegrationParams};
 
 use crate::frame::Frame;
 use crate::inertial::ImuState;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
+use inertial::TrackingImu;
 pub(crate) use local_map::project;
 use local_map::{keyframes_of, local_keyframes, points_of, viewing_keyframes};
 
@@ -62,6 +70,9 @@ pub enum TrackingState {
     Ok,
     /// The frame could not be tracked.
     Lost,
+    /// Vision could not track the frame; its pose is the IMU's, predicted from the last tracked
+    /// frame (at most [`TrackerConfig::imu_only_seconds`] before).
+    ImuOnly,
 }
 
 /// Settings of the tracker (ORB-SLAM2's values by default).
@@ -122,6 +133,11 @@ pub struct TrackerConfig {
     pub viewing: ViewingKeyFrames,
     /// Schedule of each pose optimisation.
     pub pose: PoseOnlyOptions,
+    /// With an initialised IMU, how long after the last tracked frame the IMU alone gives the
+    /// frames vision cannot track their pose, s (ORB-SLAM3 keeps a recently lost map for 5 s;
+    /// an accelerometer bias error of 0.02 m/s² alone is 9 cm after 3 s).
+    #[cfg_attr(feature = "serde", serde(default = "default_imu_only_seconds"))]
+    pub imu_only_seconds: f64,
     /// Track against the map as it is: no keyframe is ever requested (nor a map started), so
     /// nothing changes the map (a loaded one, [`Map::load`](crate::Map)).
     #[cfg_attr(feature = "serde", serde(default))]
@@ -178,9 +194,15 @@ impl Default for TrackerConfig {
             max_local_keyframes: 80,
             viewing: ViewingKeyFrames::default(),
             pose: PoseOnlyOptions::default(),
+            imu_only_seconds: default_imu_only_seconds(),
             localization_only: false,
         }
     }
+}
+
+/// [`TrackerConfig::imu_only_seconds`]'s default.
+fn default_imu_only_seconds() -> f64 {
+    3.0
 }
 
 /// What happened to one frame.
@@ -249,6 +271,8 @@ pub struct Tracker {
     corrections: u64,
     /// The vocabulary of the map's keyframe database, for relocalisation.
     vocabulary: Option<Arc<Vocabulary>>,
+    /// The IMU, when the rig has one.
+    inertial: Option<TrackingImu>,
 }
 
 impl Tracker {
@@ -280,7 +304,16 @@ impl Tracker {
             last_reference: None,
             corrections: 0,
             vocabulary: None,
+            inertial: None,
         }
+    }
+
+    /// The same with the rig's IMU (`params` its noise and gravity magnitude, `t_bc` the camera
+    /// in its frame): once local mapping initialises the map's IMU, tracking uses it (module
+    /// docs).
+    pub fn with_imu(mut self, params: PreintegrationParams, t_bc: Se3) -> Self {
+        self.inertial = Some(TrackingImu::new(params, t_bc));
+        self
     }
 
     /// The same, relocalising a lost frame by place recognition in the map's keyframe database
@@ -293,6 +326,9 @@ impl Tracker {
     /// Takes an IMU sample (give them in time order, those up to a frame's stamp before the
     /// frame); the next keyframe request carries it to local mapping.
     pub fn push_imu(&mut self, sample: ImuSample) {
+        if let Some(inertial) = self.inertial.as_mut() {
+            inertial.push(sample);
+        }
         // Without keyframes no request would ever take them.
         if !self.config.localization_only {
             self.imu.push(sample);
@@ -358,9 +394,17 @@ impl Tracker {
         let Some((matches, inliers)) = tracked else {
             self.t_cl = None;
             // Keep the last tracked frame as the anchor of the recovery search.
-            self.state = TrackingState::Lost;
-            return TrackingResult::untracked(TrackingState::Lost);
+            return self.carry_on_imu(&frame).unwrap_or_else(|| {
+                self.state = TrackingState::Lost;
+                TrackingResult::untracked(TrackingState::Lost)
+            });
         };
+        if let Some(inertial) = self.inertial.as_mut() {
+            let previous = (self.state == TrackingState::Ok)
+                .then(|| self.last.as_ref().and_then(|l| Some((l.stamp, l.t_cw?))))
+                .flatten();
+            inertial.refine(&mut frame, &self.map.read(), previous);
+        }
         let last = self.last.as_ref().and_then(|l| l.t_cw);
         self.t_cl_interval = self.last.as_ref().map_or(0.0, |l| frame.stamp - l.stamp);
         // After a lost stretch the last tracked frame is older: no motion model from it.
@@ -393,6 +437,31 @@ impl Tracker {
         self.last = Some(frame);
         self.last_reference = reference;
         result
+    }
+
+    /// A frame vision could not track takes the pose the IMU predicts from the last tracked
+    /// frame, if that is recent enough (`ImuOnly`); `None` otherwise.
+    fn carry_on_imu(&mut self, frame: &Frame) -> Option<TrackingResult> {
+        let inertial = self.inertial.as_mut()?;
+        let map = self.map.read();
+        let Some(t_cw) = inertial.predict(&map, frame.stamp, self.config.imu_only_seconds) else {
+            inertial.reset();
+            return None;
+        };
+        let reference = self.last_reference.and_then(|(r, _)| {
+            let t_rw = map.keyframe_pose(r)?;
+            Some((r, t_cw.compose(&t_rw.inverse())))
+        });
+        self.state = TrackingState::ImuOnly;
+        Some(TrackingResult {
+            state: TrackingState::ImuOnly,
+            t_cw: Some(t_cw),
+            matches: 0,
+            inliers: 0,
+            keyframe_requested: false,
+            reference,
+            imu: ImuState::NotInitialised,
+        })
     }
 
     /// Starts the map from the first frame with enough keypoints and depth: its keyframe
@@ -468,7 +537,12 @@ impl Tracker {
         if let (Some(last), Some((r, t_lr))) = (self.last.as_mut(), self.last_reference)
             && let Some(t_rw) = map.keyframe_pose(r)
         {
-            last.t_cw = Some(t_lr.compose(&t_rw));
+            let t_lw = t_lr.compose(&t_rw);
+            if let (Some(inertial), Some(before)) = (self.inertial.as_mut(), last.t_cw) {
+                // T_w'w = T_w'l · T_lw.
+                inertial.follow(&t_lw.inverse().compose(&before));
+            }
+            last.t_cw = Some(t_lw);
         }
     }
 
@@ -489,9 +563,21 @@ impl Tracker {
                 && (first.is_some_and(|(kf, t_kw)| self.search_around(frame, &map, &[kf], t_kw))
                     || self.relocalise(frame, &map));
         };
-        if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
-            let t_cl = motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp);
-            frame.t_cw = Some(t_cl.compose(&t_lw));
+        // The IMU's prediction once it is initialised, else constant velocity (not after a
+        // loss).
+        let imu_t_cw = self
+            .inertial
+            .as_ref()
+            .and_then(|inertial| inertial.predict(&map, frame.stamp, self.config.imu_only_seconds));
+        let predicted = match (&self.t_cl, self.state) {
+            (_, TrackingState::Ok | TrackingState::ImuOnly) if imu_t_cw.is_some() => imu_t_cw,
+            (Some(t_cl), TrackingState::Ok) => {
+                Some(motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp).compose(&t_lw))
+            }
+            _ => None,
+        };
+        if let Some(t_cw) = predicted {
+            frame.t_cw = Some(t_cw);
             let window = self.config.motion_window;
             let mut matched = search_from_last_frame(frame, last, &map, window);
             if matched < self.config.min_motion_matches {
@@ -504,17 +590,20 @@ impl Tracker {
                 return true;
             }
         }
-        if self.track_reference_keyframe(frame, &map, t_lw) {
+        // From the IMU's pose when it has one.
+        let t_cw = imu_t_cw.unwrap_or(t_lw);
+        if self.track_reference_keyframe(frame, &map, t_cw) {
             return true;
         }
         // The reference keyframe failed too: search its local map around the last pose with
         // wide windows.
         let seeds: Vec<KeyFrameId> = self.reference.into_iter().collect();
-        if self.search_around(frame, &map, &seeds, t_lw) {
+        if self.search_around(frame, &map, &seeds, t_cw) {
             return true;
         }
         // Lost, and nothing near the last pose: place recognition over the whole map.
-        self.state == TrackingState::Lost && self.relocalise(frame, &map)
+        matches!(self.state, TrackingState::Lost | TrackingState::ImuOnly)
+            && self.relocalise(frame, &map)
     }
 
     /// Searches the local map of keyframes `seeds` (and those viewing the place) with wide
