@@ -3,6 +3,9 @@
 //!
 //! `cargo run --release --example euroc -- ../shared/data/euroc/V1_01_easy_head/mav0 --output traj.txt`
 //! `cargo run --release --example euroc -- --seconds 30 --json`
+//! `cargo run --release --example euroc -- ../shared/data/euroc/V1_01_easy_head/mav0 --gt
+//! ../shared/data/euroc/V1_01_easy_head/V101_GT_leftcam.txt --json` (a ground truth of the left
+//! camera's poses; its frame is told by the accelerometer, or `--gt-frame camera`)
 //!
 //! The trajectory file (TUM format) holds the rectified left camera's poses `T_wc`, the world
 //! being the first camera frame. `median_frame_ms` times rectification, both ORB extractions,

@@ -144,6 +144,13 @@ pub struct GroundTruth {
 }
 
 impl GroundTruth {
+    /// Reads a ground-truth `data.csv` of the EuRoC layout: 4 (position), 8 (pose) or 17
+    /// (state: pose, velocity, gyro and accel bias) columns, stamps in nanoseconds (a decimal
+    /// fraction allowed) that never decrease. The source is the file's folder name.
+    pub fn read(csv: impl AsRef<Path>) -> Result<Self> {
+        read_ground_truth(csv.as_ref())
+    }
+
     /// As a trajectory with stamps in seconds; `None` without orientations (leica0).
     pub fn trajectory(&self) -> Option<crate::Trajectory> {
         let poses = self
@@ -229,7 +236,7 @@ impl Euroc {
             .iter()
             .map(|name| mav0.join(name))
             .find(|dir| dir.join("data.csv").is_file())
-            .map(|dir| read_ground_truth(&dir))
+            .map(|dir| read_ground_truth(&dir.join("data.csv")))
             .transpose()?;
         let gnss_csv = mav0.join("gnss0").join("data.csv");
         let gnss = gnss_csv
@@ -382,8 +389,8 @@ fn read_sensor_folder<C, T>(
     }))
 }
 
-fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {
-    let file = TextFile::read(&dir.join("data.csv"))?;
+fn read_ground_truth(csv: &Path) -> Result<GroundTruth> {
+    let file = TextFile::read(csv)?;
     let mut states = Vec::new();
     let mut order = Monotonic::non_decreasing();
     for row in file.rows(Separator::Comma) {
@@ -394,7 +401,7 @@ fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {
                 "expected 4 (position), 8 (pose) or 17 (state) fields, found {n}"
             )));
         }
-        let stamp_ns = row.i64(0)?;
+        let stamp_ns = row.nanoseconds(0)?;
         order.check(&row, stamp_ns)?;
         let rotation = if n >= 8 {
             let q = [row.f64(4)?, row.f64(5)?, row.f64(6)?, row.f64(7)?];
@@ -415,8 +422,9 @@ fn read_ground_truth(dir: &Path) -> Result<GroundTruth> {
             accel_bias: extra(14)?,
         });
     }
-    let source = dir
-        .file_name()
+    let source = csv
+        .parent()
+        .and_then(Path::file_name)
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     Ok(GroundTruth { source, states })

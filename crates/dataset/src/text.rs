@@ -227,6 +227,23 @@ impl Row<'_> {
             .map_err(|_| self.error(format!("field {} is not an integer: {s:?}", i + 1)))
     }
 
+    /// A nanosecond stamp in field `i`: an integer, or one written with a decimal fraction
+    /// (`1403715274312143104.0000000000`, as some ground-truth exports are), rounded to the
+    /// nearest nanosecond.
+    pub fn nanoseconds(&self, i: usize) -> Result<i64> {
+        let s = self.field(i)?;
+        let (whole, fraction) = s.split_once('.').unwrap_or((s, ""));
+        let not_stamp = || self.error(format!("field {} is not a nanosecond stamp: {s:?}", i + 1));
+        if !fraction.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(not_stamp());
+        }
+        let ns = whole.parse::<i64>().map_err(|_| not_stamp())?;
+        let up = fraction.as_bytes().first().is_some_and(|&d| d >= b'5');
+        let step = if whole.starts_with('-') { -1 } else { 1 };
+        ns.checked_add(if up { step } else { 0 })
+            .ok_or_else(not_stamp)
+    }
+
     pub fn field(&self, i: usize) -> Result<&str> {
         self.fields
             .get(i)

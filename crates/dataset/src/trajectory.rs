@@ -1,5 +1,6 @@
 //! Trajectory files: TUM (`stamp x y z qx qy qz qw`, seconds), EuRoC csv (`ns, x, y, z, qw, qx,
-//! qy, qz[, …]`, as `state_groundtruth_estimate0/data.csv`) and KITTI (the 12 numbers of the top
+//! qy, qz[, …]`, as `state_groundtruth_estimate0/data.csv`; the stamp may carry a decimal
+//! fraction of a nanosecond) and KITTI (the 12 numbers of the top
 //! 3x4 block of `T_wc`, row major, no stamps).
 //!
 //! Stamps are kept as `f64` seconds because that is what evaluation compares, and EuRoC's
@@ -113,7 +114,7 @@ impl Trajectory {
                 &file,
                 Separator::Comma,
                 (8, usize::MAX),
-                |row| Ok(row.i64(0)? as f64 / 1e9),
+                |row| Ok(row.nanoseconds(0)? as f64 / 1e9),
                 [4, 5, 6, 7],
             ),
             TrajectoryFormat::Kitti => {

@@ -134,3 +134,41 @@ fn repeated_stamps_are_kept_and_decreasing_ones_refused() {
     assert!(Trajectory::stamped(vec![0.0, 1.0, 1.0], vec![Se3::identity(); 3]).is_some());
     assert!(Trajectory::stamped(vec![0.0, 1.0, 0.5], vec![Se3::identity(); 3]).is_none());
 }
+
+/// Ground truths exported as camera poses write EuRoC's nanosecond stamps with a decimal
+/// fraction (`V101_GT_leftcam.txt`): the guess says EuRoC, the stamps read to the nanosecond,
+/// and a stamp that is no number is refused with its line and value.
+#[test]
+fn euroc_stamps_with_a_decimal_fraction_read_to_the_nanosecond() {
+    let path = scratch("leftcam.txt");
+    let text = "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n\
+        1403715274312143104.0000000000,0.86,2.20,0.92,0.4259596512,0.6262011737,-0.5441421096,0.361026079545\n\
+        1403715274362142976.6000000000,0.87,2.21,0.93,0.4259403229,0.6261063148,-0.5441748130,0.361164085649\n";
+    std::fs::write(&path, text).expect("written");
+    assert_eq!(
+        TrajectoryFormat::guess(&path).expect("guessed"),
+        TrajectoryFormat::Euroc
+    );
+    let traj = Trajectory::read(&path, TrajectoryFormat::Euroc).expect("read");
+    let stamps = traj.stamps.expect("stamped");
+    assert_eq!(
+        stamps,
+        [
+            1403715274312143104_i64 as f64 / 1e9,
+            1403715274362142977_i64 as f64 / 1e9
+        ]
+    );
+    assert!((traj.poses[0].translation.x - 0.86).abs() < 1e-12);
+    let truth = slam_dataset::euroc::GroundTruth::read(&path).expect("read as a ground truth");
+    assert_eq!(truth.states[1].stamp_ns, 1403715274362142977);
+    assert!(truth.states[0].rotation.is_some() && truth.states[0].gyro_bias.is_none());
+
+    std::fs::write(&path, "1403715274312143104.00x,0,0,0,1,0,0,0\n").expect("written");
+    match Trajectory::read(&path, TrajectoryFormat::Euroc) {
+        Err(Error::Parse { line, message, .. }) => {
+            assert_eq!(line, 1);
+            assert!(message.contains("1403715274312143104.00x"), "{message}");
+        }
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+}

@@ -14,6 +14,7 @@ use slam_sim::{Outage, Scenario, Simulation};
 use crate::mode::Mode;
 use crate::run::{RunSettings, run};
 use crate::sequence::Sequence;
+use crate::truth::{GroundTruth, QuaternionConvention, TruthFrame};
 
 /// What a program's body returns: any error of any crate, shown to the user as it is.
 pub type Outcome = Result<(), Box<dyn std::error::Error>>;
@@ -142,6 +143,18 @@ pub struct RunFlags {
     /// Track against the loaded map without changing it (no keyframes, no mapping).
     #[arg(long, requires = "load_map")]
     pub localization_only: bool,
+    /// Ground truth to evaluate against instead of the folder's (TUM, EuRoC csv or KITTI, the
+    /// format guessed; KITTI rows take the sequence's frame stamps).
+    #[arg(long, value_name = "FILE")]
+    pub gt: Option<PathBuf>,
+    /// The frame the `--gt` poses are of (default: guessed, from the accelerometer where the
+    /// sequence has an IMU, else the camera, or EuRoC's body).
+    #[arg(long, value_enum, requires = "gt")]
+    pub gt_frame: Option<TruthFrame>,
+    /// How the `--gt` file's quaternions are meant: `hamilton` (the pose's rotation, EuRoC and
+    /// TUM) or `jpl` (its transpose, as EuRoC V1_01's `V101_GT_leftcam.txt` is written).
+    #[arg(long, value_enum, requires = "gt", default_value = "hamilton")]
+    pub gt_quaternion: QuaternionConvention,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -165,6 +178,19 @@ pub fn run_sequence(
         load_map: flags.load_map.clone().or_else(|| settings.load_map.clone()),
         save_map: flags.save_map.clone().or_else(|| settings.save_map.clone()),
         localization_only: flags.localization_only || settings.localization_only,
+        ground_truth: match &flags.gt {
+            Some(file) => {
+                let rig = sequence.rig(settings.rgbd)?;
+                Some(GroundTruth::read(
+                    file,
+                    sequence,
+                    &rig,
+                    flags.gt_frame,
+                    flags.gt_quaternion,
+                )?)
+            }
+            None => settings.ground_truth.clone(),
+        },
         ..settings.clone()
     };
     let run = run(name, sequence, &settings, |_, _| bar.inc(1))?;

@@ -177,6 +177,15 @@ impl Rig {
         }
     }
 
+    /// The first camera (the left one, or the RGB-D camera) in the body as calibrated, before
+    /// any rectification: the camera a ground truth of camera poses tracks.
+    pub fn t_b_camera(&self) -> Se3 {
+        match self.cameras {
+            Cameras::Stereo { left, .. } | Cameras::RectifiedStereo { left, .. } => left.t_bc,
+            Cameras::Rgbd { camera, .. } => camera.t_bc,
+        }
+    }
+
     /// The stereo front end: Bouguet rectification of a raw pair (as OpenCV's `stereoRectify`
     /// with zero disparity), or none for a rectified one.
     pub fn stereo_front_end(&self, orb: &OrbConfig) -> Result<StereoSetup> {

@@ -10,6 +10,7 @@ mod mode;
 mod report;
 mod run;
 mod sequence;
+mod truth;
 mod vocabulary;
 
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
@@ -17,5 +18,6 @@ pub use error::{Error, Result};
 pub use mode::Mode;
 pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
-pub use sequence::{Images, Sequence, TruthFrame};
+pub use sequence::{Images, Sequence};
+pub use truth::{GroundTruth, QuaternionConvention, TruthFrame, guess_frame};
 pub use vocabulary::load_vocabulary;

@@ -66,6 +66,10 @@ pub struct ImuFigures {
     pub gyro_bias_error: Option<f64>,
     /// Norm of the accelerometer bias error at the initialisation, m/s².
     pub accel_bias_error: Option<f64>,
+    /// Angle between the given `T_bc`'s rotation and the hand-eye rotation that the
+    /// keyframes' rotations and the gyro give, degrees (`null`: no IMU, or too little
+    /// rotation to tell); the summary warns above 2°.
+    pub t_bc_rotation_error_deg: Option<f64>,
 }
 
 /// A frame the run skipped: an image that is missing, does not decode or has the wrong sample
@@ -291,6 +295,19 @@ impl std::fmt::Display for RunReport {
                 shown(self.imu.accel_bias_error, "m/s²"),
             )?;
         }
+        if let Some(error) = self.imu.t_bc_rotation_error_deg {
+            let warning = slam_vio::inertial::T_BC_WARNING.to_degrees();
+            if error > warning {
+                writeln!(
+                    f,
+                    "warning: the given T_bc's rotation is {error:.2}° from the one the gyro \
+                     and the keyframes give (more than {warning}°): check the camera-IMU \
+                     calibration"
+                )?;
+            } else {
+                writeln!(f, "T_bc rotation agrees with the gyro to {error:.2}°")?;
+            }
+        }
         match (accuracy.ate_rmse, accuracy.ate_sim3_rmse) {
             (Some(se3), Some(sim3)) => write!(
                 f,
@@ -364,6 +381,7 @@ mod tests {
             "sequence",
             "skipped_frames",
             "skipped_imu_samples",
+            "t_bc_rotation_error_deg",
             "tracked",
         ];
         assert_eq!(keys, expected);
@@ -371,6 +389,7 @@ mod tests {
         assert_eq!(json["skipped_frames"], 0);
         assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
+        assert!(json["t_bc_rotation_error_deg"].is_null());
         assert!(json["loops_closed"].is_null() && json["loop_detection_ms"].is_null());
         assert_eq!(
             (json["maps"].clone(), json["map_resets"].clone()),
@@ -378,6 +397,36 @@ mod tests {
         );
         assert_eq!(json["median_frame_ms"], 2.0);
         assert_eq!(json["p99_frame_ms"], 3.0);
+    }
+
+    /// A `T_bc` rotation more than 2° from the gyro's is a warning in the summary; one that
+    /// agrees is not.
+    #[test]
+    fn a_t_bc_rotation_off_by_more_than_two_degrees_is_warned_of() {
+        let with_error = |deg: f64| {
+            let report = RunReport::new(
+                "seq".into(),
+                vec![1.0],
+                (1, 0),
+                (2, 40),
+                (None, None),
+                "all",
+            )
+            .with_imu(ImuFigures {
+                t_bc_rotation_error_deg: Some(deg),
+                ..ImuFigures::default()
+            });
+            let json = serde_json::to_value(&report).unwrap();
+            assert_eq!(json["t_bc_rotation_error_deg"], deg);
+            report.to_string()
+        };
+        let off = with_error(2.6);
+        assert!(off.contains("warning") && off.contains("2.60°"), "{off}");
+        let fine = with_error(0.3);
+        assert!(
+            !fine.contains("warning") && fine.contains("0.30°"),
+            "{fine}"
+        );
     }
 
     /// Skipped frames count in `frames`, not in the timing, and the summary names the first

@@ -21,8 +21,9 @@ use crate::config::{Cameras, RgbdCalibration};
 use crate::error::Result;
 use crate::imu::ImuFeed;
 use crate::mode::Mode;
-use crate::report::{RunReport, SkippedFrame};
-use crate::sequence::{Images, Sequence, TruthFrame};
+use crate::report::{ImuFigures, RunReport, SkippedFrame};
+use crate::sequence::{Images, Sequence};
+use crate::truth::GroundTruth;
 
 /// Settings of a run.
 #[derive(Debug, Clone, Default)]
@@ -54,6 +55,9 @@ pub struct RunSettings {
     /// Track against the (loaded) map without changing it: no keyframes, so local mapping and
     /// loop closing have nothing to do ([`TrackerConfig::localization_only`]).
     pub localization_only: bool,
+    /// The ground truth to evaluate against instead of the sequence's own
+    /// ([`GroundTruth::read`] reads a file).
+    pub ground_truth: Option<GroundTruth>,
 }
 
 /// The outcome of a run.
@@ -110,10 +114,10 @@ pub fn run(
     );
     let tracker = Tracker::new(tracker_config, store, sink);
     let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
-        (Cameras::Rgbd { .. }, deterministic) => (
+        (Cameras::Rgbd { camera, .. }, deterministic) => (
             None,
             Some(rig.rgbd_front_end(&settings.orb)?),
-            Se3::identity(),
+            camera.t_bc,
             if deterministic {
                 "ORB + undistortion + depth + tracking + local mapping"
             } else {
@@ -229,9 +233,25 @@ pub fn run(
         map.save(file, Some(&vocabulary))?;
     }
     let trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
-    let evaluations = evaluation(sequence, &trajectory, &t_bc);
+    let truth = settings
+        .ground_truth
+        .clone()
+        .or_else(|| sequence.ground_truth());
+    let t_xc = truth.as_ref().map(|truth| truth.t_xc(&rig, &t_bc));
+    let truth = truth.as_ref().zip(t_xc.as_ref());
+    let evaluations = truth.map_or((None, None), |(truth, t_xc)| {
+        evaluation(truth, &trajectory, t_xc)
+    });
     let t0 = frames.first().map_or(0.0, |f| f.0);
-    let imu_figures = crate::imu::figures(&map, sequence, &trajectory, t0, &t_bc);
+    let imu_figures = ImuFigures {
+        t_bc_rotation_error_deg: mode
+            .inertial()
+            .then(|| {
+                crate::imu::t_bc_rotation_error_deg(&map, sequence, &rig, &t_bc, first_new_keyframe)
+            })
+            .flatten(),
+        ..crate::imu::figures(&map, truth, &trajectory, t0)
+    };
     let map_size = (map.keyframe_count(), map.point_count());
     let report = RunReport::new(
         name,
@@ -322,36 +342,27 @@ fn final_trajectory(
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,
-/// in the ground truth's frame (camera poses moved to the body by `t_bc`).
+/// in the ground truth's frame (camera poses `T_wc` moved to `T_wx = T_wc · T_xc⁻¹`).
 fn evaluation(
-    sequence: &Sequence,
+    truth: &GroundTruth,
     trajectory: &Trajectory,
-    t_bc: &Se3,
+    t_xc: &Se3,
 ) -> (Option<slam_eval::Evaluation>, Option<slam_eval::Evaluation>) {
-    let Some((truth, frame)) = sequence.ground_truth() else {
-        return (None, None);
-    };
-    let estimate = match frame {
-        TruthFrame::Camera => trajectory.clone(),
-        TruthFrame::Body => {
-            let t_cb = t_bc.inverse();
-            let t_wb = trajectory
-                .poses
-                .iter()
-                .map(|t_wc| t_wc.compose(&t_cb))
-                .collect();
-            Trajectory {
-                stamps: trajectory.stamps.clone(),
-                poses: t_wb,
-            }
-        }
+    let t_cx = t_xc.inverse();
+    let estimate = Trajectory {
+        stamps: trajectory.stamps.clone(),
+        poses: trajectory
+            .poses
+            .iter()
+            .map(|t_wc| t_wc.compose(&t_cx))
+            .collect(),
     };
     let with = |align| {
         let settings = EvalSettings {
             align,
             ..EvalSettings::default()
         };
-        evaluate(&truth, &estimate, &settings).ok()
+        evaluate(&truth.trajectory, &estimate, &settings).ok()
     };
     (with(Alignment::Se3), with(Alignment::Sim3))
 }

@@ -1,5 +1,5 @@
 //! Where a run's frames come from: a EuRoC, KITTI or TUM RGB-D folder, or a simulation, with
-//! its ground truth in the frame it was recorded in.
+//! its own ground truth in the frame it was recorded in.
 
 use std::path::Path;
 
@@ -7,12 +7,13 @@ use image::GrayImage;
 use nalgebra::Vector3;
 use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
-use slam_optim::lie::{LieGroup, Se3, So3};
+use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
 use slam_sim::Simulation;
 
 use crate::config::{RgbdCalibration, Rig};
 use crate::error::{Error, Result};
+use crate::truth::{GroundTruth, TruthFrame};
 
 /// The frame rate of TUM RGB-D's Kinect, Hz.
 const TUM_RATE_HZ: f64 = 30.0;
@@ -25,15 +26,6 @@ pub enum Images {
     /// A gray image, its registered depth (metres, 0 where unknown, row major) and the seconds
     /// from the colour image's stamp to the depth image's.
     Rgbd(GrayImage, Vec<f32>, f64),
-}
-
-/// Which frame a ground truth describes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TruthFrame {
-    /// The body (IMU or motion-capture marker frame): EuRoC, simulated stereo.
-    Body,
-    /// The (left or colour) camera: KITTI, TUM RGB-D, simulated RGB-D.
-    Camera,
 }
 
 /// A sequence of frames.
@@ -246,36 +238,30 @@ impl Sequence {
         }
     }
 
-    /// The true body orientation `R_wb` nearest time `t` (s) and the IMU bias there, where the
-    /// ground truth has them.
-    pub fn imu_truth(&self, t: f64) -> Option<(So3, Option<ImuBias>)> {
-        let nearest = |stamps: &[i64]| nearest_index(stamps, (t * 1e9).round() as i64);
+    /// The sequence's own ground truth (stamps in seconds), the frame it describes and the IMU
+    /// biases where it has them, when there is one.
+    pub fn ground_truth(&self) -> Option<GroundTruth> {
         match self {
             Self::Euroc(s) => {
-                let states = &s.ground_truth.as_ref()?.states;
-                let stamps: Vec<i64> = states.iter().map(|s| s.stamp_ns).collect();
-                let state = &states[nearest(&stamps)?];
-                let bias = state
-                    .gyro_bias
-                    .zip(state.accel_bias)
-                    .map(|(g, a)| ImuBias::new(g, a));
-                Some((state.rotation?, bias))
+                let truth = s.ground_truth.as_ref()?;
+                let biases = truth
+                    .states
+                    .iter()
+                    .map(|s| Some(ImuBias::new(s.gyro_bias?, s.accel_bias?)))
+                    .collect();
+                Some(GroundTruth {
+                    biases,
+                    ..GroundTruth::new(truth.trajectory()?, TruthFrame::Body)
+                })
             }
-            Self::Simulated(sim) => {
-                let i = nearest(&sim.imu_stamps)?;
-                let r_wb = So3::from_quaternion(sim.state(sim.imu_stamps[i]).rotation);
-                Some((r_wb, sim.imu_biases.get(i).copied()))
-            }
-            Self::Kitti(_) | Self::Tum(..) => None,
-        }
-    }
-
-    /// The ground truth (stamps in seconds) and the frame it describes, when there is one.
-    pub fn ground_truth(&self) -> Option<(Trajectory, TruthFrame)> {
-        match self {
-            Self::Euroc(s) => Some((s.ground_truth.as_ref()?.trajectory()?, TruthFrame::Body)),
-            Self::Kitti(s) => Some((s.ground_truth.clone()?, TruthFrame::Camera)),
-            Self::Tum(s, _) => Some((s.ground_truth.clone()?, TruthFrame::Camera)),
+            Self::Kitti(s) => Some(GroundTruth::new(
+                s.ground_truth.clone()?,
+                TruthFrame::Camera,
+            )),
+            Self::Tum(s, _) => Some(GroundTruth::new(
+                s.ground_truth.clone()?,
+                TruthFrame::Camera,
+            )),
             Self::Simulated(sim) => {
                 let (stamps_ns, frame) = match sim.scenario.imaging {
                     slam_sim::Imaging::Stereo(_) => (&sim.imu_stamps, TruthFrame::Body),
@@ -290,8 +276,18 @@ impl Sequence {
                         }
                     })
                     .collect::<Option<Vec<_>>>()?;
+                let biases = stamps_ns
+                    .iter()
+                    .map(|&ns| {
+                        let i = nearest_index(&sim.imu_stamps, ns)?;
+                        sim.imu_biases.get(i).copied()
+                    })
+                    .collect();
                 let stamps = stamps_ns.iter().map(|&ns| ns as f64 * 1e-9).collect();
-                Some((Trajectory::stamped(stamps, poses)?, frame))
+                Some(GroundTruth {
+                    biases,
+                    ..GroundTruth::new(Trajectory::stamped(stamps, poses)?, frame)
+                })
             }
         }
     }

@@ -1,7 +1,9 @@
 //! The IMU in a run of the simulated default (indoor-easy, seed 0, IMU included): the mode the
 //! data allows, and the initialisation local mapping makes against the simulation's truth.
 
-use slam::{Mode, RunSettings, Sequence, run};
+use slam::{GroundTruth, Mode, RunSettings, Sequence, TruthFrame, guess_frame, run};
+use slam_dataset::Trajectory;
+use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Scenario, Simulation};
 
 fn simulated(preset: &str, seconds: f64) -> Sequence {
@@ -26,11 +28,44 @@ fn the_mode_is_the_most_capable_the_data_allows_and_refuses_what_it_cannot() {
     assert!(Mode::resolve(Some(Mode::StereoInertial), &rgbd).is_err());
 }
 
+/// The simulation's body truth as poses of its left camera (`T_wc = T_wb · T_bc`), with its
+/// biases: what a `--gt` file of camera poses gives.
+fn camera_truth(sequence: &Sequence) -> GroundTruth {
+    let rig = sequence.rig(None).expect("rig");
+    let body = sequence.ground_truth().expect("a truth");
+    assert_eq!(body.frame, TruthFrame::Body);
+    let t_bc = rig.t_b_camera();
+    let poses = body
+        .trajectory
+        .poses
+        .iter()
+        .map(|t_wb| t_wb.compose(&t_bc))
+        .collect();
+    let (samples, _) = sequence.imu();
+    let guess = |truth: &GroundTruth| {
+        guess_frame(&truth.trajectory, &samples, &Se3::identity(), &t_bc)
+            .expect("samples")
+            .1
+    };
+    let camera = GroundTruth {
+        trajectory: Trajectory::stamped(body.trajectory.stamps.clone().unwrap(), poses).unwrap(),
+        frame: TruthFrame::Camera,
+        ..body.clone()
+    };
+    assert_eq!(guess(&body), TruthFrame::Body);
+    assert_eq!(guess(&camera), TruthFrame::Camera);
+    camera
+}
+
+/// The initialisation against a ground truth of camera poses (a wrong frame would put gravity
+/// 90° off), and the check of the rig's `T_bc` rotation against the gyro: the simulation's is
+/// exact, so the hand-eye rotation lands on it.
 #[test]
 fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
     let sequence = simulated("indoor-easy", 12.0);
     let settings = RunSettings {
         deterministic: true,
+        ground_truth: Some(camera_truth(&sequence)),
         ..RunSettings::default()
     };
     let report = run("sim".into(), &sequence, &settings, |_, _| {})
@@ -50,7 +85,14 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
         gyro <= 0.1 * true_gyro + 1e-4,
         "gyro bias error {gyro} rad/s"
     );
-    // Visual-only, the same sequence gives no initialisation.
+    let ate = report.accuracy.ate_rmse.expect("a truth");
+    assert!(ate < 0.02, "ATE {ate} m against the camera poses");
+    let t_bc_error = imu.t_bc_rotation_error_deg.expect("rotation enough");
+    assert!(
+        t_bc_error < 0.5,
+        "T_bc rotation {t_bc_error}° from the gyro's"
+    );
+    // Visual-only, the same sequence gives no initialisation and no check.
     let visual = RunSettings {
         mode: Some(Mode::Stereo),
         ..settings
@@ -59,6 +101,7 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
         .expect("run")
         .report;
     assert_eq!(report.imu.imu_initialised_s, None);
+    assert_eq!(report.imu.t_bc_rotation_error_deg, None);
 }
 
 #[test]

@@ -13,6 +13,9 @@
 //!   `outcome`: [`InertialEstimate`] or a [`Refusal`] (too few keyframes, too short, not
 //!   excited: posterior σ of gravity direction or scale above a limit, not finite).
 //!
+//! - `hand_eye`: [`hand_eye_rotation`], the camera-to-IMU rotation solved from the keyframes'
+//!   relative rotations by vision and by the gyro ([`rotation_pairs`]), to check the given
+//!   `T_bc` against ([`T_BC_WARNING`]).
 //! - `initialiser`: [`ImuInitialiser`], the IMU record of a running map and the attempts local
 //!   mapping makes on its keyframes until one is accepted ([`ImuInitialisation`], kept by the
 //!   map; [`ImuState`] in the tracking result).
@@ -22,6 +25,7 @@
 
 mod config;
 mod factor;
+mod hand_eye;
 mod initialisation;
 mod initialiser;
 mod outcome;
@@ -29,6 +33,7 @@ mod window;
 
 pub use config::InertialInitConfig;
 pub use factor::{InertialKeys, InertialOnlyFactor};
+pub use hand_eye::{HandEye, RotationPair, T_BC_WARNING, hand_eye_rotation, rotation_pairs};
 pub use initialisation::initialise;
 pub use initialiser::{ImuInitialisation, ImuInitialiser, ImuState};
 pub use outcome::{InertialEstimate, Refusal};
