@@ -50,6 +50,16 @@ pub enum QuaternionConvention {
 /// guessed. A bias of 0.55 m/s² (EuRoC V1_01's) tilts it by 3°.
 const MAX_GUESSED_TILT_DEG: f64 = 5.0;
 
+impl TruthFrame {
+    /// The name `--gt-frame` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            TruthFrame::Body => "body",
+            TruthFrame::Camera => "camera",
+        }
+    }
+}
+
 /// A stamped ground-truth trajectory `T_w'x` (x the [`TruthFrame`]) and, where it has them,
 /// the IMU biases at its stamps.
 #[derive(Debug, Clone)]
@@ -117,11 +127,34 @@ impl GroundTruth {
             (Some(frame), _) => frame,
             (None, Some(([body, camera], frame))) => {
                 if body.min(camera) > MAX_GUESSED_TILT_DEG {
+                    // A hint, not a guess: the other convention is only named.
+                    let transposed = Trajectory {
+                        stamps: trajectory.stamps.clone(),
+                        poses: trajectory
+                            .poses
+                            .iter()
+                            .map(|p| Se3::new(p.rotation.inverse(), p.translation))
+                            .collect(),
+                    };
+                    let other = guess_frame(&transposed, &samples, &t_bi, &rig.t_b_camera())
+                        .filter(|(tilts, _)| tilts[0].min(tilts[1]) <= MAX_GUESSED_TILT_DEG)
+                        .map_or(String::new(), |(tilts, frame)| {
+                            let (name, flag) = match convention {
+                                QuaternionConvention::Hamilton => ("JPL", "jpl"),
+                                QuaternionConvention::Jpl => ("Hamilton", "hamilton"),
+                            };
+                            format!(
+                                "; read as {name} quaternions they fit the {} frame ({:.1}°): \
+                                 --gt-quaternion {flag}",
+                                frame.name(),
+                                tilts[0].min(tilts[1])
+                            )
+                        });
                     return Err(crate::Error::Rig(format!(
                         "{}: its orientations fit neither frame: the accelerometer's mean \
                          direction is {body:.1}° from its vertical as body poses, {camera:.1}° \
                          as camera poses (name the frame with --gt-frame, and the quaternion \
-                         convention with --gt-quaternion)",
+                         convention with --gt-quaternion){other}",
                         path.display()
                     )));
                 }

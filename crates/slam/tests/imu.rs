@@ -1,8 +1,10 @@
 //! The IMU in a run of the simulated default (indoor-easy, seed 0, IMU included): the mode the
 //! data allows, and the initialisation local mapping makes against the simulation's truth.
 
-use slam::{GroundTruth, Mode, RunSettings, Sequence, TruthFrame, guess_frame, run};
-use slam_dataset::Trajectory;
+use slam::{
+    GroundTruth, Mode, QuaternionConvention, RunSettings, Sequence, TruthFrame, guess_frame, run,
+};
+use slam_dataset::{Trajectory, TrajectoryFormat};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Scenario, Simulation};
 
@@ -119,4 +121,55 @@ fn visual_inertial_local_ba_keeps_tracking_within_a_centimetre() {
     assert_eq!(report.lost, 0);
     let ate = report.accuracy.ate_rmse.expect("a truth");
     assert!(ate < 0.01, "ATE {ate} m");
+}
+
+/// A `--gt` file: camera poses are told from body poses by the accelerometer, quaternions of
+/// the other convention are refused with a hint (never taken silently), and a bad file names
+/// itself, the line and the value.
+#[test]
+fn a_ground_truth_file_is_read_in_the_frame_the_accelerometer_says() {
+    let sequence = simulated("indoor-easy", 3.0);
+    let rig = sequence.rig(None).expect("rig");
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join("camera_truth.csv");
+    let camera = camera_truth(&sequence);
+    camera
+        .trajectory
+        .write(&path, TrajectoryFormat::Euroc)
+        .unwrap();
+    let read = |path: &std::path::Path, convention| {
+        GroundTruth::read(path, &sequence, &rig, None, convention)
+    };
+    let truth = read(&path, QuaternionConvention::Hamilton).expect("read");
+    assert_eq!(truth.frame, TruthFrame::Camera);
+    assert_eq!(truth.trajectory.len(), camera.trajectory.len());
+    assert!(truth.biases.is_none(), "8 columns carry no biases");
+    let error = read(&path, QuaternionConvention::Jpl)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("fit neither frame") && error.contains("--gt-quaternion hamilton"),
+        "{error}"
+    );
+    let bad = dir.join("bad_truth.txt");
+    std::fs::write(&bad, "1.0 0 0 0 0 0 0 1\n2.0 0 0 x 0 0 0 1\n").unwrap();
+    let error = read(&bad, QuaternionConvention::Hamilton)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("bad_truth.txt:2") && error.contains("\"x\""),
+        "{error}"
+    );
+    // KITTI rows need one pose per frame.
+    let kitti = dir.join("short.kitti");
+    Trajectory {
+        stamps: None,
+        poses: vec![Se3::identity(); 3],
+    }
+    .write(&kitti, TrajectoryFormat::Kitti)
+    .unwrap();
+    let error = read(&kitti, QuaternionConvention::Hamilton)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("3 poses for"), "{error}");
 }
