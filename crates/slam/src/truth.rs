@@ -114,12 +114,11 @@ impl GroundTruth {
             }
             format => (Trajectory::read(path, format)?, None),
         };
-        let mut trajectory = stamped(trajectory, sequence, path)?;
-        if convention == QuaternionConvention::Jpl {
-            for pose in &mut trajectory.poses {
-                pose.rotation = pose.rotation.inverse();
-            }
-        }
+        let trajectory = stamped(trajectory, sequence, path)?;
+        let trajectory = match convention {
+            QuaternionConvention::Hamilton => trajectory,
+            QuaternionConvention::Jpl => transposed(&trajectory),
+        };
         let (samples, _) = sequence.imu();
         let t_bi = rig.imu.map_or_else(Se3::identity, |imu| imu.t_bi);
         let guessed = guess_frame(&trajectory, &samples, &t_bi, &rig.t_b_camera());
@@ -128,28 +127,21 @@ impl GroundTruth {
             (None, Some(([body, camera], frame))) => {
                 if body.min(camera) > MAX_GUESSED_TILT_DEG {
                     // A hint, not a guess: the other convention is only named.
-                    let transposed = Trajectory {
-                        stamps: trajectory.stamps.clone(),
-                        poses: trajectory
-                            .poses
-                            .iter()
-                            .map(|p| Se3::new(p.rotation.inverse(), p.translation))
-                            .collect(),
-                    };
-                    let other = guess_frame(&transposed, &samples, &t_bi, &rig.t_b_camera())
-                        .filter(|(tilts, _)| tilts[0].min(tilts[1]) <= MAX_GUESSED_TILT_DEG)
-                        .map_or(String::new(), |(tilts, frame)| {
-                            let (name, flag) = match convention {
-                                QuaternionConvention::Hamilton => ("JPL", "jpl"),
-                                QuaternionConvention::Jpl => ("Hamilton", "hamilton"),
-                            };
-                            format!(
-                                "; read as {name} quaternions they fit the {} frame ({:.1}°): \
+                    let other =
+                        guess_frame(&transposed(&trajectory), &samples, &t_bi, &rig.t_b_camera())
+                            .filter(|(tilts, _)| tilts[0].min(tilts[1]) <= MAX_GUESSED_TILT_DEG)
+                            .map_or(String::new(), |(tilts, frame)| {
+                                let (name, flag) = match convention {
+                                    QuaternionConvention::Hamilton => ("JPL", "jpl"),
+                                    QuaternionConvention::Jpl => ("Hamilton", "hamilton"),
+                                };
+                                format!(
+                                    "; read as {name} quaternions they fit the {} frame ({:.1}°): \
                                  --gt-quaternion {flag}",
-                                frame.name(),
-                                tilts[0].min(tilts[1])
-                            )
-                        });
+                                    frame.name(),
+                                    tilts[0].min(tilts[1])
+                                )
+                            });
                     return Err(crate::Error::Rig(format!(
                         "{}: its orientations fit neither frame: the accelerometer's mean \
                          direction is {body:.1}° from its vertical as body poses, {camera:.1}° \
@@ -193,6 +185,18 @@ impl GroundTruth {
             TruthFrame::Body => *t_bc,
             TruthFrame::Camera => rig.t_b_camera().inverse().compose(t_bc),
         }
+    }
+}
+
+/// The poses with their rotations transposed (the other quaternion convention), positions kept.
+fn transposed(trajectory: &Trajectory) -> Trajectory {
+    Trajectory {
+        stamps: trajectory.stamps.clone(),
+        poses: trajectory
+            .poses
+            .iter()
+            .map(|p| Se3::new(p.rotation.inverse(), p.translation))
+            .collect(),
     }
 }
 
