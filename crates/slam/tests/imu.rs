@@ -1,7 +1,11 @@
 //! The IMU in a run of the simulated default (indoor-easy, seed 0, IMU included): the mode the
 //! data allows, and the initialisation local mapping makes against the simulation's truth.
 
-use slam::{Mode, RunSettings, Sequence, run};
+use slam::{
+    GroundTruth, Mode, QuaternionConvention, RunSettings, Sequence, TruthFrame, guess_frame, run,
+};
+use slam_dataset::{Trajectory, TrajectoryFormat};
+use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Scenario, Simulation};
 
 fn simulated(preset: &str, seconds: f64) -> Sequence {
@@ -26,11 +30,44 @@ fn the_mode_is_the_most_capable_the_data_allows_and_refuses_what_it_cannot() {
     assert!(Mode::resolve(Some(Mode::StereoInertial), &rgbd).is_err());
 }
 
+/// The simulation's body truth as poses of its left camera (`T_wc = T_wb · T_bc`), with its
+/// biases: what a `--gt` file of camera poses gives.
+fn camera_truth(sequence: &Sequence) -> GroundTruth {
+    let rig = sequence.rig(None).expect("rig");
+    let body = sequence.ground_truth().expect("a truth");
+    assert_eq!(body.frame, TruthFrame::Body);
+    let t_bc = rig.t_b_camera();
+    let poses = body
+        .trajectory
+        .poses
+        .iter()
+        .map(|t_wb| t_wb.compose(&t_bc))
+        .collect();
+    let (samples, _) = sequence.imu();
+    let guess = |truth: &GroundTruth| {
+        guess_frame(&truth.trajectory, &samples, &Se3::identity(), &t_bc)
+            .expect("samples")
+            .1
+    };
+    let camera = GroundTruth {
+        trajectory: Trajectory::stamped(body.trajectory.stamps.clone().unwrap(), poses).unwrap(),
+        frame: TruthFrame::Camera,
+        ..body.clone()
+    };
+    assert_eq!(guess(&body), TruthFrame::Body);
+    assert_eq!(guess(&camera), TruthFrame::Camera);
+    camera
+}
+
+/// The initialisation against a ground truth of camera poses (a wrong frame would put gravity
+/// 90° off), and the check of the rig's `T_bc` rotation against the gyro: the simulation's is
+/// exact, so the hand-eye rotation lands on it.
 #[test]
 fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
     let sequence = simulated("indoor-easy", 12.0);
     let settings = RunSettings {
         deterministic: true,
+        ground_truth: Some(camera_truth(&sequence)),
         ..RunSettings::default()
     };
     let report = run("sim".into(), &sequence, &settings, |_, _| {})
@@ -50,7 +87,14 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
         gyro <= 0.1 * true_gyro + 1e-4,
         "gyro bias error {gyro} rad/s"
     );
-    // Visual-only, the same sequence gives no initialisation.
+    let ate = report.accuracy.ate_rmse.expect("a truth");
+    assert!(ate < 0.02, "ATE {ate} m against the camera poses");
+    let t_bc_error = imu.t_bc_rotation_error_deg.expect("rotation enough");
+    assert!(
+        t_bc_error < 0.5,
+        "T_bc rotation {t_bc_error}° from the gyro's"
+    );
+    // Visual-only, the same sequence gives no initialisation and no check.
     let visual = RunSettings {
         mode: Some(Mode::Stereo),
         ..settings
@@ -59,6 +103,7 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
         .expect("run")
         .report;
     assert_eq!(report.imu.imu_initialised_s, None);
+    assert_eq!(report.imu.t_bc_rotation_error_deg, None);
 }
 
 #[test]
@@ -86,7 +131,6 @@ fn visual_inertial_local_ba_keeps_tracking_within_a_centimetre() {
 #[test]
 fn a_one_second_black_outage_is_carried_by_the_imu() {
     use slam::Images;
-    use slam_optim::lie::{LieGroup, Se3};
     use slam_sim::{Outage, OutageKind};
     use slam_vio::TrackingState;
 
@@ -167,4 +211,55 @@ fn a_one_second_black_outage_is_carried_by_the_imu() {
         truly.norm(),
         resumed - back
     );
+}
+
+/// A `--gt` file: camera poses are told from body poses by the accelerometer, quaternions of
+/// the other convention are refused with a hint (never taken silently), and a bad file names
+/// itself, the line and the value.
+#[test]
+fn a_ground_truth_file_is_read_in_the_frame_the_accelerometer_says() {
+    let sequence = simulated("indoor-easy", 3.0);
+    let rig = sequence.rig(None).expect("rig");
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join("camera_truth.csv");
+    let camera = camera_truth(&sequence);
+    camera
+        .trajectory
+        .write(&path, TrajectoryFormat::Euroc)
+        .unwrap();
+    let read = |path: &std::path::Path, convention| {
+        GroundTruth::read(path, &sequence, &rig, None, convention)
+    };
+    let truth = read(&path, QuaternionConvention::Hamilton).expect("read");
+    assert_eq!(truth.frame, TruthFrame::Camera);
+    assert_eq!(truth.trajectory.len(), camera.trajectory.len());
+    assert!(truth.biases.is_none(), "8 columns carry no biases");
+    let error = read(&path, QuaternionConvention::Jpl)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("fit neither frame") && error.contains("--gt-quaternion hamilton"),
+        "{error}"
+    );
+    let bad = dir.join("bad_truth.txt");
+    std::fs::write(&bad, "1.0 0 0 0 0 0 0 1\n2.0 0 0 x 0 0 0 1\n").unwrap();
+    let error = read(&bad, QuaternionConvention::Hamilton)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("bad_truth.txt:2") && error.contains("\"x\""),
+        "{error}"
+    );
+    // KITTI rows need one pose per frame.
+    let kitti = dir.join("short.kitti");
+    Trajectory {
+        stamps: None,
+        poses: vec![Se3::identity(); 3],
+    }
+    .write(&kitti, TrajectoryFormat::Kitti)
+    .unwrap();
+    let error = read(&kitti, QuaternionConvention::Hamilton)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("3 poses for"), "{error}");
 }
