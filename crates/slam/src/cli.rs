@@ -153,8 +153,9 @@ pub struct RunFlags {
     pub gt_frame: Option<TruthFrame>,
     /// How the `--gt` file's quaternions are meant: `hamilton` (the pose's rotation, EuRoC and
     /// TUM) or `jpl` (its transpose, as EuRoC V1_01's `V101_GT_leftcam.txt` is written).
-    #[arg(long, value_enum, requires = "gt", default_value = "hamilton")]
-    pub gt_quaternion: QuaternionConvention,
+    /// Default: Hamilton's, or JPL's with a warning when only those fit the accelerometer.
+    #[arg(long, value_enum, requires = "gt")]
+    pub gt_quaternion: Option<QuaternionConvention>,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -181,13 +182,16 @@ pub fn run_sequence(
         ground_truth: match &flags.gt {
             Some(file) => {
                 let rig = sequence.rig(settings.rgbd)?;
-                Some(GroundTruth::read(
-                    file,
-                    sequence,
-                    &rig,
-                    flags.gt_frame,
-                    flags.gt_quaternion,
-                )?)
+                let truth =
+                    GroundTruth::read(file, sequence, &rig, flags.gt_frame, flags.gt_quaternion)?;
+                if truth.inferred_convention == Some(QuaternionConvention::Jpl) {
+                    eprintln!(
+                        "warning: {}: its quaternions fit the accelerometer only read as JPL's \
+                         (the transposed rotations): read so; name it with --gt-quaternion",
+                        file.display()
+                    );
+                }
+                Some(truth)
             }
             None => settings.ground_truth.clone(),
         },

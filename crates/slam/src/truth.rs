@@ -70,6 +70,10 @@ pub struct GroundTruth {
     pub frame: TruthFrame,
     /// The IMU bias at each pose (EuRoC's state estimate, the simulator's truth).
     pub biases: Option<Vec<ImuBias>>,
+    /// The quaternion convention [`GroundTruth::read`] took without being told: JPL, when the
+    /// file's quaternions read as Hamilton's fit neither frame and read as JPL's do (the
+    /// runners warn, naming `--gt-quaternion`). `None` when named or Hamilton's.
+    pub inferred_convention: Option<QuaternionConvention>,
 }
 
 impl GroundTruth {
@@ -79,6 +83,7 @@ impl GroundTruth {
             trajectory,
             frame,
             biases: None,
+            inferred_convention: None,
         }
     }
 
@@ -87,14 +92,16 @@ impl GroundTruth {
     /// the format guessed from the first row. `frame` says which frame the poses are of;
     /// without it, the camera for a sequence without IMU that is not EuRoC, else the one the
     /// accelerometer agrees with ([`guess_frame`]).
-    /// The quaternions are read as `convention` says. A guessed frame whose accelerometer
-    /// check is off by more than 5° is refused, naming the file and both frames' figures.
+    /// The quaternions are read as `convention` says; without one as Hamilton's, or as JPL's
+    /// when only those fit a frame by the accelerometer ([`Self::inferred_convention`]). A
+    /// guessed frame whose accelerometer check is off by more than 5° is refused, naming the
+    /// file, both frames' figures and the convention that would fit, if one does.
     pub fn read(
         path: &Path,
         sequence: &Sequence,
         rig: &Rig,
         frame: Option<TruthFrame>,
-        convention: QuaternionConvention,
+        convention: Option<QuaternionConvention>,
     ) -> Result<Self> {
         let (trajectory, biases) = match TrajectoryFormat::guess(path)? {
             TrajectoryFormat::Euroc => {
@@ -115,33 +122,42 @@ impl GroundTruth {
             format => (Trajectory::read(path, format)?, None),
         };
         let trajectory = stamped(trajectory, sequence, path)?;
-        let trajectory = match convention {
-            QuaternionConvention::Hamilton => trajectory,
-            QuaternionConvention::Jpl => transposed(&trajectory),
+        let mut trajectory = match convention {
+            Some(QuaternionConvention::Jpl) => transposed(&trajectory),
+            _ => trajectory,
         };
+        let mut inferred_convention = None;
         let (samples, _) = sequence.imu();
         let t_bi = rig.imu.map_or_else(Se3::identity, |imu| imu.t_bi);
         let guessed = guess_frame(&trajectory, &samples, &t_bi, &rig.t_b_camera());
         let frame = match (frame, guessed) {
             (Some(frame), _) => frame,
             (None, Some(([body, camera], frame))) => {
-                if body.min(camera) > MAX_GUESSED_TILT_DEG {
-                    // A hint, not a guess: the other convention is only named.
-                    let other =
-                        guess_frame(&transposed(&trajectory), &samples, &t_bi, &rig.t_b_camera())
-                            .filter(|(tilts, _)| tilts[0].min(tilts[1]) <= MAX_GUESSED_TILT_DEG)
-                            .map_or(String::new(), |(tilts, frame)| {
-                                let (name, flag) = match convention {
-                                    QuaternionConvention::Hamilton => ("JPL", "jpl"),
-                                    QuaternionConvention::Jpl => ("Hamilton", "hamilton"),
-                                };
-                                format!(
-                                    "; read as {name} quaternions they fit the {} frame ({:.1}°): \
+                let other =
+                    guess_frame(&transposed(&trajectory), &samples, &t_bi, &rig.t_b_camera())
+                        .filter(|(tilts, _)| tilts[0].min(tilts[1]) <= MAX_GUESSED_TILT_DEG);
+                if body.min(camera) > MAX_GUESSED_TILT_DEG
+                    && convention.is_none()
+                    && let Some((_, other_frame)) = other
+                {
+                    // Not named, and only JPL's reading fits: taken, and said.
+                    trajectory = transposed(&trajectory);
+                    inferred_convention = Some(QuaternionConvention::Jpl);
+                    other_frame
+                } else if body.min(camera) > MAX_GUESSED_TILT_DEG {
+                    // Named, and the other convention would fit: only named in the error.
+                    let other = other.map_or(String::new(), |(tilts, frame)| {
+                        let (name, flag) = match convention {
+                            Some(QuaternionConvention::Jpl) => ("Hamilton", "hamilton"),
+                            _ => ("JPL", "jpl"),
+                        };
+                        format!(
+                            "; read as {name} quaternions they fit the {} frame ({:.1}°): \
                                  --gt-quaternion {flag}",
-                                    frame.name(),
-                                    tilts[0].min(tilts[1])
-                                )
-                            });
+                            frame.name(),
+                            tilts[0].min(tilts[1])
+                        )
+                    });
                     return Err(crate::Error::Rig(format!(
                         "{}: its orientations fit neither frame: the accelerometer's mean \
                          direction is {body:.1}° from its vertical as body poses, {camera:.1}° \
@@ -149,8 +165,9 @@ impl GroundTruth {
                          convention with --gt-quaternion){other}",
                         path.display()
                     )));
+                } else {
+                    frame
                 }
-                frame
             }
             (None, None) if matches!(sequence, Sequence::Euroc(_)) => TruthFrame::Body,
             (None, None) => TruthFrame::Camera,
@@ -159,6 +176,7 @@ impl GroundTruth {
             trajectory,
             frame,
             biases,
+            inferred_convention,
         })
     }
 

@@ -230,22 +230,44 @@ fn a_ground_truth_file_is_read_in_the_frame_the_accelerometer_says() {
     let read = |path: &std::path::Path, convention| {
         GroundTruth::read(path, &sequence, &rig, None, convention)
     };
-    let truth = read(&path, QuaternionConvention::Hamilton).expect("read");
+    let truth = read(&path, Some(QuaternionConvention::Hamilton)).expect("read");
     assert_eq!(truth.frame, TruthFrame::Camera);
+    assert_eq!(truth.inferred_convention, None);
     assert_eq!(truth.trajectory.len(), camera.trajectory.len());
     assert!(truth.biases.is_none(), "8 columns carry no biases");
-    let error = read(&path, QuaternionConvention::Jpl)
+    let error = read(&path, Some(QuaternionConvention::Jpl))
         .unwrap_err()
         .to_string();
     assert!(
         error.contains("fit neither frame") && error.contains("--gt-quaternion hamilton"),
         "{error}"
     );
-    let bad = dir.join("bad_truth.txt");
-    std::fs::write(&bad, "1.0 0 0 0 0 0 0 1\n2.0 0 0 x 0 0 0 1\n").unwrap();
-    let error = read(&bad, QuaternionConvention::Hamilton)
+    // Unnamed, a file written with the transposed rotations is read as JPL's, and says so.
+    let jpl = dir.join("jpl_truth.csv");
+    let transposed = Trajectory {
+        stamps: camera.trajectory.stamps.clone(),
+        poses: camera
+            .trajectory
+            .poses
+            .iter()
+            .map(|p| Se3::new(p.rotation.inverse(), p.translation))
+            .collect(),
+    };
+    transposed.write(&jpl, TrajectoryFormat::Euroc).unwrap();
+    let truth = read(&jpl, None).expect("read as JPL");
+    assert_eq!(truth.inferred_convention, Some(QuaternionConvention::Jpl));
+    assert_eq!(truth.frame, TruthFrame::Camera);
+    let back = truth.trajectory.poses[5]
+        .rotation
+        .compose(&camera.trajectory.poses[5].rotation.inverse());
+    assert!(back.log().norm() < 1e-6, "the rotations read back");
+    let error = read(&jpl, Some(QuaternionConvention::Hamilton))
         .unwrap_err()
         .to_string();
+    assert!(error.contains("--gt-quaternion jpl"), "{error}");
+    let bad = dir.join("bad_truth.txt");
+    std::fs::write(&bad, "1.0 0 0 0 0 0 0 1\n2.0 0 0 x 0 0 0 1\n").unwrap();
+    let error = read(&bad, None).unwrap_err().to_string();
     assert!(
         error.contains("bad_truth.txt:2") && error.contains("\"x\""),
         "{error}"
@@ -258,8 +280,6 @@ fn a_ground_truth_file_is_read_in_the_frame_the_accelerometer_says() {
     }
     .write(&kitti, TrajectoryFormat::Kitti)
     .unwrap();
-    let error = read(&kitti, QuaternionConvention::Hamilton)
-        .unwrap_err()
-        .to_string();
+    let error = read(&kitti, None).unwrap_err().to_string();
     assert!(error.contains("3 poses for"), "{error}");
 }

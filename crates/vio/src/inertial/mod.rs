@@ -20,7 +20,7 @@
 //!   mapping makes on its keyframes until one is accepted ([`ImuInitialisation`], kept by the
 //!   map; [`ImuState`] in the tracking result).
 //!
-//! Tracking does not use the IMU yet (no prediction); local mapping predicts each keyframe's
+//! Tracking uses the map's initialisation (`tracking/inertial.rs`); local mapping predicts each keyframe's
 //! velocity and bias and can refine them in its bundle adjustment (`local_mapping/inertial.rs`).
 
 mod config;

@@ -221,8 +221,8 @@ pub struct TrackingResult {
     /// The reference keyframe and `T_cr`, the frame's pose relative to it when tracked: the
     /// frame's place in the map, which follows when local mapping moves the keyframe.
     pub reference: Option<(KeyFrameId, Se3)>,
-    /// Where the map's IMU initialisation stands (local mapping makes it; tracking does not
-    /// use the IMU yet).
+    /// Where the map's IMU initialisation stands (local mapping makes it; tracking uses the
+    /// IMU once it is initialised).
     pub imu: ImuState,
 }
 
