@@ -10,8 +10,8 @@ pub mod local_mapping;
 pub mod loop_closing;
 pub mod map;
 pub mod matcher;
-#[cfg(test)]
-mod test_scene;
+#[cfg(any(test, feature = "synthetic"))]
+pub mod test_scene;
 pub mod tracking;
 
 pub use error::{Error, Result};

@@ -1,5 +1,6 @@
-//! Constructed frames for the unit tests: exact projections of known points with distinct
-//! descriptors, so that what decides an outcome is the geometry, not the feature extraction.
+//! Constructed frames for the unit tests, benchmarks and fuzz seeds (behind the `synthetic`
+//! feature): exact projections of known points with distinct descriptors, so that what decides
+//! an outcome is the geometry, not the feature extraction.
 
 use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
@@ -8,8 +9,17 @@ use slam_orb::{Descriptor, Features, KeyPoint};
 
 use crate::frame::Frame;
 
+/// A pinhole stereo camera of 640x480 pixels, 400 px focal length, 10 cm baseline.
+pub const CAMERA: StereoPinhole = StereoPinhole {
+    fx: 400.0,
+    fy: 400.0,
+    cx: 320.0,
+    cy: 240.0,
+    bf: 40.0,
+};
+
 /// A pseudo-random descriptor per point (xorshift): distinct points are ~128 bits apart.
-pub(crate) fn descriptor(seed: u64) -> Descriptor {
+pub fn descriptor(seed: u64) -> Descriptor {
     let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     std::array::from_fn(|_| {
         s ^= s << 13;
@@ -22,7 +32,7 @@ pub(crate) fn descriptor(seed: u64) -> Descriptor {
 /// The frame `id` of `camera` seeing `points` from `t_cw`: a level-0 keypoint (angle 0) with
 /// the point's descriptor at each projection inside the 640x480 image, with its depth and right
 /// column when `with_depth`.
-pub(crate) fn observe(
+pub fn observe(
     id: u64,
     camera: StereoPinhole,
     t_cw: &Se3,

@@ -34,15 +34,7 @@ pub(super) fn fuse_neighbours(
         let points = points_of(&store.read(), kf);
         fused += fuse(store, target, &points);
     }
-    let mut seen = BTreeSet::new();
-    let candidates: Vec<MapPointId> = {
-        let map = store.read();
-        targets
-            .iter()
-            .flat_map(|t| points_of(&map, *t))
-            .filter(|mp| seen.insert(*mp))
-            .collect()
-    };
+    let candidates = distinct_points_of(&store.read(), targets);
     fused + fuse(store, kf, &candidates)
 }
 
@@ -69,6 +61,20 @@ fn points_of(map: &Map, kf: KeyFrameId) -> Vec<MapPointId> {
     map.keyframe(kf)
         .map(|k| k.map_points().iter().flatten().copied().collect())
         .unwrap_or_default()
+}
+
+/// The points the `keyframes` observe, each once, in the order the keyframes and their
+/// keypoints first see them (the candidates of a fusion, the old side of a loop).
+pub(crate) fn distinct_points_of(
+    map: &Map,
+    keyframes: impl IntoIterator<Item = KeyFrameId>,
+) -> Vec<MapPointId> {
+    let mut seen = BTreeSet::new();
+    keyframes
+        .into_iter()
+        .flat_map(|k| points_of(map, k))
+        .filter(|mp| seen.insert(*mp))
+        .collect()
 }
 
 /// Projects `points` into keyframe `kf` and fuses each with the keypoint it lands on, in

@@ -4,7 +4,7 @@
 //! read guard, optimised without the lock (tracking goes on meanwhile), and written back under
 //! one short write guard, skipping what the map lost in the meantime.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Vector3;
@@ -19,6 +19,7 @@ use slam_preint::{BiasRandomWalkFactor, ImuFactor, ImuNoise, InertialStateKeys};
 
 use super::LocalMappingConfig;
 use super::inertial::{self, Chain};
+use super::pause::MappingPause;
 use super::triangulation::{CHI2_MONO, CHI2_STEREO, within_gate};
 use crate::inertial::ImuInitialiser;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
@@ -90,14 +91,104 @@ pub(super) fn run(
 }
 
 /// Global bundle adjustment (after a loop correction, ORB-SLAM2's `RunGlobalBundleAdjustment`):
-/// [`run`] with every keyframe free but the map's first.
+/// [`run`]'s two rounds over a copy of every keyframe (all free but the map's first) and point,
+/// merged into the map as it is then ([`GlobalBa::merge`]). `stop` abandons it (a new loop
+/// came, or the run ends) and leaves the map as it is: [`LocalBaOutcome::Interrupted`]. With
+/// `pause` (loop closing on its own thread) local mapping is stopped around the merge.
 pub(crate) fn run_global(
     store: &MapStore,
     iterations: (usize, usize),
-    interrupt: &AtomicBool,
+    stop: &AtomicBool,
+    pause: Option<&MappingPause>,
 ) -> LocalBaOutcome {
-    let all: BTreeSet<KeyFrameId> = store.read().keyframes().map(|k| k.id()).collect();
-    run_over(store, &all, iterations, interrupt, None)
+    let Some(mut global) = GlobalBa::copy(&store.read()) else {
+        return LocalBaOutcome::Skipped;
+    };
+    if !global.optimise(iterations, stop) {
+        return LocalBaOutcome::Skipped;
+    }
+    if stop.load(Ordering::Acquire) {
+        return LocalBaOutcome::Interrupted;
+    }
+    let held = pause.map(|p| p.hold(stop));
+    if matches!(held, Some(None)) {
+        return LocalBaOutcome::Interrupted;
+    }
+    global.merge(&mut store.write());
+    LocalBaOutcome::Done
+}
+
+/// A global BA's copy of the map: every keyframe free but the first, every point.
+pub(crate) struct GlobalBa {
+    window: Window,
+}
+
+impl GlobalBa {
+    /// The copy of `map`; `None` without a keyframe to free.
+    pub(crate) fn copy(map: &Map) -> Option<Self> {
+        let all: BTreeSet<KeyFrameId> = map.keyframes().map(|k| k.id()).collect();
+        Some(Self {
+            window: window(map, &all, None)?,
+        })
+    }
+
+    /// [`run`]'s two rounds on the copy until `stop` is raised; `false` when the solver fails.
+    pub(crate) fn optimise(&mut self, iterations: (usize, usize), stop: &AtomicBool) -> bool {
+        two_rounds(&mut self.window, iterations, stop).is_some()
+    }
+
+    /// Writes the optimised copy into `map`, which may have grown since the copy (ORB-SLAM2's
+    /// merge at the end of `RunGlobalBundleAdjustment`): the copied keyframes and points take
+    /// their optimised values and lose their outlier observations ([`write_back`]); a keyframe
+    /// added since moves with its spanning-tree parent (its pose relative to the parent kept),
+    /// a point added since with its reference keyframe (else its first observer that moved).
+    /// Tracking is told, as after a loop correction ([`Map::mark_corrected`]).
+    pub(crate) fn merge(&self, map: &mut Map) {
+        let before: BTreeMap<KeyFrameId, Se3> =
+            map.keyframes().map(|k| (k.id(), *k.t_cw())).collect();
+        let mut after: BTreeMap<KeyFrameId, Se3> = self
+            .window
+            .keyframes
+            .iter()
+            .filter(|k| before.contains_key(&k.id))
+            .map(|k| (k.id, k.t_cw))
+            .collect();
+        let mut queue: VecDeque<KeyFrameId> = after.keys().copied().collect();
+        while let Some(parent) = queue.pop_front() {
+            for child in map.covisibility().children(parent) {
+                if after.contains_key(&child) {
+                    continue;
+                }
+                let t_child_parent = before[&child].compose(&before[&parent].inverse());
+                after.insert(child, t_child_parent.compose(&after[&parent]));
+                queue.push_back(child);
+            }
+        }
+        let copied: BTreeSet<MapPointId> = self.window.points.iter().map(|p| p.0).collect();
+        let moves: Vec<(MapPointId, Vector3<f64>)> = map
+            .points()
+            .filter(|p| !copied.contains(&p.id()))
+            .filter_map(|p| {
+                let on = Some(p.reference())
+                    .filter(|r| p.observations().contains_key(r))
+                    .into_iter()
+                    .chain(p.observations().keys().copied())
+                    .find(|k| after.contains_key(k))?;
+                let moved = after[&on].inverse_act(&before[&on].act(p.position()));
+                Some((p.id(), moved))
+            })
+            .collect();
+        write_back(map, &self.window);
+        let copied_keyframes: BTreeSet<KeyFrameId> =
+            self.window.keyframes.iter().map(|k| k.id).collect();
+        for (k, t_cw) in after.iter().filter(|(k, _)| !copied_keyframes.contains(k)) {
+            map.set_keyframe_pose(*k, *t_cw);
+        }
+        for (mp, position) in moves {
+            map.set_point_position(mp, position);
+        }
+        map.mark_corrected();
+    }
 }
 
 /// [`run`] with the keyframes `local` free, `iterations` before and after the outliers go.
@@ -111,21 +202,8 @@ fn run_over(
     let Some(mut window) = window(&store.read(), local, imu) else {
         return LocalBaOutcome::Skipped;
     };
-    let mut inliers: Vec<bool> = window
-        .observations
-        .iter()
-        .map(|o| chi2_ok(&window, o))
-        .collect();
-    if optimise(&mut window, &inliers, iterations.0, interrupt).is_none() {
+    if two_rounds(&mut window, iterations, interrupt).is_none() {
         return LocalBaOutcome::Skipped;
-    }
-    if !interrupt.load(Ordering::Acquire) {
-        for (inlier, o) in inliers.iter_mut().zip(&window.observations) {
-            *inlier = *inlier && chi2_ok(&window, o);
-        }
-        if optimise(&mut window, &inliers, iterations.1, interrupt).is_none() {
-            return LocalBaOutcome::Skipped;
-        }
     }
     let interrupted = interrupt.load(Ordering::Acquire);
     write_back(&mut store.write(), &window);
@@ -136,12 +214,34 @@ fn run_over(
     }
 }
 
+/// `iterations.0` iterations on the observations within the χ² gate, then, unless
+/// `interrupt` is raised, `iterations.1` more on those still within it; `None` when the
+/// solver fails.
+fn two_rounds(
+    window: &mut Window,
+    iterations: (usize, usize),
+    interrupt: &AtomicBool,
+) -> Option<()> {
+    let mut inliers: Vec<bool> = window
+        .observations
+        .iter()
+        .map(|o| chi2_ok(window, o))
+        .collect();
+    optimise(window, &inliers, iterations.0, interrupt)?;
+    if !interrupt.load(Ordering::Acquire) {
+        for (inlier, o) in inliers.iter_mut().zip(&window.observations) {
+            *inlier = *inlier && chi2_ok(window, o);
+        }
+        optimise(window, &inliers, iterations.1, interrupt)?;
+    }
+    Some(())
+}
+
 /// `kf` and its covisible keyframes: the free keyframes of its local BA.
 fn covisible_window(map: &Map, kf: KeyFrameId) -> BTreeSet<KeyFrameId> {
-    std::iter::once(kf)
-        .chain(map.covisibility().neighbours(kf).map(|n| n.0))
-        .filter(|k| map.keyframe(*k).is_some())
-        .collect()
+    let mut window = map.covisibility().neighbourhood(kf);
+    window.retain(|k| map.keyframe(*k).is_some());
+    window
 }
 
 /// The window of the keyframes `local`: they free (the map's first keyframe always fixed),

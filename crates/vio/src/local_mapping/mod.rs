@@ -15,13 +15,17 @@
 //! interrupts the bundle adjustment. The steps hold the map's write lock only to change it
 //! (searches and checks read it), so tracking reads the map between them. The same [`LocalMapping`] runs inline after
 //! each frame ([`LocalMapping::run`], the sequential mode: the same input gives the same map)
-//! or on its own thread ([`LocalMapping::spawn`]).
+//! or on its own thread ([`LocalMapping::spawn`]). Each mapped keyframe then goes to loop
+//! closing ([`LocalMapping::with_loop_closing`]): inline in the sequential mode, queued to loop
+//! closing's own thread in the threaded one, which stops local mapping while it corrects a loop
+//! (`pause`).
 
 mod culling;
 pub(crate) mod fusion;
 mod inertial;
 mod insertion;
 pub(crate) mod local_ba;
+pub(crate) mod pause;
 #[cfg(test)]
 mod tests;
 mod thread;
@@ -36,9 +40,10 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use crate::inertial::ImuInitialiser;
-use crate::loop_closing::LoopClosing;
+use crate::loop_closing::{LoopClosing, LoopClosingThread};
 use crate::map::{KeyFrameId, MapPointId, MapStore, image_vectors};
 use crate::tracking::{KeyFrameQueue, KeyFrameRequest, Tracker, TrackerConfig, keyframe_channel};
+use pause::MappingPause;
 use slam_orb::bow::Vocabulary;
 
 /// Longest time between consecutive keyframes that keyframe culling leaves with an IMU,
@@ -143,8 +148,17 @@ pub struct LocalMapping {
     /// The vocabulary whose vectors of each keyframe go into the map's keyframe database.
     vocabulary: Option<Arc<Vocabulary>>,
     /// Loop closing, which takes each keyframe once it is mapped.
-    loop_closing: Option<LoopClosing>,
+    loop_closing: Option<LoopCloser>,
+    /// With local mapping on its own thread: where loop closing stops it.
+    pause: Option<Arc<MappingPause>>,
     stats: MappingStats,
+}
+
+/// Loop closing inline after each mapped keyframe, or on its own thread.
+#[derive(Debug)]
+enum LoopCloser {
+    Inline(LoopClosing),
+    Threaded(LoopClosingThread),
 }
 
 impl LocalMapping {
@@ -166,6 +180,7 @@ impl LocalMapping {
             imu: None,
             vocabulary: None,
             loop_closing: None,
+            pause: None,
             stats: MappingStats::default(),
         }
     }
@@ -187,13 +202,17 @@ impl LocalMapping {
     /// The same, handing each mapped keyframe to `loop_closing` (on the same map; it needs
     /// [`LocalMapping::with_vocabulary`] for the keyframe database).
     pub fn with_loop_closing(mut self, loop_closing: LoopClosing) -> Self {
-        self.loop_closing = Some(loop_closing);
+        self.loop_closing = Some(LoopCloser::Inline(loop_closing));
         self
     }
 
-    /// Loop closing, if it runs.
+    /// Loop closing, if it runs inline (on its own thread it comes back when
+    /// [`LocalMappingThread::finish`] has joined it).
     pub fn loop_closing(&self) -> Option<&LoopClosing> {
-        self.loop_closing.as_ref()
+        match &self.loop_closing {
+            Some(LoopCloser::Inline(loop_closing)) => Some(loop_closing),
+            _ => None,
+        }
     }
 
     /// The map.
@@ -234,6 +253,9 @@ impl LocalMapping {
             untriangulated.push_back(kf);
         }
         loop {
+            if let Some(pause) = &self.pause {
+                pause.stop_point();
+            }
             while let Some(request) = self.requests.pop() {
                 if let Some(kf) = self.insert(&request) {
                     inserted.push(kf);
@@ -253,8 +275,12 @@ impl LocalMapping {
                 self.refine(kf);
                 self.initialise_imu();
             }
-            if let Some(loop_closing) = self.loop_closing.as_mut() {
-                loop_closing.process(kf);
+            match self.loop_closing.as_mut() {
+                Some(LoopCloser::Inline(loop_closing)) => {
+                    loop_closing.process(kf);
+                }
+                Some(LoopCloser::Threaded(thread)) => thread.send(kf),
+                None => {}
             }
         }
         inserted

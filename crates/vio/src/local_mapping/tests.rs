@@ -3,7 +3,8 @@
 
 use nalgebra::Vector3;
 use slam_optim::camera::StereoPinhole;
-use slam_optim::lie::Se3;
+use slam_optim::lie::{LieGroup, Se3};
+use std::sync::atomic::AtomicBool;
 
 use super::*;
 use crate::frame::Frame;
@@ -229,4 +230,54 @@ fn recent_points_that_frames_do_not_find_are_culled() {
     let erased = culling::cull_recent_points(&mut map, KeyFrameId(k0.0 + 2), &mut recent);
     assert_eq!(erased, ids.len() - 1);
     assert_eq!(map.point_count(), 0);
+}
+
+/// A global BA optimises a copy of the map; a keyframe and a point added meanwhile (the
+/// threaded mode) move with the correction of their spanning-tree parent and reference
+/// keyframe: their poses relative to them are kept, while the parent itself moves.
+#[test]
+fn a_global_ba_moves_what_was_added_during_it_with_its_parent() {
+    let near = wall(8);
+    let far: Vec<Vector3<f64>> = near
+        .iter()
+        .map(|p| p + Vector3::new(0.0, 0.0, 1.0))
+        .collect();
+    let mut map = Map::new();
+    let (_, near_ids) = first_keyframe(&mut map, &near);
+    let both = [near.clone(), far.clone()].concat();
+    let k1_ids = [near_ids, vec![None; far.len()]].concat();
+    let k1 = add(&mut map, frame(1, pose(0.3), &both, true), &k1_ids);
+    let far_ids: Vec<Option<MapPointId>> = (0..far.len())
+        .map(|i| map.add_point(far[i], k1, near.len() + i))
+        .collect();
+    // k1 drifted 1 cm (a pixel) from where its observations of the near wall put it.
+    let drifted = pose(0.31);
+    map.set_keyframe_pose(k1, drifted);
+    let mut global = local_ba::GlobalBa::copy(&map).expect("a free keyframe");
+    // Meanwhile k2 joins, seeing the far wall (which only k1 sees: k1 is its parent) and one
+    // point of its own.
+    let t_21 = pose(0.6).compose(&pose(0.3).inverse());
+    let t_2w = t_21.compose(&drifted);
+    let extra = Vector3::new(0.2, 0.1, 3.0);
+    let seen = [far.clone(), vec![extra]].concat();
+    let k2_ids = [far_ids, vec![None]].concat();
+    let k2 = add(&mut map, frame(2, t_2w, &seen, true), &k2_ids);
+    let own = map.add_point(extra, k2, far.len()).expect("free keypoint");
+    assert_eq!(map.covisibility().parent(k2), Some(k1));
+    let own_in_k2 = t_2w.act(map.point(own).expect("made").position());
+    let never = AtomicBool::new(false);
+    assert!(global.optimise((5, 10), &never));
+    global.merge(&mut map);
+    let t_1w = map.keyframe_pose(k1).expect("kept");
+    let origin = Vector3::zeros();
+    let shift = (t_1w.inverse_act(&origin) - drifted.inverse_act(&origin)).norm();
+    assert!(shift > 0.005, "the parent moved {shift} m");
+    let t_2w_after = map.keyframe_pose(k2).expect("kept");
+    let kept = t_2w_after.compose(&t_1w.inverse()).compose(&t_21.inverse());
+    assert!(kept.log().norm() < 1e-9, "k2 kept its pose relative to k1");
+    let own_after = t_2w_after.act(map.point(own).expect("kept").position());
+    assert!(
+        (own_after - own_in_k2).norm() < 1e-9,
+        "the point kept its place in k2"
+    );
 }

@@ -18,6 +18,7 @@ use slam_orb::bow::FeatureVector;
 use slam_orb::{BruteForceMatcher, RotationHistogram, TH_LOW};
 
 use crate::frame::Frame;
+use crate::local_mapping::fusion::distinct_points_of;
 use crate::map::{KeyFrameId, Map, MapPointId};
 use crate::matcher::search_local_points;
 use crate::tracking::{optimize, project};
@@ -110,15 +111,8 @@ pub(super) fn loop_points(
     candidate: KeyFrameId,
     neighbourhood: usize,
 ) -> Vec<MapPointId> {
-    let mut keyframes = vec![candidate];
-    keyframes.extend(map.covisibility().best_covisible(candidate, neighbourhood));
-    let mut seen = BTreeSet::new();
-    keyframes
-        .iter()
-        .filter_map(|k| map.keyframe(*k))
-        .flat_map(|k| k.map_points().iter().flatten().copied())
-        .filter(|p| seen.insert(*p))
-        .collect()
+    let neighbours = map.covisibility().best_covisible(candidate, neighbourhood);
+    distinct_points_of(map, std::iter::once(candidate).chain(neighbours))
 }
 
 /// The frame's keypoints with depth matched by bag of words to the points of `candidate`

@@ -16,7 +16,7 @@ use slam_optim::{FactorGraph, Solver, SolverOptions};
 
 use super::LoopClosingConfig;
 use super::alignment::Alignment;
-use crate::local_mapping::fusion::fuse_batch;
+use crate::local_mapping::fusion::{distinct_points_of, fuse_batch};
 use crate::map::{KeyFrameId, Map, MapPointId};
 
 /// What one correction did.
@@ -46,12 +46,7 @@ pub(super) fn correct(
     let original: BTreeMap<KeyFrameId, Se3> =
         map.keyframes().map(|k| (k.id(), *k.t_cw())).collect();
     let t_cw_old = *original.get(&kf)?;
-    let connected: BTreeSet<KeyFrameId> = map
-        .covisibility()
-        .neighbours(kf)
-        .map(|n| n.0)
-        .chain(std::iter::once(kf))
-        .collect();
+    let connected = map.covisibility().neighbourhood(kf);
     let neighbours_before: BTreeMap<KeyFrameId, BTreeSet<KeyFrameId>> = connected
         .iter()
         .map(|&k| (k, map.covisibility().neighbours(k).map(|n| n.0).collect()))
@@ -141,14 +136,8 @@ fn fuse_loop(
         map.covisibility()
             .best_covisible(alignment.keyframe, config.neighbourhood),
     );
-    let mut seen = BTreeSet::new();
-    let loop_points: Vec<MapPointId> = neighbourhood
-        .iter()
-        .filter(|k| !connected.contains(k))
-        .filter_map(|k| map.keyframe(*k))
-        .flat_map(|k| k.map_points().iter().flatten().copied())
-        .filter(|p| seen.insert(*p))
-        .collect();
+    let outside = neighbourhood.into_iter().filter(|k| !connected.contains(k));
+    let loop_points = distinct_points_of(map, outside);
     for &k in connected {
         fused += fuse_batch(map, k, &loop_points);
     }

@@ -26,11 +26,7 @@ pub(super) fn candidates(map: &Map, kf: KeyFrameId, bow: &BowVector) -> Vec<KeyF
         return Vec::new();
     };
     let graph = map.covisibility();
-    let connected: BTreeSet<KeyFrameId> = graph
-        .neighbours(kf)
-        .map(|n| n.0)
-        .chain(std::iter::once(kf))
-        .collect();
+    let connected = graph.neighbourhood(kf);
     // The lowest similarity of a keyframe that shares points with `kf`: a loop candidate must
     // look at least as much like it.
     let min_score = connected
@@ -116,12 +112,7 @@ impl Consistency {
         let mut continued = vec![false; self.groups.len()];
         let mut enough = Vec::new();
         for &candidate in candidates {
-            let group: BTreeSet<KeyFrameId> = map
-                .covisibility()
-                .neighbours(candidate)
-                .map(|n| n.0)
-                .chain(std::iter::once(candidate))
-                .collect();
+            let group = map.covisibility().neighbourhood(candidate);
             let mut consistent = false;
             for (i, (previous, count)) in self.groups.iter().enumerate() {
                 if group.is_disjoint(previous) {

@@ -6,25 +6,30 @@
 //! optimisation) and corrected (`correction`: the new side moved onto the old, the duplicated
 //! points fused, the essential graph optimised).
 //!
-//! [`LoopClosing::process`] runs after local mapping has mapped the keyframe, on local
-//! mapping's thread (sequentially in the deterministic mode), so no other stage changes the
-//! map during a correction; tracking follows the corrected map through
-//! [`Map::corrections`](crate::map::Map::corrections). A global bundle adjustment after the
-//! correction is not run yet.
+//! Each correction is followed by a global bundle adjustment. In the sequential mode
+//! [`LoopClosing::process`] runs inline after local mapping has mapped the keyframe; with local
+//! mapping on its own thread ([`LocalMapping::spawn`](crate::LocalMapping::spawn)) loop closing
+//! gets a thread of its own, fed by a queue of mapped keyframes, which stops local mapping
+//! while it corrects and runs the global BA on a fourth thread (`thread`). Tracking follows
+//! the corrected map through [`Map::corrections`](crate::map::Map::corrections).
 
 pub(crate) mod alignment;
 mod correction;
 pub(crate) mod detection;
+mod thread;
 mod window;
+
+pub(crate) use thread::LoopClosingThread;
 
 pub use correction::{LoopCorrection, optimise_essential_graph};
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use crate::local_mapping::local_ba;
+use crate::local_mapping::{LocalBaOutcome, local_ba};
 use crate::map::{KeyFrameId, MapStore};
+use alignment::Alignment;
 
 /// Settings of loop closing (ORB-SLAM2's values by default).
 #[derive(Debug, Clone, PartialEq)]
@@ -89,8 +94,11 @@ pub struct LoopStats {
     pub corrections: Vec<LoopCorrection>,
     /// Wall-clock milliseconds of each keyframe's detection and verification.
     pub detection_ms: Vec<f64>,
-    /// Wall-clock milliseconds of each global bundle adjustment.
+    /// Wall-clock milliseconds of each global bundle adjustment merged into the map.
     pub global_ba_ms: Vec<f64>,
+    /// Global bundle adjustments abandoned for a newer loop or the end of the run (the
+    /// threaded mode).
+    pub global_ba_aborted: usize,
 }
 
 /// The loop-closing stage of one map.
@@ -122,56 +130,75 @@ impl LoopClosing {
         &self.stats
     }
 
-    /// Closes the loop keyframe `kf` (in the keyframe database) detects, if any.
+    /// Closes the loop keyframe `kf` (in the keyframe database) detects, if any, then runs
+    /// the global BA; all inline (the sequential mode, or loop closing on local mapping's
+    /// thread).
     pub fn process(&mut self, kf: KeyFrameId) -> Option<LoopCorrection> {
+        let alignment = self.detect(kf)?;
+        let corrected = correction::correct(&mut self.map.write(), kf, &alignment, &self.config)?;
+        if self.config.global_ba_iterations != (0, 0) {
+            let start = Instant::now();
+            let never = AtomicBool::new(false);
+            let outcome =
+                local_ba::run_global(&self.map, self.config.global_ba_iterations, &never, None);
+            self.record_global_ba(outcome, start.elapsed());
+        }
+        Some(self.closed(corrected))
+    }
+
+    /// Detection and verification of a loop at `kf` without correcting it: the old keyframe
+    /// it closes the loop with, if any (for measurements; [`LoopClosing::process`] corrects).
+    pub fn find_loop(&mut self, kf: KeyFrameId) -> Option<KeyFrameId> {
+        self.detect(kf).map(|a| a.keyframe)
+    }
+
+    /// Detection and verification of a loop at `kf` (under one read guard; local mapping may
+    /// go on meanwhile): the alignment of `kf` with the old side, if a loop is found.
+    fn detect(&mut self, kf: KeyFrameId) -> Option<Alignment> {
         let start = Instant::now();
         self.stats.keyframes += 1;
         self.since_loop += 1;
-        let (bow, features) = {
-            let map = self.map.read();
-            let database = map.database()?;
-            (database.bow(kf)?.clone(), database.features(kf)?.clone())
-        };
-        let accepted = {
-            let map = self.map.read();
-            if self.since_loop <= self.config.min_keyframes_between {
-                Vec::new()
-            } else {
-                let candidates = detection::candidates(&map, kf, &bow);
-                if candidates.is_empty() {
-                    self.consistency.clear();
-                }
-                self.consistency
-                    .update(&map, &candidates, self.config.consistency)
+        let map = self.map.read();
+        let database = map.database()?;
+        let (bow, features) = (database.bow(kf)?, database.features(kf)?);
+        let accepted = if self.since_loop <= self.config.min_keyframes_between {
+            Vec::new()
+        } else {
+            let candidates = detection::candidates(&map, kf, bow);
+            if candidates.is_empty() {
+                self.consistency.clear();
             }
+            self.consistency
+                .update(&map, &candidates, self.config.consistency)
         };
-        let alignment = {
-            let map = self.map.read();
-            let frame = map.keyframe(kf)?.frame().clone();
-            accepted.iter().find_map(|&candidate| {
-                self.stats.verified += 1;
-                let seed = kf.0 ^ candidate.0.rotate_left(32);
-                let thresholds = self.config.thresholds();
-                let aligned =
-                    alignment::align(&map, &frame, &features, candidate, &thresholds, seed)?;
-                window::refine(&map, kf, &aligned, &self.config)
-            })
-        };
+        let frame = map.keyframe(kf)?.frame();
+        let alignment = accepted.iter().find_map(|&candidate| {
+            self.stats.verified += 1;
+            let seed = kf.0 ^ candidate.0.rotate_left(32);
+            let thresholds = self.config.thresholds();
+            let aligned = alignment::align(&map, frame, features, candidate, &thresholds, seed)?;
+            window::refine(&map, kf, &aligned, &self.config)
+        });
         self.stats
             .detection_ms
             .push(start.elapsed().as_secs_f64() * 1e3);
-        let corrected = correction::correct(&mut self.map.write(), kf, &alignment?, &self.config)?;
-        if self.config.global_ba_iterations != (0, 0) {
-            let ba_start = Instant::now();
-            let never = AtomicBool::new(false);
-            local_ba::run_global(&self.map, self.config.global_ba_iterations, &never);
-            self.stats
-                .global_ba_ms
-                .push(ba_start.elapsed().as_secs_f64() * 1e3);
+        alignment
+    }
+
+    /// Counts a global BA that ended as `outcome` after `took`.
+    fn record_global_ba(&mut self, outcome: LocalBaOutcome, took: Duration) {
+        match outcome {
+            LocalBaOutcome::Done => self.stats.global_ba_ms.push(took.as_secs_f64() * 1e3),
+            LocalBaOutcome::Interrupted => self.stats.global_ba_aborted += 1,
+            LocalBaOutcome::Skipped => {}
         }
+    }
+
+    /// Books a closed loop: the next detection needs new keyframes and new consistency.
+    fn closed(&mut self, corrected: LoopCorrection) -> LoopCorrection {
         self.consistency.clear();
         self.since_loop = 0;
         self.stats.corrections.push(corrected.clone());
-        Some(corrected)
+        corrected
     }
 }

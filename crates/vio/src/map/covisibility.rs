@@ -57,6 +57,15 @@ impl CovisibilityGraph {
             })
     }
 
+    /// `kf` and its neighbours (ORB-SLAM2's connected keyframes with the keyframe itself):
+    /// the window of local BA, the group of a loop candidate, the side a loop correction moves.
+    pub fn neighbourhood(&self, kf: KeyFrameId) -> BTreeSet<KeyFrameId> {
+        self.neighbours(kf)
+            .map(|n| n.0)
+            .chain(std::iter::once(kf))
+            .collect()
+    }
+
     /// The neighbours of `kf`, most shared points first (ties by id), at most `n`.
     pub fn best_covisible(&self, kf: KeyFrameId, n: usize) -> Vec<KeyFrameId> {
         let mut v: Vec<(usize, KeyFrameId)> = self.neighbours(kf).map(|(k, w)| (w, k)).collect();
