@@ -3,7 +3,8 @@
 //! and, for the formats the folder has no file of, files made by the project's own writers
 //! from its data (a vocabulary trained on a real frame's ORB descriptors, MCAP recordings of
 //! EuRoC's first IMU rows, small crops of the real PNGs in their bit depth and colour type)
-//! or written out here (NMEA sentences, GNSS csv, Kalibr's `imu.yaml`, KITTI's `times.txt`).
+//! or written out here (NMEA sentences, GNSS csv, Kalibr's `imu.yaml`, KITTI's `times.txt`,
+//! a small map saved by `Map::save`).
 //!
 //! `cargo run --release --manifest-path fuzz/Cargo.toml --example seeds -- DATA_DIR CORPUS_DIR`
 
@@ -12,8 +13,11 @@ use std::fs;
 use std::path::PathBuf;
 
 use image::{DynamicImage, ImageFormat};
+use nalgebra::Vector3;
+use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::bow::{Scoring, TrainConfig, TreeShape, Vocabulary, Weighting};
 use slam_orb::{OrbConfig, OrbExtractor};
+use slam_vio::{Map, test_scene};
 
 /// Files above this are cut to it (at the last line end before it).
 const HEAD: usize = 4096;
@@ -34,6 +38,7 @@ fn main() -> Result<(), Failure> {
     seeds.vocabularies()?;
     seeds.mcap()?;
     seeds.images()?;
+    seeds.map_file()?;
     Ok(())
 }
 
@@ -218,6 +223,39 @@ impl Seeds {
             self.write("imu_mcap", &format!("euroc_imu0_{encoding}.mcap"), &bytes)?;
         }
         Ok(())
+    }
+
+    /// A small map saved by `Map::save` (two keyframes seeing three points with depth, a
+    /// loop edge, a correction), for `map_file`: the whole file behind mode byte 0, its
+    /// payload behind mode byte 1 (the target puts a valid header before it).
+    fn map_file(&self) -> Result<(), Failure> {
+        let points = [
+            Vector3::new(0.0, 0.0, 4.0),
+            Vector3::new(1.0, 0.0, 4.0),
+            Vector3::new(0.0, 1.0, 4.5),
+        ];
+        let frame =
+            |id: u64, t_cw: Se3| test_scene::observe(id, test_scene::CAMERA, &t_cw, &points, true);
+        let mut map = Map::new();
+        let a = map
+            .add_keyframe(&frame(0, Se3::identity()))
+            .ok_or("a posed frame")?;
+        let ids: Vec<_> = (0..points.len())
+            .map(|i| map.add_point(points[i], a, i))
+            .collect();
+        let mut second = frame(1, Se3::from_translation(Vector3::new(-0.1, 0.0, 0.0)));
+        second.map_points = ids;
+        let b = map.add_keyframe(&second).ok_or("a posed frame")?;
+        map.add_loop_edge(a, b);
+        map.mark_corrected();
+        let dir = self.corpus.join("map_file");
+        fs::create_dir_all(&dir)?;
+        let saved = dir.join("saved.slammap");
+        map.save(&saved, None)?;
+        let file = fs::read(&saved)?;
+        fs::remove_file(&saved)?;
+        self.write("map_file", "whole", &[&[0], &file[..]].concat())?;
+        self.write("map_file", "payload", &[&[1], &file[24..]].concat())
     }
 
     /// Crops of the real images, in their own bit depth and colour type, and the heads of

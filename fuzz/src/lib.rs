@@ -52,3 +52,14 @@ pub fn tiny_png() -> Vec<u8> {
         .expect("encode a 1x1 PNG");
     bytes
 }
+
+/// A map file (`slam_vio::map::file`'s format) whose header is valid for `payload`: magic,
+/// format version, length and CRC-32.
+pub fn map_file_with_payload(payload: &[u8]) -> Vec<u8> {
+    let mut bytes = slam_vio::map::file::MAGIC.to_vec();
+    bytes.extend_from_slice(&slam_vio::map::file::FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    bytes.extend_from_slice(payload);
+    bytes
+}
