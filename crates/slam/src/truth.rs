@@ -180,13 +180,13 @@ impl GroundTruth {
         })
     }
 
-    /// The pose nearest time `t` (s), if one is within [`MAX_GAP`].
+    /// The pose nearest time `t` (s), if one is within 0.1 s (`MAX_GAP`).
     pub fn pose_at(&self, t: f64) -> Option<Se3> {
         self.index_at(t).map(|i| self.trajectory.poses[i])
     }
 
     /// The IMU bias nearest time `t` (s), if the truth has biases and a pose within
-    /// [`MAX_GAP`].
+    /// 0.1 s (`MAX_GAP`).
     pub fn bias_at(&self, t: f64) -> Option<ImuBias> {
         self.biases.as_ref()?.get(self.index_at(t)?).copied()
     }

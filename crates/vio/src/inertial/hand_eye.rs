@@ -50,7 +50,7 @@ impl HandEye {
 }
 
 /// The relative rotations of consecutive keyframes (time s, `R_wc`) from vision and from the
-/// gyro samples between them, integrated at `bias`. Pairs further apart than [`MAX_PAIR_SPAN`]
+/// gyro samples between them, integrated at `bias`. Pairs further apart than `MAX_PAIR_SPAN` (1 s)
 /// or not covered by samples on both sides are left out.
 pub fn rotation_pairs(
     keyframes: &[(f64, So3)],
@@ -83,7 +83,7 @@ pub fn rotation_pairs(
 /// `(L(q_b) − R(q_c)) q_bc = 0` stacked, `q_bc` the eigenvector of the smallest eigenvalue of
 /// the 4×4 normal matrix; then once more with each pair weighted down by its residual (a
 /// Huber weight at 1°, against a pair whose visual rotation is wrong). `None` when the pairs
-/// do not turn about two axes by [`MIN_EXCITATION`] or the solution is not finite.
+/// do not turn about two axes by `MIN_EXCITATION` (5°) or the solution is not finite.
 pub fn hand_eye_rotation(pairs: &[RotationPair]) -> Option<HandEye> {
     let mut scatter = nalgebra::Matrix3::zeros();
     for pair in pairs {
