@@ -117,19 +117,19 @@ impl TrackingImu {
         Some(init.estimate.r_wg.act(&self.params.gravity))
     }
 
-    /// The IMU preintegrated from the anchor to `stamp` at the anchor's bias.
+    /// The IMU preintegrated from `from` to `stamp` at `bias`.
     fn preintegrate(
         &self,
-        anchor: &Anchor,
+        from: f64,
+        bias: ImuBias,
         stamp: f64,
         gravity: Vector3<f64>,
     ) -> Option<Preintegrated> {
-        let mut pim = Preintegrated::new(self.params.with_gravity(gravity), anchor.bias);
-        pim.integrate_between(&self.samples, anchor.stamp, stamp)
-            .ok()?;
+        let mut pim = Preintegrated::new(self.params.with_gravity(gravity), bias);
+        pim.integrate_between(&self.samples, from, stamp).ok()?;
         // The record must reach the frame: held readings over a gap are no measurement.
         let last = self.samples.last()?.t;
-        (last >= stamp - 0.5 * (stamp - anchor.stamp).min(SAMPLE_MARGIN)).then_some(pim)
+        (last >= stamp - 0.5 * (stamp - from).min(SAMPLE_MARGIN)).then_some(pim)
     }
 
     /// The camera pose `T_cw` the IMU predicts for a frame at `stamp` from the anchor, within
@@ -140,7 +140,7 @@ impl TrackingImu {
         if !(interval > 0.0 && interval <= max_interval) {
             return None;
         }
-        let pim = self.preintegrate(anchor, stamp, self.gravity(map)?)?;
+        let pim = self.preintegrate(anchor.stamp, anchor.bias, stamp, self.gravity(map)?)?;
         let start = NavState::from_pose(&anchor.t_wb, anchor.velocity);
         let t_wb = pim.predict(&start, &anchor.bias).pose();
         Some(t_wb.compose(&self.t_bc).inverse())
@@ -161,7 +161,7 @@ impl TrackingImu {
             .as_ref()
             .filter(|a| frame.stamp > a.stamp)
             .and_then(|anchor| {
-                let pim = self.preintegrate(anchor, frame.stamp, gravity)?;
+                let pim = self.preintegrate(anchor.stamp, anchor.bias, frame.stamp, gravity)?;
                 solve(anchor, &pim, frame, map, &self.t_bc, t_wb)
             });
         let refined_now = refined.is_some();
@@ -203,17 +203,9 @@ impl TrackingImu {
             let t_wb_prev = t_cw_prev.inverse().compose(&self.t_bc.inverse());
             (t_wb.translation - t_wb_prev.translation) / (stamp - t_prev)
         } else if kf_stamp < stamp {
-            let from = Anchor {
-                stamp: kf_stamp,
-                t_wb: t_cw_kf.inverse().compose(&self.t_bc.inverse()),
-                velocity: state.velocity,
-                bias: state.bias,
-                pose_covariance: Matrix6::zeros(),
-                velocity_covariance: Matrix3::zeros(),
-                bias_covariance: Matrix6::zeros(),
-            };
-            let pim = self.preintegrate(&from, stamp, gravity)?;
-            let start = NavState::from_pose(&from.t_wb, from.velocity);
+            let pim = self.preintegrate(kf_stamp, state.bias, stamp, gravity)?;
+            let t_wb_kf = t_cw_kf.inverse().compose(&self.t_bc.inverse());
+            let start = NavState::from_pose(&t_wb_kf, state.velocity);
             pim.predict(&start, &state.bias).velocity
         } else {
             state.velocity
