@@ -29,6 +29,15 @@ struct Args {
     /// Break the images over START..START+SECONDS (black by default, or blurred); repeatable.
     #[arg(long, value_name = "START:SECONDS[:black|blur]")]
     outage: Vec<Outage>,
+    /// The camera–IMU time offset, s: the image stamped t shows the scene at IMU time
+    /// t + S (Kalibr's `timeshift_cam_imu`), the offset `--estimate-time-offset` finds.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    time_offset: f64,
     /// Output directory (EuRoC: DIR/mav0/...; TUM: DIR/rgb, DIR/depth, ...).
     #[arg(long, required_unless_present = "list")]
     out: Option<PathBuf>,
@@ -48,7 +57,8 @@ fn main() -> ExitCode {
         let Some(out) = &args.out else { return Ok(()) };
         let bar = cli::progress(0, args.json);
         let scenario = args.outage.iter().fold(
-            Scenario::preset(&args.scenario, args.seconds, args.seed)?,
+            Scenario::preset(&args.scenario, args.seconds, args.seed)?
+                .with_time_offset(args.time_offset),
             |scenario, &outage| scenario.with_outage(outage),
         );
         let report = write_scenario(&scenario, out, &mut |done, all| {

@@ -94,6 +94,10 @@ pub struct ImageEffects {
     pub exposure_time: f64,
     /// Vision outages.
     pub outages: Vec<Outage>,
+    /// Camera–IMU time offset, s: the image stamped `t` shows the scene at IMU time
+    /// `t + time_offset` (Kalibr's `timeshift_cam_imu`: `t_imu = t_camera + shift`).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub time_offset: f64,
 }
 
 impl Default for ImageEffects {
@@ -107,6 +111,7 @@ impl Default for ImageEffects {
             motion_blur_samples: 1,
             exposure_time: 0.005,
             outages: Vec::new(),
+            time_offset: 0.0,
         }
     }
 }
@@ -122,6 +127,12 @@ impl ImageEffects {
         check_at_least("effects.exposure_period", self.exposure_period, 1e-3)?;
         check_at_least("effects.noise_sigma", self.noise_sigma, 0.0)?;
         check_at_least("effects.exposure_time", self.exposure_time, 0.0)?;
+        if !(self.time_offset.is_finite() && self.time_offset.abs() <= 1.0) {
+            return Err(Error::InvalidConfig {
+                what: "effects.time_offset",
+                value: self.time_offset.to_string(),
+            });
+        }
         if self.motion_blur_samples == 0 {
             return Err(Error::InvalidConfig {
                 what: "effects.motion_blur_samples",

@@ -205,6 +205,13 @@ impl Scenario {
         })
     }
 
+    /// This scenario with its images taken `seconds` after their stamps on the IMU's clock
+    /// ([`ImageEffects::time_offset`]).
+    pub fn with_time_offset(mut self, seconds: f64) -> Self {
+        self.effects.time_offset = seconds;
+        self
+    }
+
     /// This scenario with its images also broken over `outage` (added to those it has).
     pub fn with_outage(mut self, outage: Outage) -> Self {
         self.effects.outages.push(outage);
@@ -342,7 +349,7 @@ impl Simulation {
     pub fn frame(&self, index: usize) -> Option<Frame> {
         let stamp = *self.camera_stamps.get(index)?;
         let s = &self.scenario;
-        let t = s.seconds(stamp);
+        let t = s.seconds(stamp) + s.effects.time_offset;
         let mut images = Vec::new();
         let mut depths = Vec::new();
         for (c, (cam, renderer)) in s

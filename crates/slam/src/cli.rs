@@ -156,6 +156,10 @@ pub struct RunFlags {
     /// Default: Hamilton's, or JPL's with a warning when only those fit the accelerometer.
     #[arg(long, value_enum, requires = "gt")]
     pub gt_quaternion: Option<QuaternionConvention>,
+    /// Estimate the camera–IMU time offset online (inertial modes; `time_offset_ms` in the
+    /// report, the trajectory stamped on the IMU's clock).
+    #[arg(long)]
+    pub estimate_time_offset: bool,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -179,6 +183,7 @@ pub fn run_sequence(
         load_map: flags.load_map.clone().or_else(|| settings.load_map.clone()),
         save_map: flags.save_map.clone().or_else(|| settings.save_map.clone()),
         localization_only: flags.localization_only || settings.localization_only,
+        estimate_time_offset: flags.estimate_time_offset || settings.estimate_time_offset,
         ground_truth: match &flags.gt {
             Some(file) => {
                 let rig = sequence.rig(settings.rgbd)?;

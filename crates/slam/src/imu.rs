@@ -88,6 +88,7 @@ pub(crate) fn figures(
         gyro_bias_error: bias.map(|b| (estimate.bias.gyro - b.gyro).norm()),
         accel_bias_error: bias.map(|b| (estimate.bias.accel - b.accel).norm()),
         t_bc_rotation_error_deg: None,
+        time_offset_ms: None,
     }
 }
 

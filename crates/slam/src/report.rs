@@ -72,6 +72,9 @@ pub struct ImuFigures {
     /// keyframes' rotations and the gyro give, degrees (`null`: no IMU, or too little
     /// rotation to tell); the summary warns above 2°.
     pub t_bc_rotation_error_deg: Option<f64>,
+    /// The camera–IMU time offset estimated by the end of the run, ms (`t_imu = t_camera +
+    /// offset`; `null` when not estimated: `--estimate-time-offset`).
+    pub time_offset_ms: Option<f64>,
 }
 
 /// A frame the run skipped: an image that is missing, does not decode or has the wrong sample
@@ -321,6 +324,12 @@ impl std::fmt::Display for RunReport {
                 writeln!(f, "T_bc rotation agrees with the gyro to {error:.2}°")?;
             }
         }
+        if let Some(ms) = self.imu.time_offset_ms {
+            writeln!(
+                f,
+                "camera-IMU time offset estimated: {ms:+.2} ms (t_imu = t_camera + offset)"
+            )?;
+        }
         match (accuracy.ate_rmse, accuracy.ate_sim3_rmse) {
             (Some(se3), Some(sim3)) => write!(
                 f,
@@ -396,6 +405,7 @@ mod tests {
             "skipped_frames",
             "skipped_imu_samples",
             "t_bc_rotation_error_deg",
+            "time_offset_ms",
             "tracked",
         ];
         assert_eq!(keys, expected);
@@ -403,7 +413,7 @@ mod tests {
         assert_eq!(json["skipped_frames"], 0);
         assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
-        assert!(json["t_bc_rotation_error_deg"].is_null());
+        assert!(json["t_bc_rotation_error_deg"].is_null() && json["time_offset_ms"].is_null());
         assert!(json["loops_closed"].is_null() && json["loop_detection_ms"].is_null());
         assert_eq!(
             (json["maps"].clone(), json["map_resets"].clone()),

@@ -58,6 +58,9 @@ pub struct RunSettings {
     /// The ground truth to evaluate against instead of the sequence's own
     /// ([`GroundTruth::read`] reads a file).
     pub ground_truth: Option<GroundTruth>,
+    /// Estimate the camera–IMU time offset online (an inertial mode only): the trajectory's
+    /// stamps are then on the IMU's clock, `t_camera + offset` at the final estimate.
+    pub estimate_time_offset: bool,
 }
 
 /// The outcome of a run.
@@ -134,9 +137,23 @@ pub fn run(
             (Some(setup.front_end), None, setup.t_bc, timed)
         }
     };
+    if settings.estimate_time_offset && !mode.inertial() {
+        return Err(crate::Error::Rig(format!(
+            "the time offset is the camera's to the IMU: mode {mode:?} has none"
+        )));
+    }
+    // With the offset estimated, a frame's IMU interval may end after its stamp.
+    let imu_ahead = if settings.estimate_time_offset {
+        slam_vio::tracking::MAX_TIME_OFFSET
+    } else {
+        0.0
+    };
     let (mut imu, local_mapping) = if mode.inertial() {
-        let (feed, initialiser) = ImuFeed::new(sequence, &rig, &t_bc)?;
+        let (feed, mut initialiser) = ImuFeed::new(sequence, &rig, &t_bc)?;
         tracker = tracker.with_imu(*initialiser.params(), *initialiser.t_bc());
+        if settings.estimate_time_offset {
+            initialiser = initialiser.with_time_offset_estimation();
+        }
         (Some(feed), local_mapping.with_imu(initialiser))
     } else {
         (None, local_mapping)
@@ -174,7 +191,7 @@ pub fn run(
         };
         let t = stamp_ns as f64 * 1e-9;
         if let Some(imu) = imu.as_mut() {
-            imu.feed_until(t, &mut tracker);
+            imu.feed_until(t + imu_ahead, &mut tracker);
         }
         let start = Instant::now();
         let frame = match (&images, &stereo, &rgbd) {
@@ -239,7 +256,18 @@ pub fn run(
     if let Some(file) = &settings.save_map {
         map.save(file, Some(&vocabulary))?;
     }
-    let trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
+    let time_offset = map
+        .imu_initialisation()
+        .and_then(|i| i.time_offset)
+        .map(|o| o.seconds);
+    let mut trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
+    if let Some(offset) = time_offset {
+        trajectory
+            .stamps
+            .iter_mut()
+            .flatten()
+            .for_each(|t| *t += offset);
+    }
     let truth = settings
         .ground_truth
         .clone()
@@ -257,6 +285,7 @@ pub fn run(
                 crate::imu::t_bc_rotation_error_deg(&map, sequence, &rig, &t_bc, first_new_keyframe)
             })
             .flatten(),
+        time_offset_ms: time_offset.map(|s| s * 1e3),
         ..crate::imu::figures(&map, truth, &trajectory, t0)
     };
     let map_size = (map.keyframe_count(), map.point_count());

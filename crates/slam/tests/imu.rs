@@ -89,6 +89,7 @@ fn stereo_inertial_initialises_gravity_and_biases_against_the_truth() {
     );
     let ate = report.accuracy.ate_rmse.expect("a truth");
     assert!(ate < 0.02, "ATE {ate} m against the camera poses");
+    assert_eq!(imu.time_offset_ms, None, "not estimated unless asked");
     let t_bc_error = imu.t_bc_rotation_error_deg.expect("rotation enough");
     assert!(
         t_bc_error < 0.5,
@@ -282,4 +283,27 @@ fn a_ground_truth_file_is_read_in_the_frame_the_accelerometer_says() {
     .unwrap();
     let error = read(&kitti, None).unwrap_err().to_string();
     assert!(error.contains("3 poses for"), "{error}");
+}
+
+/// Issue 22's time-offset row: images taken 15 ms after their stamps on the IMU's clock. With
+/// `estimate_time_offset` the offset is found to within 1 ms and the trajectory, stamped on the
+/// IMU's clock, is as accurate as without an offset.
+#[test]
+fn an_injected_camera_imu_time_offset_is_estimated_to_a_millisecond() {
+    let scenario = Scenario::preset("indoor-easy", 10.0, 0)
+        .expect("preset")
+        .with_time_offset(0.015);
+    let sequence = Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")));
+    let settings = RunSettings {
+        deterministic: true,
+        estimate_time_offset: true,
+        ..RunSettings::default()
+    };
+    let report = run("sim".into(), &sequence, &settings, |_, _| {})
+        .expect("run")
+        .report;
+    let offset_ms = report.imu.time_offset_ms.expect("an estimate");
+    assert!((offset_ms - 15.0).abs() <= 1.0, "offset {offset_ms} ms");
+    let ate = report.accuracy.ate_rmse.expect("a truth");
+    assert!(ate < 0.01, "ATE {ate} m");
 }

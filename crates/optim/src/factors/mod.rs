@@ -9,6 +9,6 @@ mod prior;
 mod reprojection;
 
 pub use between::Between;
-pub use body_reprojection::BodyReprojection;
+pub use body_reprojection::{BodyReprojection, TimeShiftedBodyReprojection};
 pub use prior::Prior;
 pub use reprojection::Reprojection;

@@ -4,11 +4,15 @@
 //! the next keyframe tries again with a longer one, and the map is never reset for it.
 
 use nalgebra::Vector3;
-use slam_optim::lie::{LieGroup, Se3};
+use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
 
-use super::{InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, Refusal};
+use super::{
+    InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, Refusal,
+    TimeOffsetEstimate, estimate_time_offset,
+};
 use crate::map::{KeyFrameId, Map};
+use crate::tracking::MAX_TIME_OFFSET;
 
 /// Newest keyframes an attempt uses at most: more than ORB-SLAM3's initialisations need
 /// (10–20), few enough that a run that is never excited (a long static start) keeps each
@@ -25,6 +29,10 @@ pub struct ImuInitialisation {
     pub estimate: InertialEstimate,
     /// The keyframes of the window, oldest first (one velocity each in `estimate`).
     pub keyframes: Vec<KeyFrameId>,
+    /// The camera–IMU time offset the window was integrated at (`t_imu = t_camera +
+    /// offset`), when it was estimated; not kept in map files (a run re-estimates it).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub time_offset: Option<TimeOffsetEstimate>,
 }
 
 /// Where the IMU initialisation of a map stands.
@@ -47,6 +55,9 @@ pub struct ImuInitialiser {
     samples: Vec<ImuSample>,
     attempts: usize,
     last_refusal: Option<String>,
+    /// Whether the time offset is estimated, and the estimate so far.
+    estimate_time_offset: bool,
+    time_offset: Option<TimeOffsetEstimate>,
 }
 
 impl ImuInitialiser {
@@ -59,7 +70,21 @@ impl ImuInitialiser {
             samples: Vec::new(),
             attempts: 0,
             last_refusal: None,
+            estimate_time_offset: false,
+            time_offset: None,
         }
+    }
+
+    /// The same, estimating the camera–IMU time offset from the keyframes' rotations before
+    /// each attempt ([`estimate_time_offset`]) and integrating at it.
+    pub fn with_time_offset_estimation(mut self) -> Self {
+        self.estimate_time_offset = true;
+        self
+    }
+
+    /// The offset the IMU is integrated at, s: the estimate, or zero.
+    fn offset(&self) -> f64 {
+        self.time_offset.map_or(0.0, |o| o.seconds)
     }
 
     /// Appends `samples`; those not after the last one kept (repeated or out of order) are
@@ -104,7 +129,9 @@ impl ImuInitialiser {
     ) -> Option<Preintegrated> {
         let params = self.params.with_gravity(gravity_w);
         let mut pim = Preintegrated::new(params, bias);
-        pim.integrate_between(&self.samples, t0, t1).ok()?;
+        let offset = self.offset();
+        pim.integrate_between(&self.samples, t0 + offset, t1 + offset)
+            .ok()?;
         Some(pim)
     }
 
@@ -126,19 +153,14 @@ impl ImuInitialiser {
     /// One attempt on the newest keyframes of `map` (their poses fixed): the initialisation
     /// when accepted. Without enough keyframes or time yet, nothing is tried.
     pub fn attempt(&mut self, map: &Map) -> Option<ImuInitialisation> {
-        let mut keyframes: Vec<(f64, KeyFrameId, Se3)> = map
-            .keyframes()
-            .map(|k| (k.frame().stamp, k.id(), k.t_cw().inverse()))
-            .collect();
-        keyframes.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let skip = keyframes.len().saturating_sub(MAX_WINDOW_KEYFRAMES);
-        keyframes.drain(..skip);
+        let keyframes = newest_keyframes(map);
         let (first, last) = (keyframes.first()?.0, keyframes.last()?.0);
         if keyframes.len() < self.config.min_keyframes || last - first < self.config.min_span {
             return None;
         }
-        self.forget_before(first);
+        self.forget_before(first - MAX_TIME_OFFSET);
         self.attempts += 1;
+        self.estimate_offset(&keyframes);
         match self.solve(&keyframes) {
             Ok(estimate) => {
                 self.last_refusal = None;
@@ -146,6 +168,7 @@ impl ImuInitialiser {
                     stamp: last,
                     estimate,
                     keyframes: keyframes.iter().map(|k| k.1).collect(),
+                    time_offset: self.time_offset,
                 })
             }
             Err(refusal) => {
@@ -159,11 +182,49 @@ impl ImuInitialiser {
     fn solve(&self, keyframes: &[(f64, KeyFrameId, Se3)]) -> Result<InertialEstimate, Refusal> {
         let window: Vec<InertialKeyFrame> = keyframes
             .iter()
-            .map(|(t, _, t_wc)| InertialKeyFrame::from_camera_pose(*t, t_wc, &self.t_bc))
+            .map(|(t, _, t_wc)| {
+                InertialKeyFrame::from_camera_pose(t + self.offset(), t_wc, &self.t_bc)
+            })
             .collect();
         let mut window =
             InertialWindow::preintegrate(window, &self.samples, self.params, ImuBias::zero())?;
         super::initialise(&mut window, &self.config)
+    }
+
+    /// After the initialisation: the time offset estimated anew over the newest keyframes of
+    /// `map` (when it is estimated and the estimate is accepted; the map should keep it).
+    pub fn refine_time_offset(&mut self, map: &Map) -> Option<TimeOffsetEstimate> {
+        let before = self.time_offset;
+        self.estimate_offset(&newest_keyframes(map));
+        (self.time_offset != before)
+            .then_some(self.time_offset)
+            .flatten()
+    }
+
+    /// The oldest keyframe time the time offset's estimate uses, s (its samples must be kept
+    /// from there on); `None` when the offset is not estimated.
+    pub fn time_offset_window_start(&self, map: &Map) -> Option<f64> {
+        self.estimate_time_offset
+            .then(|| newest_keyframes(map).first().map(|k| k.0 - MAX_TIME_OFFSET))
+            .flatten()
+    }
+
+    /// The time offset from the rotations of `keyframes` (time, id, `T_wc`), when it is
+    /// estimated and the estimate is accepted; else the previous one stays.
+    fn estimate_offset(&mut self, keyframes: &[(f64, KeyFrameId, Se3)]) {
+        if !self.estimate_time_offset {
+            return;
+        }
+        let rotations: Vec<(f64, So3)> = keyframes.iter().map(|k| (k.0, k.2.rotation)).collect();
+        let r_bc = self.t_bc.rotation;
+        let found = estimate_time_offset(
+            &rotations,
+            &self.samples,
+            self.params,
+            &r_bc,
+            MAX_TIME_OFFSET,
+        );
+        self.time_offset = found.or(self.time_offset);
     }
 
     /// Drops the samples before time `t` but the last one (which the interval from `t` on
@@ -172,6 +233,18 @@ impl ImuInitialiser {
         let before = self.samples.partition_point(|s| s.t < t);
         self.samples.drain(..before.saturating_sub(1));
     }
+}
+
+/// The newest [`MAX_WINDOW_KEYFRAMES`] keyframes of `map` (time, id, `T_wc`), oldest first.
+fn newest_keyframes(map: &Map) -> Vec<(f64, KeyFrameId, Se3)> {
+    let mut keyframes: Vec<(f64, KeyFrameId, Se3)> = map
+        .keyframes()
+        .map(|k| (k.frame().stamp, k.id(), k.t_cw().inverse()))
+        .collect();
+    keyframes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let skip = keyframes.len().saturating_sub(MAX_WINDOW_KEYFRAMES);
+    keyframes.drain(..skip);
+    keyframes
 }
 
 #[cfg(test)]

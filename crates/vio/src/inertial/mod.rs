@@ -16,6 +16,8 @@
 //! - `hand_eye`: [`hand_eye_rotation`], the camera-to-IMU rotation solved from the keyframes'
 //!   relative rotations by vision and by the gyro ([`rotation_pairs`]), to check the given
 //!   `T_bc` against ([`T_BC_WARNING`]).
+//! - `time_offset`: [`estimate_time_offset`], the camera–IMU time offset and gyro bias from
+//!   the keyframes' rotations, before the initialisation (`--estimate-time-offset`).
 //! - `initialiser`: [`ImuInitialiser`], the IMU record of a running map and the attempts local
 //!   mapping makes on its keyframes until one is accepted ([`ImuInitialisation`], kept by the
 //!   map; [`ImuState`] in the tracking result).
@@ -29,6 +31,7 @@ mod hand_eye;
 mod initialisation;
 mod initialiser;
 mod outcome;
+mod time_offset;
 mod window;
 
 pub use config::InertialInitConfig;
@@ -37,4 +40,5 @@ pub use hand_eye::{HandEye, RotationPair, T_BC_WARNING, hand_eye_rotation, rotat
 pub use initialisation::initialise;
 pub use initialiser::{ImuInitialisation, ImuInitialiser, ImuState};
 pub use outcome::{InertialEstimate, Refusal};
+pub use time_offset::{TimeOffsetEstimate, estimate_time_offset};
 pub use window::{InertialKeyFrame, InertialWindow};

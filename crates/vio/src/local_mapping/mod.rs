@@ -291,7 +291,17 @@ impl LocalMapping {
     fn initialise_imu(&mut self) {
         let Some(imu) = self.imu.as_mut() else { return };
         if self.map.read().imu_initialisation().is_some() {
-            if let Some(t) = inertial::chain_start(&self.map.read()) {
+            // The read guard must be gone before the write.
+            let refined = imu.refine_time_offset(&self.map.read());
+            if let Some(estimate) = refined {
+                self.map.write().set_time_offset(estimate);
+            }
+            let map = self.map.read();
+            let keep = [
+                inertial::chain_start(&map),
+                imu.time_offset_window_start(&map),
+            ];
+            if let Some(t) = keep.into_iter().flatten().reduce(f64::min) {
                 imu.forget_before(t);
             }
             return;

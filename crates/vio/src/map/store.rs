@@ -21,7 +21,7 @@ use super::ids::{KeyFrameId, MapPointId};
 use super::keyframe::{KeyFrame, KeyFrameImu};
 use super::map_point::MapPoint;
 use crate::frame::Frame;
-use crate::inertial::{ImuInitialisation, ImuState};
+use crate::inertial::{ImuInitialisation, ImuState, TimeOffsetEstimate};
 
 /// The map: keyframes and map points addressed by ids, and their covisibility graph.
 #[derive(Debug, Clone, Default)]
@@ -83,6 +83,14 @@ impl Map {
     /// estimate's `r_wg` says where gravity is in it).
     pub fn set_imu_initialisation(&mut self, initialisation: ImuInitialisation) {
         self.imu = Some(initialisation);
+    }
+
+    /// Replaces the IMU initialisation's camera–IMU time offset by a newer estimate (nothing
+    /// before the initialisation).
+    pub fn set_time_offset(&mut self, estimate: TimeOffsetEstimate) {
+        if let Some(imu) = self.imu.as_mut() {
+            imu.time_offset = Some(estimate);
+        }
     }
 
     /// The keyframe database (none until place recognition is enabled).

@@ -10,6 +10,12 @@
 //! frames (a fixed anchor would leave the velocity to the IMU alone, drifting with the
 //! accelerometer bias). The marginals are per variable (pose, velocity, bias): the prior drops
 //! their cross-covariances.
+//!
+//! Where the map's IMU initialisation estimated a camera–IMU time offset `t_d` (`t_imu =
+//! t_camera + t_d`, `inertial/time_offset.rs`), frames are integrated between their stamps
+//! shifted by it. (Making `t_d` a state of each frame's refinement, its observations moved
+//! along the body's twist, was tried: one frame cannot tell a shift from a pose change, and
+//! the estimate, its correlations with the dropped anchor, wandered ±15 ms.)
 
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
 use slam_optim::camera::Measurement;
@@ -58,6 +64,10 @@ const MAX_START_GAP: f64 = 0.5;
 /// Samples kept before the anchor's stamp, s: the integration interpolates the reading at the
 /// interval's start from the sample before it.
 const SAMPLE_MARGIN: f64 = 0.05;
+
+/// Largest offset magnitude an estimate may take, s (beyond it the frames' IMU intervals
+/// would need samples the record does not yet have).
+pub const MAX_TIME_OFFSET: f64 = 0.05;
 
 /// The state of the last tracked frame and its prior.
 #[derive(Debug, Clone)]
@@ -117,14 +127,18 @@ impl TrackingImu {
         Some(init.estimate.r_wg.act(&self.params.gravity))
     }
 
-    /// The IMU preintegrated from `from` to `stamp` at `bias`.
+    /// The IMU preintegrated from camera time `from` to camera time `stamp` at `bias`, on the
+    /// IMU's clock through the map's time offset.
     fn preintegrate(
         &self,
+        map: &Map,
         from: f64,
         bias: ImuBias,
         stamp: f64,
         gravity: Vector3<f64>,
     ) -> Option<Preintegrated> {
+        let offset = time_offset(map);
+        let (from, stamp) = (from + offset, stamp + offset);
         let mut pim = Preintegrated::new(self.params.with_gravity(gravity), bias);
         pim.integrate_between(&self.samples, from, stamp).ok()?;
         // The record must reach the frame: held readings over a gap are no measurement.
@@ -140,7 +154,7 @@ impl TrackingImu {
         if !(interval > 0.0 && interval <= max_interval) {
             return None;
         }
-        let pim = self.preintegrate(anchor.stamp, anchor.bias, stamp, self.gravity(map)?)?;
+        let pim = self.preintegrate(map, anchor.stamp, anchor.bias, stamp, self.gravity(map)?)?;
         let start = NavState::from_pose(&anchor.t_wb, anchor.velocity);
         let t_wb = pim.predict(&start, &anchor.bias).pose();
         Some(t_wb.compose(&self.t_bc).inverse())
@@ -161,7 +175,8 @@ impl TrackingImu {
             .as_ref()
             .filter(|a| frame.stamp > a.stamp)
             .and_then(|anchor| {
-                let pim = self.preintegrate(anchor.stamp, anchor.bias, frame.stamp, gravity)?;
+                let pim =
+                    self.preintegrate(map, anchor.stamp, anchor.bias, frame.stamp, gravity)?;
                 solve(anchor, &pim, frame, map, &self.t_bc, t_wb)
             });
         let refined_now = refined.is_some();
@@ -173,9 +188,8 @@ impl TrackingImu {
             None => self.start(map, frame.stamp, t_wb, gravity, previous),
         };
         if let Some(anchor) = &self.anchor {
-            let keep_from = self
-                .samples
-                .partition_point(|s| s.t < anchor.stamp - SAMPLE_MARGIN);
+            let start = anchor.stamp + time_offset(map) - SAMPLE_MARGIN - MAX_TIME_OFFSET;
+            let keep_from = self.samples.partition_point(|s| s.t < start);
             self.samples.drain(..keep_from);
         }
         refined_now
@@ -203,7 +217,7 @@ impl TrackingImu {
             let t_wb_prev = t_cw_prev.inverse().compose(&self.t_bc.inverse());
             (t_wb.translation - t_wb_prev.translation) / (stamp - t_prev)
         } else if kf_stamp < stamp {
-            let pim = self.preintegrate(kf_stamp, state.bias, stamp, gravity)?;
+            let pim = self.preintegrate(map, kf_stamp, state.bias, stamp, gravity)?;
             let t_wb_kf = t_cw_kf.inverse().compose(&self.t_bc.inverse());
             let start = NavState::from_pose(&t_wb_kf, state.velocity);
             pim.predict(&start, &state.bias).velocity
@@ -241,6 +255,12 @@ impl TrackingImu {
             anchor.velocity = correction.rotation.act(&anchor.velocity);
         }
     }
+}
+
+/// The camera–IMU time offset the map's IMU initialisation estimated, s (zero without one).
+fn time_offset(map: &Map) -> f64 {
+    let estimate = map.imu_initialisation().and_then(|i| i.time_offset);
+    estimate.map_or(0.0, |o| o.seconds)
 }
 
 /// The square-root information of a covariance; `None` when it is not positive definite.
