@@ -1,8 +1,11 @@
 //! Two-view geometry of keyframes: the linear triangulation of a point seen in two views and
-//! the epipolar line of a keypoint in another view.
+//! the epipolar line of a keypoint in another view; the models of a monocular start from
+//! correspondences alone in [`two_view`].
 
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
 use slam_optim::lie::{LieGroup, Se3};
+
+pub mod two_view;
 
 /// The point seen along the unit-plane rays `x1 = (u1, v1, 1)` from `t_1w` and `x2` from `t_2w`
 /// by the linear (DLT) triangulation of ORB-SLAM2's `Triangulate`: the right singular vector of

@@ -10,6 +10,7 @@ pub mod local_mapping;
 pub mod loop_closing;
 pub mod map;
 pub mod matcher;
+pub mod monocular;
 #[cfg(any(test, feature = "synthetic"))]
 pub mod test_scene;
 pub mod tracking;
@@ -22,6 +23,7 @@ pub use local_mapping::{
 };
 pub use loop_closing::{LoopClosing, LoopClosingConfig, LoopCorrection, LoopStats};
 pub use map::{KeyFrame, KeyFrameId, Map, MapPoint, MapPointId, MapStore};
+pub use monocular::{MonocularStartConfig, NotYet, TwoViewStart};
 pub use tracking::{
     KeyFrameRequest, KeyFrameSink, Tracker, TrackerConfig, TrackingResult, TrackingState,
     ViewingKeyFrames,

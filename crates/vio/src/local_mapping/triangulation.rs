@@ -70,7 +70,7 @@ fn new_points(map: &Map, kf: KeyFrameId, other: KeyFrameId) -> Vec<(usize, usize
 }
 
 /// The intrinsic matrix of a frame's pinhole.
-fn intrinsics(frame: &Frame) -> Matrix3<f64> {
+pub(crate) fn intrinsics(frame: &Frame) -> Matrix3<f64> {
     let c = &frame.camera;
     Matrix3::new(c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0)
 }
