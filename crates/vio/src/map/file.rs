@@ -13,8 +13,9 @@
 //! The map goes whole (keyframes with their frames and IMU states, points with their
 //! observations and counters, covisibility and spanning tree, the keyframe database, loop
 //! edges, erased keyframes' anchors, the IMU initialisation); only the frames' grids are left
-//! out and rebuilt. A file is written to a temporary file in the same folder and renamed over
-//! the target, so a crash leaves the old file or the new one, never a torn one. Loading checks
+//! out and rebuilt. A file is written to a temporary file in the same folder, synced, and renamed
+//! over the target (then the folder is synced), so a crash leaves the old file or the new one,
+//! never a torn one. Loading checks
 //! the header, the length, the checksum, then the map's own consistency: every id referred to
 //! exists and every keypoint index is in range, so that a file that passes never makes the
 //! pipeline panic.
@@ -145,17 +146,7 @@ impl Map {
         bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
         bytes.extend_from_slice(&payload);
-        let temporary = temporary_path(path);
-        let written = fs::File::create(&temporary).and_then(|mut file| {
-            file.write_all(&bytes)?;
-            file.sync_all()
-        });
-        if let Err(e) = written.and_then(|()| fs::rename(&temporary, path)) {
-            // Best effort: the temporary file is of no use to anyone.
-            let _ = fs::remove_file(&temporary);
-            return Err(io_error(path)(e));
-        }
-        Ok(())
+        replace_file(path, |file| file.write_all(&bytes)).map_err(io_error(path))
     }
 
     /// Reads a map written by [`Map::save`]; with a `vocabulary`, refuses a map whose keyframe
@@ -183,8 +174,44 @@ impl Map {
     }
 }
 
+/// Replaces `path` by what `write` puts into a temporary file beside it: synced, then renamed
+/// over `path`, and the folder synced so that the rename lasts. A failure (or a kill) before
+/// the rename leaves the previous file as it was; the temporary file of a failure is removed.
+pub(super) fn replace_file(
+    path: &Path,
+    write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let temporary = temporary_path(path);
+    let written = fs::File::create(&temporary).and_then(|mut file| {
+        write(&mut file)?;
+        file.sync_all()
+    });
+    if let Err(e) = written.and_then(|()| fs::rename(&temporary, path)) {
+        // Best effort: the temporary file is of no use to anyone.
+        let _ = fs::remove_file(&temporary);
+        return Err(e);
+    }
+    sync_folder(path)
+}
+
+/// Syncs the folder holding `path`, which makes a rename in it durable (POSIX); other
+/// systems cannot open a folder as a file and have nothing to do.
+fn sync_folder(path: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        let folder = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        fs::File::open(folder)?.sync_all()?;
+    }
+    #[cfg(not(unix))]
+    let _ = path;
+    Ok(())
+}
+
 /// `path.tmp.<pid>` beside `path`: the same file system, so the rename is atomic.
-fn temporary_path(path: &Path) -> PathBuf {
+pub(super) fn temporary_path(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
     name.push(format!(".tmp.{}", std::process::id()));
     path.with_file_name(name)

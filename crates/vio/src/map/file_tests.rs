@@ -1,5 +1,6 @@
 //! Map files: a saved map loads back the same, and a damaged file is an error, never a panic.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -8,6 +9,7 @@ use proptest::prelude::*;
 use slam_orb::bow::{BowVector, FeatureVector, Scoring};
 use slam_preint::ImuBias;
 
+use super::file::{replace_file, temporary_path};
 use super::tests::{check_consistent, frame, three_keyframes};
 use super::*;
 use crate::error::Error;
@@ -124,6 +126,62 @@ fn saving_replaces_the_file_and_leaves_no_temporary() {
     assert_eq!(Map::load(&path, None).unwrap().keyframe_count(), 3);
     let files: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert_eq!(files.len(), 1, "only the map file");
+}
+
+/// A map unlike [`rich_map`]'s, so that a save of it over the other shows.
+fn other_map() -> Map {
+    let mut map = rich_map();
+    let e = map.add_keyframe(&frame(30, 2.5)).unwrap();
+    map.add_point(Vector3::new(0.5, 0.5, 4.0), e, 3).unwrap();
+    map
+}
+
+#[test]
+fn a_torn_write_leaves_the_previous_file_readable() {
+    let dir = scratch("torn");
+    let path = dir.join("map.bin");
+    let previous = rich_map();
+    previous.save(&path, None).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let next = other_map();
+    let next_path = dir.join("next.bin");
+    next.save(&next_path, None).unwrap();
+    let next_bytes = std::fs::read(&next_path).unwrap();
+    std::fs::remove_file(&next_path).unwrap();
+    assert_ne!(next_bytes, before);
+    let only_the_map = || {
+        let files: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|f| f.unwrap().file_name())
+            .collect();
+        assert_eq!(files, ["map.bin"], "no temporary left");
+    };
+    // A writer that fails after n bytes, as a full disk or a kill between two writes would.
+    for n in [0, 1, 24, next_bytes.len() / 2, next_bytes.len() - 1] {
+        let torn = replace_file(&path, |file| {
+            file.write_all(&next_bytes[..n])?;
+            Err(std::io::Error::other("killed"))
+        });
+        assert!(torn.is_err(), "{n} bytes");
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            before,
+            "{n} bytes: the file is untouched"
+        );
+        let loaded = Map::load(&path, None).unwrap();
+        assert_eq!(bytes_of(&loaded), bytes_of(&previous), "{n} bytes");
+        only_the_map();
+    }
+    // A process killed mid-save leaves its torn temporary file and never renames it.
+    std::fs::write(temporary_path(&path), &next_bytes[..next_bytes.len() / 3]).unwrap();
+    assert_eq!(
+        bytes_of(&Map::load(&path, None).unwrap()),
+        bytes_of(&previous)
+    );
+    // The next save writes over the leftover and replaces the map.
+    next.save(&path, None).unwrap();
+    assert_eq!(bytes_of(&Map::load(&path, None).unwrap()), bytes_of(&next));
+    only_the_map();
 }
 
 /// Writes `bytes` to a file of the test's folder.
