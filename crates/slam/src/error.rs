@@ -21,6 +21,9 @@ pub enum Error {
     /// The sensors of a sequence do not make the rig asked for.
     #[error("{0}")]
     Rig(String),
+    /// A thread of the pipeline panicked (a bug: said, never hidden behind empty statistics).
+    #[error("{0} panicked")]
+    Panicked(&'static str),
     /// Flags that do not go together (a simulated sequence's flags given with a folder).
     #[error("{0}")]
     Usage(String),

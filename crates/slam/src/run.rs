@@ -77,7 +77,8 @@ pub struct Run {
 /// wrong sample depth, or that the front end refuses (an image of the wrong size, a depth
 /// image without depth), is never given to the tracker; the run goes on with the next frame
 /// and the report counts and names it ([`RunReport::skipped`]), so what was tracked before is
-/// kept. A sequence whose every frame is skipped is an error (a wrong folder, not a bad frame).
+/// kept. A sequence whose every frame is skipped is an error (a wrong folder, not a bad frame),
+/// and so is a panic of local mapping's thread ([`crate::Error::Panicked`]).
 pub fn run(
     name: String,
     sequence: &Sequence,
@@ -234,7 +235,7 @@ pub fn run(
             "every frame of the sequence was skipped, the first: {first}"
         )));
     }
-    let (stats, loops) = mapping.finish();
+    let (stats, loops) = mapping.finish()?;
     let map = tracker.map().read();
     if let Some(file) = &settings.save_map {
         map.save(file, Some(&vocabulary))?;
@@ -305,15 +306,19 @@ impl Mapping {
         }
     }
 
-    /// Maps what is left and returns the statistics of local mapping and loop closing.
-    fn finish(self) -> (MappingStats, Option<LoopStats>) {
+    /// Maps what is left and returns the statistics of local mapping and loop closing; an
+    /// error if its thread panicked.
+    fn finish(self) -> Result<(MappingStats, Option<LoopStats>)> {
         let stats = |m: &LocalMapping| {
             let loops = m.loop_closing().map(|l| l.stats().clone());
             (m.stats().clone(), loops)
         };
         match self {
-            Self::Sequential(m) => stats(&m),
-            Self::Threaded(t) => t.finish().map(|m| stats(&m)).unwrap_or_default(),
+            Self::Sequential(m) => Ok(stats(&m)),
+            Self::Threaded(t) => t
+                .finish()
+                .map(|m| stats(&m))
+                .ok_or(crate::Error::Panicked("local mapping")),
         }
     }
 }

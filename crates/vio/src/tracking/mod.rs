@@ -224,6 +224,11 @@ pub struct TrackingResult {
     /// Where the map's IMU initialisation stands (local mapping makes it; tracking uses the
     /// IMU once it is initialised).
     pub imu: ImuState,
+    /// Keyframes in the map after the frame, as tracking sees it (local mapping may still
+    /// hold requests): what a caller watches to see that the map is kept.
+    pub keyframes: usize,
+    /// Map points in the map after the frame, likewise.
+    pub points: usize,
 }
 
 impl TrackingResult {
@@ -236,6 +241,8 @@ impl TrackingResult {
             keyframe_requested: false,
             reference: None,
             imu: ImuState::NotInitialised,
+            keyframes: 0,
+            points: 0,
         }
     }
 }
@@ -369,7 +376,9 @@ impl Tracker {
     /// Tracks one frame.
     pub fn track(&mut self, frame: Frame) -> TrackingResult {
         let mut result = self.track_frame(frame);
-        result.imu = self.map.read().imu_state();
+        let map = self.map.read();
+        result.imu = map.imu_state();
+        (result.keyframes, result.points) = (map.keyframe_count(), map.point_count());
         result
     }
 
@@ -426,6 +435,8 @@ impl Tracker {
             keyframe_requested,
             reference,
             imu: ImuState::NotInitialised,
+            keyframes: 0,
+            points: 0,
         };
         if self.config.estimate_disparity_offset
             && self.state == TrackingState::Ok
@@ -461,6 +472,8 @@ impl Tracker {
             keyframe_requested: false,
             reference,
             imu: ImuState::NotInitialised,
+            keyframes: 0,
+            points: 0,
         })
     }
 
@@ -490,6 +503,8 @@ impl Tracker {
             keyframe_requested,
             reference: None,
             imu: ImuState::NotInitialised,
+            keyframes: 0,
+            points: 0,
         }
     }
 
@@ -572,7 +587,8 @@ impl Tracker {
         let predicted = match (&self.t_cl, self.state) {
             (_, TrackingState::Ok | TrackingState::ImuOnly) if imu_t_cw.is_some() => imu_t_cw,
             (Some(t_cl), TrackingState::Ok) => {
-                Some(motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp).compose(&t_lw))
+                motion_over(t_cl, self.t_cl_interval, frame.stamp - last.stamp)
+                    .map(|t_cl| t_cl.compose(&t_lw))
             }
             _ => None,
         };
@@ -731,15 +747,21 @@ impl Tracker {
 /// the model is taken as it is: a frame rate's jitter (TUM's stamps step 32–36 ms at 30 Hz).
 const MOTION_GAP_RATIOS: (f64, f64) = (0.75, 1.33);
 
+/// The longest gap, relative to the model's interval, over which constant velocity still
+/// predicts (a few dropped frames). Beyond it the extrapolated pose is far enough off that its
+/// wide-window matches converged to a wrong pose (0.4 m off after a 1 s gap at 20 Hz, the
+/// hostile-sequence test): no prediction, the reference keyframe instead.
+const MAX_MOTION_GAP_RATIO: f64 = 4.0;
+
 /// The constant-velocity motion `T_cl` (over `interval` seconds) carried over a gap of `gap`
 /// seconds: as it is at the frame rate, scaled on the manifold when frames were dropped or
-/// skipped between (twice the gap, twice the motion).
-fn motion_over(t_cl: &Se3, interval: f64, gap: f64) -> Se3 {
+/// skipped between (twice the gap, twice the motion), none over a longer gap.
+fn motion_over(t_cl: &Se3, interval: f64, gap: f64) -> Option<Se3> {
     let ratio = gap / interval;
     if !ratio.is_finite() || (MOTION_GAP_RATIOS.0..=MOTION_GAP_RATIOS.1).contains(&ratio) {
-        return *t_cl;
+        return Some(*t_cl);
     }
-    Se3::exp(&(t_cl.log() * ratio.max(0.0)))
+    (ratio <= MAX_MOTION_GAP_RATIO).then(|| Se3::exp(&(t_cl.log() * ratio.max(0.0))))
 }
 
 /// Pose optimisation of `frame` on its matches; the outliers' matches are dropped (as ORB-SLAM2

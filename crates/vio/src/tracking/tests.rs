@@ -299,12 +299,14 @@ fn a_disparity_offset_correction_replaces_the_previous_one() {
 fn the_motion_model_spans_a_gap_of_dropped_frames() {
     let t_cl = Se3::exp(&nalgebra::Vector6::new(0.01, -0.02, 0.005, 0.3, 0.05, 1.0));
     // At the frame rate, and within its jitter, the model is as it is.
-    assert_eq!(super::motion_over(&t_cl, 0.1, 0.1), t_cl);
-    assert_eq!(super::motion_over(&t_cl, 0.1, 0.11), t_cl);
+    assert_eq!(super::motion_over(&t_cl, 0.1, 0.1), Some(t_cl));
+    assert_eq!(super::motion_over(&t_cl, 0.1, 0.11), Some(t_cl));
     // Over two intervals (a frame skipped) it is the motion twice.
     let twice = t_cl.compose(&t_cl);
-    let over = super::motion_over(&t_cl, 0.1, 0.2);
+    let over = super::motion_over(&t_cl, 0.1, 0.2).unwrap();
     assert!((over.log() - twice.log()).norm() < 1e-12);
     // A bad interval leaves it alone rather than making it up.
-    assert_eq!(super::motion_over(&t_cl, 0.0, 0.1), t_cl);
+    assert_eq!(super::motion_over(&t_cl, 0.0, 0.1), Some(t_cl));
+    // Past a few dropped frames it predicts nothing.
+    assert_eq!(super::motion_over(&t_cl, 0.05, 1.0), None);
 }
