@@ -10,6 +10,7 @@ pub mod local_mapping;
 pub mod loop_closing;
 pub mod map;
 pub mod matcher;
+pub mod stress;
 #[cfg(any(test, feature = "synthetic"))]
 pub mod test_scene;
 pub mod tracking;

@@ -256,6 +256,7 @@ impl LocalMapping {
             if let Some(pause) = &self.pause {
                 pause.stop_point();
             }
+            crate::stress::delay(crate::stress::Point::LocalMapping);
             while let Some(request) = self.requests.pop() {
                 if let Some(kf) = self.insert(&request) {
                     inserted.push(kf);

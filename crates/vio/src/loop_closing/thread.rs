@@ -95,6 +95,7 @@ impl LoopClosing {
             let Some(_held) = pause.hold(stop) else {
                 return;
             };
+            crate::stress::delay(crate::stress::Point::LoopCorrection);
             correction::correct(&mut self.map.write(), kf, &alignment, &self.config)
         };
         let Some(corrected) = corrected else { return };
@@ -163,6 +164,7 @@ impl GlobalBaThread {
         let handle = std::thread::Builder::new()
             .name("global-ba".into())
             .spawn(move || {
+                crate::stress::delay(crate::stress::Point::GlobalBa);
                 let start = Instant::now();
                 let outcome = local_ba::run_global(&map, iterations, &aborted, Some(&pause));
                 (outcome, start.elapsed())
