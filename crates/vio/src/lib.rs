@@ -11,6 +11,7 @@ pub mod loop_closing;
 pub mod map;
 pub mod matcher;
 pub mod monocular;
+pub mod stress;
 #[cfg(any(test, feature = "synthetic"))]
 pub mod test_scene;
 pub mod tracking;
