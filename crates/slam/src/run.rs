@@ -145,7 +145,7 @@ pub fn run(
     }
     // With the offset estimated, a frame's IMU interval may end after its stamp.
     let imu_ahead = if settings.estimate_time_offset {
-        slam_vio::tracking::MAX_TIME_OFFSET
+        slam_vio::inertial::MAX_TIME_OFFSET
     } else {
         0.0
     };

@@ -62,21 +62,28 @@ pub fn rotation_pairs(
         .windows(2)
         .filter_map(|pair| {
             let ((t_i, r_wc_i), (t_j, r_wc_j)) = (pair[0], pair[1]);
-            let covered = samples.first().is_some_and(|s| s.t <= t_i)
-                && samples.last().is_some_and(|s| s.t >= t_j);
-            if !(covered && t_j > t_i && t_j - t_i <= MAX_PAIR_SPAN) {
+            if !(t_j > t_i && t_j - t_i <= MAX_PAIR_SPAN) {
                 return None;
             }
-            let from = samples.partition_point(|s| s.t <= t_i).saturating_sub(1);
-            let to = (samples.partition_point(|s| s.t < t_j) + 1).min(samples.len());
             let mut pim = Preintegrated::new(params, bias);
-            pim.integrate_between(&samples[from..to], t_i, t_j).ok()?;
+            pim.integrate_between(samples_over(samples, t_i, t_j)?, t_i, t_j)
+                .ok()?;
             Some(RotationPair {
                 r_b: So3::from_matrix(&pim.deltas().rotation),
                 r_c: r_wc_i.inverse().compose(&r_wc_j),
             })
         })
         .collect()
+}
+
+/// The samples an integration from `from` to `to` reads (the one at or before `from` to the
+/// one after `to`); `None` when `samples` do not reach from `from` to `to`.
+pub(super) fn samples_over(samples: &[ImuSample], from: f64, to: f64) -> Option<&[ImuSample]> {
+    let covered =
+        samples.first().is_some_and(|s| s.t <= from) && samples.last().is_some_and(|s| s.t >= to);
+    let first = samples.partition_point(|s| s.t <= from).saturating_sub(1);
+    let last = (samples.partition_point(|s| s.t < to) + 1).min(samples.len());
+    covered.then(|| &samples[first..last])
 }
 
 /// Solves `R_b · R_bc = R_bc · R_c` in least squares over `pairs`: with unit quaternions,

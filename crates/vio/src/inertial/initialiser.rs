@@ -8,11 +8,10 @@ use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, Preintegrated, PreintegrationParams};
 
 use super::{
-    InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, Refusal,
-    TimeOffsetEstimate, estimate_time_offset,
+    InertialEstimate, InertialInitConfig, InertialKeyFrame, InertialWindow, MAX_TIME_OFFSET,
+    Refusal, TimeOffsetEstimate, estimate_time_offset,
 };
 use crate::map::{KeyFrameId, Map};
-use crate::tracking::MAX_TIME_OFFSET;
 
 /// Newest keyframes an attempt uses at most: more than ORB-SLAM3's initialisations need
 /// (10–20), few enough that a run that is never excited (a long static start) keeps each

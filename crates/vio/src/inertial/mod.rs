@@ -40,5 +40,5 @@ pub use hand_eye::{HandEye, RotationPair, T_BC_WARNING, hand_eye_rotation, rotat
 pub use initialisation::initialise;
 pub use initialiser::{ImuInitialisation, ImuInitialiser, ImuState};
 pub use outcome::{InertialEstimate, Refusal};
-pub use time_offset::{TimeOffsetEstimate, estimate_time_offset};
+pub use time_offset::{MAX_TIME_OFFSET, TimeOffsetEstimate, estimate_time_offset};
 pub use window::{InertialKeyFrame, InertialWindow};

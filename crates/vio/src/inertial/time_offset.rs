@@ -15,8 +15,14 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use slam_optim::lie::{LieGroup, So3};
 use slam_preint::{ImuBias, ImuSample, Preintegrated, PreintegrationParams};
 
+use super::hand_eye::samples_over;
+
 /// Largest standard deviation of an accepted estimate, s.
 const MAX_SIGMA: f64 = 2e-3;
+
+/// Largest offset magnitude an estimate may take, s: the IMU record is fed this far ahead of
+/// each frame (beyond it the frames' IMU intervals would need samples not yet there).
+pub const MAX_TIME_OFFSET: f64 = 0.05;
 
 /// Longest time between the two keyframes of a pair, s (a bias left over turns the integrated
 /// rotation by `|δb| Δt`).
@@ -71,7 +77,7 @@ pub fn estimate_time_offset(
             t_j: p[1].0,
             r_b: r_bc.compose(&p[0].1.inverse().compose(&p[1].1).compose(&r_bc.inverse())),
         })
-        .filter(|p| covered(samples, p.t_i - max_offset, p.t_j + max_offset))
+        .filter(|p| samples_over(samples, p.t_i - max_offset, p.t_j + max_offset).is_some())
         .collect();
     // Four unknowns, three equations a pair: enough pairs to see the scatter.
     if pairs.len() < 8 {
@@ -125,11 +131,6 @@ pub fn estimate_time_offset(
     })
 }
 
-/// Whether `samples` reach from before `from` to after `to`.
-fn covered(samples: &[ImuSample], from: f64, to: f64) -> bool {
-    samples.first().is_some_and(|s| s.t <= from) && samples.last().is_some_and(|s| s.t >= to)
-}
-
 /// Two consecutive keyframes' camera stamps and the body rotation vision sees between them.
 struct Pair {
     t_i: f64,
@@ -152,13 +153,8 @@ impl Problem<'_> {
             .iter()
             .map(|p| {
                 let (from, to) = (p.t_i + x[0], p.t_j + x[0]);
-                let first = self
-                    .samples
-                    .partition_point(|s| s.t <= from)
-                    .saturating_sub(1);
-                let last = (self.samples.partition_point(|s| s.t < to) + 1).min(self.samples.len());
                 let mut pim = Preintegrated::new(self.params, bias);
-                pim.integrate_between(&self.samples[first..last], from, to)
+                pim.integrate_between(samples_over(self.samples, from, to)?, from, to)
                     .ok()?;
                 let r_gyro = So3::from_matrix(&pim.deltas().rotation);
                 Some(p.r_b.inverse().compose(&r_gyro).log())

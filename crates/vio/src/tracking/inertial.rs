@@ -29,6 +29,7 @@ use slam_preint::{
 };
 
 use crate::frame::Frame;
+use crate::inertial::MAX_TIME_OFFSET;
 use crate::local_mapping::triangulation::{CHI2_MONO, CHI2_STEREO};
 use crate::map::Map;
 
@@ -64,10 +65,6 @@ const MAX_START_GAP: f64 = 0.5;
 /// Samples kept before the anchor's stamp, s: the integration interpolates the reading at the
 /// interval's start from the sample before it.
 const SAMPLE_MARGIN: f64 = 0.05;
-
-/// Largest offset magnitude an estimate may take, s (beyond it the frames' IMU intervals
-/// would need samples the record does not yet have).
-pub const MAX_TIME_OFFSET: f64 = 0.05;
 
 /// The state of the last tracked frame and its prior.
 #[derive(Debug, Clone)]

@@ -56,7 +56,6 @@ use crate::frame::Frame;
 use crate::inertial::ImuState;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
-pub use inertial::MAX_TIME_OFFSET;
 use inertial::TrackingImu;
 pub(crate) use local_map::project;
 use local_map::{keyframes_of, local_keyframes, points_of, viewing_keyframes};
