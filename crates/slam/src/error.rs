@@ -24,6 +24,24 @@ pub enum Error {
     /// A thread of the pipeline panicked (a bug: said, never hidden behind empty statistics).
     #[error("{0} panicked")]
     Panicked(&'static str),
+    /// A stamp not after the one before it on the same input of a [`crate::System`] (out of
+    /// order or a duplicate): refused, never reordered.
+    #[error("{input} stamp {t} s is not after the previous one, {previous} s")]
+    OutOfOrder {
+        /// The input: "frame" or "IMU sample".
+        input: &'static str,
+        /// The stamp refused, seconds.
+        t: f64,
+        /// The stamp of the last one accepted, seconds.
+        previous: f64,
+    },
+    /// Input a [`crate::System`] cannot take: a stamp or sample that is not finite, images of
+    /// another sensor setup than the system's.
+    #[error("{0}")]
+    Input(String),
+    /// What the pipeline does not do yet.
+    #[error("{0} is not supported yet")]
+    Unsupported(&'static str),
     /// Flags that do not go together (a simulated sequence's flags given with a folder).
     #[error("{0}")]
     Usage(String),

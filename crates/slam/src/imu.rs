@@ -1,13 +1,13 @@
-//! The IMU of a run: the initialiser local mapping gets, the samples tracking is fed before
-//! each frame, the initialisation's figures against the ground truth, and the check of the
-//! given `T_bc` rotation against the gyro.
+//! The IMU of a system: the initialiser local mapping gets; and of a run: the
+//! initialisation's figures against the ground truth, and the check of the given `T_bc`
+//! rotation against the gyro.
 
 use nalgebra::Vector3;
 use slam_dataset::Trajectory;
 use slam_optim::lie::{LieGroup, Se3, So3};
-use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
+use slam_preint::{ImuBias, PreintegrationParams};
 use slam_vio::inertial::{ImuInitialiser, InertialInitConfig, hand_eye_rotation, rotation_pairs};
-use slam_vio::{KeyFrameId, Map, Tracker};
+use slam_vio::{KeyFrameId, Map};
 
 use crate::config::Rig;
 use crate::error::{Error, Result};
@@ -19,41 +19,21 @@ use crate::truth::GroundTruth;
 /// stereo-inertial: the initialisation needs 10 keyframes over 2 s, standing still too).
 pub(crate) const KEYFRAME_INTERVAL: f64 = 0.25;
 
-/// The IMU samples of a sequence, handed to tracking in time order.
-pub(crate) struct ImuFeed {
-    samples: Vec<ImuSample>,
-    next: usize,
-}
-
-impl ImuFeed {
-    /// The samples of `sequence` and the initialiser for its rig, the camera at `T_bc`.
-    pub(crate) fn new(
-        sequence: &Sequence,
-        rig: &Rig,
-        t_bc: &Se3,
-    ) -> Result<(Self, ImuInitialiser)> {
-        let calibration = rig
-            .imu
-            .as_ref()
-            .ok_or_else(|| Error::Rig("the rig has no IMU calibration".into()))?;
-        let (samples, gravity) = sequence.imu();
-        let params = PreintegrationParams::new(calibration.noise).with_gravity(gravity);
-        let config = InertialInitConfig::stereo();
-        // The body is the IMU: the camera in it, from the camera in the body frame of the file.
-        let t_ic = calibration.t_bi.inverse().compose(t_bc);
-        Ok((
-            Self { samples, next: 0 },
-            ImuInitialiser::new(params, t_ic, config),
-        ))
-    }
-
-    /// Gives `tracker` the samples up to time `t` (s) not given yet.
-    pub(crate) fn feed_until(&mut self, t: f64, tracker: &mut Tracker) {
-        while let Some(sample) = self.samples.get(self.next).filter(|s| s.t <= t) {
-            tracker.push_imu(*sample);
-            self.next += 1;
-        }
-    }
+/// The IMU initialiser local mapping gets for `rig`'s IMU, the camera at `T_bc` in the body,
+/// gravity `gravity` in the world the samples are recorded in.
+pub(crate) fn initialiser(rig: &Rig, t_bc: &Se3, gravity: Vector3<f64>) -> Result<ImuInitialiser> {
+    let calibration = rig
+        .imu
+        .as_ref()
+        .ok_or_else(|| Error::Rig("the rig has no IMU calibration".into()))?;
+    let params = PreintegrationParams::new(calibration.noise).with_gravity(gravity);
+    // The body is the IMU: the camera in it, from the camera in the body frame of the file.
+    let t_ic = calibration.t_bi.inverse().compose(t_bc);
+    Ok(ImuInitialiser::new(
+        params,
+        t_ic,
+        InertialInitConfig::stereo(),
+    ))
 }
 
 /// The figures of the map's IMU initialisation: when (seconds after `t0`, the first frame's

@@ -10,6 +10,7 @@ mod mode;
 mod report;
 mod run;
 mod sequence;
+mod system;
 mod truth;
 mod vocabulary;
 
@@ -19,5 +20,10 @@ pub use mode::Mode;
 pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence};
+pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
+pub use system::{
+    Depth, Event, Execution, Finished, FramePose, ImuInitialised, KeyFramePose, LoopClosed,
+    StateChange, System, SystemBuilder,
+};
 pub use truth::{GroundTruth, QuaternionConvention, TruthFrame, guess_frame};
 pub use vocabulary::load_vocabulary;

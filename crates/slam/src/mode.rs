@@ -32,16 +32,24 @@ impl Mode {
             (Mode::Stereo, true) => Mode::StereoInertial,
             _ => visual,
         });
-        let refuse = |why: &str| Err(Error::Rig(format!("--mode {}: {why}", mode.name())));
-        match mode {
+        mode.check("the sequence", rgbd, imu)
+    }
+
+    /// The mode itself if `sensors` (named in the error: "the sequence", "the rig"), RGB-D or
+    /// stereo and with an IMU or not, can give it and the pipeline has it.
+    pub(crate) fn check(self, sensors: &str, rgbd: bool, imu: bool) -> Result<Mode> {
+        let refuse = |why: &str| Err(Error::Rig(format!("--mode {}: {why}", self.name())));
+        match self {
             Mode::Mono | Mode::MonoInertial => refuse("monocular SLAM is not built yet"),
             Mode::RgbdInertial if rgbd && imu => {
                 refuse("RGB-D with an IMU is not built yet (use --mode rgbd)")
             }
-            Mode::Stereo | Mode::StereoInertial if rgbd => refuse("the sequence is RGB-D"),
-            Mode::Rgbd | Mode::RgbdInertial if !rgbd => refuse("the sequence is stereo"),
-            Mode::StereoInertial | Mode::RgbdInertial if !imu => refuse("the sequence has no IMU"),
-            _ => Ok(mode),
+            Mode::Stereo | Mode::StereoInertial if rgbd => refuse(&format!("{sensors} is RGB-D")),
+            Mode::Rgbd | Mode::RgbdInertial if !rgbd => refuse(&format!("{sensors} is stereo")),
+            Mode::StereoInertial | Mode::RgbdInertial if !imu => {
+                refuse(&format!("{sensors} has no IMU"))
+            }
+            _ => Ok(self),
         }
     }
 

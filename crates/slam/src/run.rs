@@ -1,10 +1,10 @@
-//! Today's pipeline over a whole sequence: stereo or RGB-D tracking frame after frame on the
-//! caller's thread, local mapping inline after each frame (deterministic) or on its own
-//! thread, the trajectory and its evaluation against the ground truth.
+//! A run over a whole sequence: a [`System`] fed its frames and IMU samples one after the
+//! other on the caller's thread, the trajectory evaluated against the ground truth, the
+//! report.
 
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use slam_dataset::Trajectory;
@@ -13,16 +13,15 @@ use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
-    KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats, Map,
-    MapStore, MappingStats, Tracker, TrackerConfig, TrackingResult, TrackingState,
+    LocalMappingConfig, LoopClosingConfig, Map, TrackerConfig, TrackingResult, TrackingState,
 };
 
-use crate::config::{Cameras, RgbdCalibration};
+use crate::config::RgbdCalibration;
 use crate::error::Result;
-use crate::imu::ImuFeed;
 use crate::mode::Mode;
 use crate::report::{ImuFigures, RunReport, SkippedFrame};
 use crate::sequence::{Images, Sequence};
+use crate::system::{Depth, Execution, Finished, System};
 use crate::truth::GroundTruth;
 
 /// Settings of a run.
@@ -90,88 +89,54 @@ pub fn run(
 ) -> Result<Run> {
     let rig = sequence.rig(settings.rgbd)?;
     let mode = Mode::resolve(settings.mode, sequence)?;
-    let mut tracker_config = settings.tracker.clone();
-    if mode.inertial() {
-        tracker_config
-            .imu_keyframe_interval
-            .get_or_insert(crate::imu::KEYFRAME_INTERVAL);
-    }
-    tracker_config.localization_only |= settings.localization_only;
+    let mut tracker = settings.tracker.clone();
+    tracker.localization_only |= settings.localization_only;
     let vocabulary = match &settings.vocabulary {
         Some(v) => Arc::clone(v),
         None => crate::load_vocabulary(None)?,
     };
     let map = match &settings.load_map {
-        Some(file) => Map::load(file, Some(&vocabulary))?,
-        None => Map::new(),
+        Some(file) => Some(Map::load(file, Some(&vocabulary))?),
+        None => None,
     };
-    // The frames of this run that became keyframes take the keyframes' final poses; those of
-    // a loaded map came from another run.
-    let first_new_keyframe = KeyFrameId(map.latest_keyframe().map_or(0, |k| k.id().0 + 1));
-    let store = Arc::new(MapStore::from(map));
-    let (sink, queue) = slam_vio::tracking::keyframe_channel();
-    let local_mapping = LocalMapping::new(
-        Arc::clone(&store),
-        queue,
-        &tracker_config,
-        settings.mapping.clone(),
-    );
-    let mut tracker = Tracker::new(tracker_config, store, sink);
-    let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
-        (Cameras::Rgbd { camera, .. }, deterministic) => (
-            None,
-            Some(rig.rgbd_front_end(&settings.orb)?),
-            camera.t_bc,
-            if deterministic {
-                "ORB + undistortion + depth + tracking + local mapping"
-            } else {
-                "ORB + undistortion + depth + tracking"
-            },
-        ),
-        (_, deterministic) => {
-            let setup = rig.stereo_front_end(&settings.orb)?;
-            let timed = if deterministic {
-                "rectify + 2x ORB + stereo + tracking + local mapping"
-            } else {
-                "rectify + 2x ORB + stereo + tracking"
-            };
-            (Some(setup.front_end), None, setup.t_bc, timed)
+    let relocalisations = Arc::new(AtomicUsize::new(0));
+    let counted = Arc::clone(&relocalisations);
+    let (imu_samples, gravity) = sequence.imu();
+    let mut system = System::builder(rig, mode)
+        .execution(if settings.deterministic {
+            Execution::Sequential
+        } else {
+            Execution::Threaded
+        })
+        .orb(settings.orb.clone())
+        .tracker(tracker)
+        .mapping(settings.mapping.clone())
+        .loop_closing(settings.loop_closing.clone())
+        .vocabulary(Arc::clone(&vocabulary))
+        .map(map)
+        .estimate_time_offset(settings.estimate_time_offset)
+        .gravity(gravity)
+        .on_state(move |change| {
+            if change.relocalised() {
+                counted.fetch_add(1, Ordering::Relaxed);
+            }
+        })
+        .build()?;
+    if mode.inertial() {
+        // The system holds each sample until the frame it comes before.
+        for sample in imu_samples {
+            system.push_imu(sample)?;
         }
-    };
-    if settings.estimate_time_offset && !mode.inertial() {
-        return Err(crate::Error::Rig(format!(
-            "the time offset is the camera's to the IMU: mode {mode:?} has none"
-        )));
     }
-    // With the offset estimated, a frame's IMU interval may end after its stamp.
-    let imu_ahead = if settings.estimate_time_offset {
-        slam_vio::inertial::MAX_TIME_OFFSET
-    } else {
-        0.0
+    let t_bc = system.t_bc();
+    let timed = match (sequence.is_rgbd(), settings.deterministic) {
+        (true, true) => "ORB + undistortion + depth + tracking + local mapping",
+        (true, false) => "ORB + undistortion + depth + tracking",
+        (false, true) => "rectify + 2x ORB + stereo + tracking + local mapping",
+        (false, false) => "rectify + 2x ORB + stereo + tracking",
     };
-    let (mut imu, local_mapping) = if mode.inertial() {
-        let (feed, mut initialiser) = ImuFeed::new(sequence, &rig, &t_bc)?;
-        tracker = tracker.with_imu(*initialiser.params(), *initialiser.t_bc());
-        if settings.estimate_time_offset {
-            initialiser = initialiser.with_time_offset_estimation();
-        }
-        (Some(feed), local_mapping.with_imu(initialiser))
-    } else {
-        (None, local_mapping)
-    };
-    tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
-    let local_mapping = local_mapping.with_vocabulary(Arc::clone(&vocabulary));
-    let local_mapping = match &settings.loop_closing {
-        Some(config) => {
-            let map = Arc::clone(local_mapping.map());
-            local_mapping.with_loop_closing(LoopClosing::new(map, config.clone()))
-        }
-        None => local_mapping,
-    };
-    let mut mapping = Mapping::start(local_mapping, settings.deterministic)?;
-    let mut frames: Vec<(f64, u64, TrackingResult)> = Vec::new();
-    let (mut frame_ms, mut tracked, mut lost) = (Vec::new(), 0, 0);
-    let (mut relocalisations, mut was_lost, mut imu_only) = (0, false, 0);
+    let (mut frame_ms, mut tracked, mut lost, mut imu_only) = (Vec::new(), 0, 0, 0);
+    let mut t0 = None;
     let mut skipped = Vec::new();
     for i in 0..sequence.len() {
         let mut skip = |reason: String| {
@@ -191,22 +156,20 @@ pub fn run(
             }
         };
         let t = stamp_ns as f64 * 1e-9;
-        if let Some(imu) = imu.as_mut() {
-            imu.feed_until(t + imu_ahead, &mut tracker);
-        }
         let start = Instant::now();
-        let frame = match (&images, &stereo, &rgbd) {
-            (Images::Stereo(l, r), Some(front), _) => front.frame(i as u64, t, l, r),
-            (Images::Rgbd(g, d, lag), _, Some(front)) => {
-                front.frame(i as u64, t, g, d).map(|mut frame| {
-                    frame.depth_lag = *lag;
-                    frame
-                })
-            }
-            _ => return Err(crate::Error::Rig("images do not fit the rig".into())),
+        let result = match &images {
+            Images::Stereo(left, right) => system.track_stereo(t, left, right),
+            Images::Rgbd(gray, depth, lag) => system.track_rgbd(
+                t,
+                gray,
+                Depth {
+                    metres: depth,
+                    lag: *lag,
+                },
+            ),
         };
-        let frame = match frame {
-            Ok(frame) => frame,
+        let result = match result {
+            Ok(result) => result,
             Err(e) => {
                 let files: Vec<String> = sequence
                     .image_files(i)
@@ -221,39 +184,35 @@ pub fn run(
                 continue;
             }
         };
-        let result = tracker.track(frame);
-        mapping.after_frame();
         frame_ms.push(start.elapsed().as_secs_f64() * 1e3);
         match result.state {
-            TrackingState::Ok => {
-                tracked += 1;
-                relocalisations += usize::from(was_lost);
-                was_lost = false;
-            }
-            TrackingState::Lost => {
-                lost += 1;
-                was_lost = true;
-            }
+            TrackingState::Ok => tracked += 1,
+            TrackingState::Lost => lost += 1,
             // Tracked, by the IMU: vision comes back by a relocalisation.
             TrackingState::ImuOnly => {
                 tracked += 1;
                 imu_only += 1;
-                was_lost = true;
             }
             TrackingState::NotInitialized => {}
         }
-        on_frame(i, Some(&result));
         if result.t_cw.is_some() {
-            frames.push((t, i as u64, result));
+            t0.get_or_insert(t);
         }
+        on_frame(i, Some(&result));
     }
     if let Some(first) = skipped.first().filter(|_| skipped.len() == sequence.len()) {
         return Err(crate::Error::Rig(format!(
             "every frame of the sequence was skipped, the first: {first}"
         )));
     }
-    let (stats, loops) = mapping.finish()?;
-    let map = tracker.map().read();
+    let Finished {
+        trajectory,
+        map,
+        mapping: stats,
+        loops,
+        first_keyframe,
+    } = system.finish()?;
+    let map = map.read();
     if let Some(file) = &settings.save_map {
         map.save(file, Some(&vocabulary))?;
     }
@@ -261,14 +220,6 @@ pub fn run(
         .imu_initialisation()
         .and_then(|i| i.time_offset)
         .map(|o| o.seconds);
-    let mut trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
-    if let Some(offset) = time_offset {
-        trajectory
-            .stamps
-            .iter_mut()
-            .flatten()
-            .for_each(|t| *t += offset);
-    }
     let truth = settings
         .ground_truth
         .clone()
@@ -278,12 +229,12 @@ pub fn run(
     let evaluations = truth.map_or((None, None), |(truth, t_xc)| {
         evaluation(truth, &trajectory, t_xc)
     });
-    let t0 = frames.first().map_or(0.0, |f| f.0);
+    let t0 = t0.unwrap_or(0.0);
     let imu_figures = ImuFigures {
         t_bc_rotation_error_deg: mode
             .inertial()
             .then(|| {
-                crate::imu::t_bc_rotation_error_deg(&map, sequence, &rig, &t_bc, first_new_keyframe)
+                crate::imu::t_bc_rotation_error_deg(&map, sequence, &rig, &t_bc, first_keyframe)
             })
             .flatten(),
         time_offset_ms: time_offset.map(|s| s * 1e3),
@@ -300,7 +251,7 @@ pub fn run(
     )
     .with_mapping(&stats)
     .with_loops(loops.as_ref(), t0)
-    .with_relocalisations(relocalisations)
+    .with_relocalisations(relocalisations.load(Ordering::Relaxed))
     .with_imu_only_frames(imu_only)
     .with_skipped(
         skipped,
@@ -309,78 +260,6 @@ pub fn run(
     )
     .with_imu(imu_figures);
     Ok(Run { trajectory, report })
-}
-
-/// Local mapping inline after each frame, or on its own thread.
-enum Mapping {
-    Sequential(Box<LocalMapping>),
-    Threaded(slam_vio::LocalMappingThread),
-}
-
-impl Mapping {
-    fn start(local_mapping: LocalMapping, deterministic: bool) -> Result<Self> {
-        Ok(if deterministic {
-            Self::Sequential(Box::new(local_mapping))
-        } else {
-            let thread = local_mapping
-                .spawn()
-                .map_err(|e| crate::Error::Rig(format!("cannot start local mapping: {e}")))?;
-            Self::Threaded(thread)
-        })
-    }
-
-    fn after_frame(&mut self) {
-        if let Self::Sequential(m) = self {
-            m.run();
-        }
-    }
-
-    /// Maps what is left and returns the statistics of local mapping and loop closing; an
-    /// error if its thread panicked.
-    fn finish(self) -> Result<(MappingStats, Option<LoopStats>)> {
-        let stats = |m: &LocalMapping| {
-            let loops = m.loop_closing().map(|l| l.stats().clone());
-            (m.stats().clone(), loops)
-        };
-        match self {
-            Self::Sequential(m) => Ok(stats(&m)),
-            Self::Threaded(t) => t
-                .finish()
-                .map(|m| stats(&m))
-                .ok_or(crate::Error::Panicked("local mapping")),
-        }
-    }
-}
-
-/// The camera trajectory `T_wc` at the end of the run, as ORB-SLAM2 saves it: a frame that
-/// became a keyframe takes the keyframe's final pose, any other its pose relative to its
-/// reference keyframe on that keyframe's final pose (so local BA's corrections reach every
-/// frame), and a frame without a reference its pose when tracked. Keyframes before
-/// `first_new` (a loaded map's) are no frame's of this run.
-fn final_trajectory(
-    map: &Map,
-    frames: &[(f64, u64, TrackingResult)],
-    first_new: KeyFrameId,
-) -> Result<Trajectory> {
-    let keyframe_of: BTreeMap<u64, KeyFrameId> = map
-        .keyframes()
-        .filter(|k| k.id() >= first_new)
-        .map(|k| (k.frame_id(), k.id()))
-        .collect();
-    let (stamps, t_wc) = frames
-        .iter()
-        .filter_map(|(t, id, result)| {
-            let own = keyframe_of.get(id).and_then(|kf| map.keyframe_pose(*kf));
-            let via_reference = || {
-                let (r, t_cr) = result.reference?;
-                Some(t_cr.compose(&map.keyframe_pose(r)?))
-            };
-            let t_cw = own.or_else(via_reference).or(result.t_cw)?;
-            Some((*t, t_cw.inverse()))
-        })
-        .unzip();
-    Trajectory::stamped(stamps, t_wc)
-        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,

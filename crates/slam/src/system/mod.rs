@@ -1,0 +1,303 @@
+//! The SLAM system: one object a program feeds frames and IMU samples as they come and that
+//! tells it what happened (callbacks, event streams), what the map holds and where the camera
+//! has been. It composes slam-vio's stages: the front end of the rig, tracking on the
+//! caller's thread, local mapping and loop closing inline or on their own threads.
+
+mod builder;
+mod events;
+mod input;
+mod mapping;
+mod trajectory;
+mod watch;
+
+use std::sync::Arc;
+use std::sync::mpsc::Receiver;
+
+use image::GrayImage;
+use slam_dataset::Trajectory;
+use slam_optim::lie::{LieGroup, Se3};
+use slam_preint::ImuSample;
+use slam_vio::{
+    Frame, KeyFrameId, LoopStats, MapStore, MappingStats, RgbdFrontEnd, StereoFrontEnd, Tracker,
+    TrackingResult, TrackingState,
+};
+
+pub use builder::SystemBuilder;
+pub use events::{Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, StateChange};
+pub use mapping::Execution;
+
+use events::Listeners;
+use input::{ImuInput, Stamps};
+use mapping::Mapping;
+use trajectory::TrackedFrame;
+use watch::MapWatch;
+
+use crate::error::{Error, Result};
+use crate::mode::Mode;
+
+/// The SLAM system (see the crate's documentation for a program that uses it).
+///
+/// Built by [`System::builder`]. Frames go in with [`System::track_stereo`] or
+/// [`System::track_rgbd`], IMU samples with [`System::push_imu`], each stream in strictly
+/// increasing time (a stamp out of order or repeated is refused with
+/// [`Error::OutOfOrder`] and changes nothing). Each frame taken gives one [`Event::Pose`],
+/// then the events of what local mapping and loop closing did since the frame before
+/// (keyframes, loops, the IMU initialisation), all on the caller's thread.
+/// [`System::finish`] waits for local mapping and loop closing and returns the final
+/// trajectory and the map; dropping the system instead stops and joins their threads,
+/// abandoning their work.
+#[derive(Debug)]
+pub struct System {
+    mode: Mode,
+    front_end: FrontEnd,
+    /// The tracked camera (the rectified left or the colour camera) in the body frame.
+    t_bc: Se3,
+    mapping: Mapping,
+    tracker: Tracker,
+    imu: Option<ImuInput>,
+    frame_stamps: Stamps,
+    /// The frames taken so far.
+    frame_count: u64,
+    /// The frames with a pose.
+    frames: Vec<TrackedFrame>,
+    state: TrackingState,
+    watch: MapWatch,
+    listeners: Listeners,
+    /// The first keyframe of this system's own (those before came with a loaded map).
+    first_keyframe: KeyFrameId,
+}
+
+/// What makes a frame of the images.
+#[derive(Debug)]
+enum FrontEnd {
+    Stereo(Box<StereoFrontEnd>),
+    Rgbd(Box<RgbdFrontEnd>),
+}
+
+/// A depth image registered to the colour image: metres, 0 where unknown, row major.
+#[derive(Debug, Clone, Copy)]
+pub struct Depth<'a> {
+    /// The depths.
+    pub metres: &'a [f32],
+    /// Seconds from the colour image's stamp to the depth image's (TUM RGB-D's Kinect takes
+    /// them apart; tracking moves the depths to the colour instant).
+    pub lag: f64,
+}
+
+impl<'a> From<&'a [f32]> for Depth<'a> {
+    /// Depths taken with the colour image.
+    fn from(metres: &'a [f32]) -> Self {
+        Self { metres, lag: 0.0 }
+    }
+}
+
+/// What [`System::finish`] returns.
+#[derive(Debug)]
+pub struct Finished {
+    /// The camera trajectory `T_wc` (the rectified left or the colour camera; world = the
+    /// first camera frame), each frame on its keyframe's pose after the last BA
+    /// ([`System::trajectory`]).
+    pub trajectory: Trajectory,
+    /// The map.
+    pub map: Arc<MapStore>,
+    /// What local mapping did.
+    pub mapping: MappingStats,
+    /// What loop closing did, when it ran.
+    pub loops: Option<LoopStats>,
+    /// The first keyframe of the system's own (those before came with the map it started
+    /// from).
+    pub first_keyframe: KeyFrameId,
+}
+
+impl System {
+    /// Tracks a stereo pair taken at `t` (seconds; the raw images of the rig's cameras, or the
+    /// rectified ones of a rectified rig). An error for a stamp not after the last frame's, an
+    /// image of the wrong size, or an RGB-D system; the frame is then not taken.
+    pub fn track_stereo(
+        &mut self,
+        t: f64,
+        left: &GrayImage,
+        right: &GrayImage,
+    ) -> Result<TrackingResult> {
+        self.frame_stamps.check(t)?;
+        let FrontEnd::Stereo(front_end) = &self.front_end else {
+            return Err(self.wrong_images("a stereo pair"));
+        };
+        let frame = front_end.frame(self.frame_count, t, left, right)?;
+        Ok(self.track(frame))
+    }
+
+    /// Tracks a gray image and its registered depth taken at `t` (seconds; `depth`: a
+    /// `&[f32]` or a [`Depth`] with its lag). An error for a stamp not after the last
+    /// frame's, images of the wrong size, a depth image without depth, or a stereo system;
+    /// the frame is then not taken.
+    pub fn track_rgbd<'a>(
+        &mut self,
+        t: f64,
+        image: &GrayImage,
+        depth: impl Into<Depth<'a>>,
+    ) -> Result<TrackingResult> {
+        self.frame_stamps.check(t)?;
+        let FrontEnd::Rgbd(front_end) = &self.front_end else {
+            return Err(self.wrong_images("an RGB-D image"));
+        };
+        let depth = depth.into();
+        let mut frame = front_end.frame(self.frame_count, t, image, depth.metres)?;
+        frame.depth_lag = depth.lag;
+        Ok(self.track(frame))
+    }
+
+    /// One camera's image: monocular tracking is not wired into the system yet
+    /// ([`Error::Unsupported`]).
+    pub fn track_mono(&mut self, t: f64, image: &GrayImage) -> Result<TrackingResult> {
+        let _ = (t, image);
+        Err(Error::Unsupported("monocular tracking"))
+    }
+
+    /// Takes an IMU sample (its stamp on the frames' clock): held until the first frame
+    /// after it. An error for a stamp not after the last sample's, a value that is not
+    /// finite, or a mode without the IMU.
+    pub fn push_imu(&mut self, sample: ImuSample) -> Result<()> {
+        match self.imu.as_mut() {
+            Some(imu) => imu.push(sample),
+            None => Err(Error::Input(format!(
+                "an IMU sample given to a system of mode {}",
+                self.mode.name()
+            ))),
+        }
+    }
+
+    /// A new event stream: every event from now on, until [`System::finish`] or the drop
+    /// closes it.
+    pub fn subscribe(&mut self) -> Receiver<Event> {
+        self.listeners.stream()
+    }
+
+    /// The sensors it uses.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The tracking state after the last frame.
+    pub fn state(&self) -> TrackingState {
+        self.state
+    }
+
+    /// The tracked camera (the rectified left or the colour camera) in the body frame,
+    /// `T_bc`: what the trajectory is of.
+    pub fn t_bc(&self) -> Se3 {
+        self.t_bc
+    }
+
+    /// The frames taken so far.
+    pub fn frame_count(&self) -> u64 {
+        self.frame_count
+    }
+
+    /// The map, shared with local mapping and loop closing (read it under
+    /// [`MapStore::read`]: keyframes, points, covisibility).
+    pub fn map(&self) -> &Arc<MapStore> {
+        self.tracker.map()
+    }
+
+    /// The keyframes in the map now.
+    pub fn keyframe_count(&self) -> usize {
+        self.map().read().keyframe_count()
+    }
+
+    /// The map points in the map now.
+    pub fn point_count(&self) -> usize {
+        self.map().read().point_count()
+    }
+
+    /// The keyframes in the map and their poses now, by id.
+    pub fn keyframe_poses(&self) -> Vec<KeyFramePose> {
+        self.map()
+            .read()
+            .keyframes()
+            .map(|k| KeyFramePose {
+                id: k.id(),
+                frame: k.frame_id(),
+                t: k.stamp(),
+                t_wc: k.t_cw().inverse(),
+            })
+            .collect()
+    }
+
+    /// The camera trajectory `T_wc` of the frames so far on the map as it is now: a frame
+    /// that became a keyframe on the keyframe's pose, any other on its reference keyframe's
+    /// (so local BA's and loop closing's corrections reach every frame).
+    pub fn trajectory(&self) -> Result<Trajectory> {
+        trajectory::trajectory(&self.map().read(), &self.frames, self.first_keyframe)
+    }
+
+    /// Waits for local mapping and loop closing to finish what they were given (the global BA
+    /// after a loop too), emits what they did since the last frame, closes the event streams
+    /// and returns the final trajectory and the map. An error if a thread of theirs panicked.
+    pub fn finish(self) -> Result<Finished> {
+        let Self {
+            mapping,
+            tracker,
+            frames,
+            mut watch,
+            mut listeners,
+            first_keyframe,
+            ..
+        } = self;
+        let (mapping, loops) = mapping.finish()?;
+        let map = Arc::clone(tracker.map());
+        drop(tracker);
+        let changes = watch.changes(&map.read());
+        changes.into_iter().for_each(|e| listeners.emit(e));
+        drop(listeners);
+        let trajectory = trajectory::trajectory(&map.read(), &frames, first_keyframe)?;
+        Ok(Finished {
+            trajectory,
+            map,
+            mapping,
+            loops,
+            first_keyframe,
+        })
+    }
+
+    /// Tracks `frame` (its stamp checked), maps inline in the sequential mode, emits the events.
+    fn track(&mut self, frame: Frame) -> TrackingResult {
+        let (id, t) = (frame.id, frame.stamp);
+        self.frame_stamps.accept(t);
+        self.frame_count += 1;
+        if let Some(imu) = self.imu.as_mut() {
+            imu.hand_over(t, &mut self.tracker);
+        }
+        let result = self.tracker.track(frame);
+        self.mapping.after_frame();
+        self.listeners.emit(Event::Pose(FramePose {
+            frame: id,
+            t,
+            state: result.state,
+            t_wc: result.t_cw.map(|t_cw| t_cw.inverse()),
+        }));
+        if result.state != self.state {
+            self.listeners.emit(Event::StateChanged(StateChange {
+                frame: id,
+                from: self.state,
+                to: result.state,
+            }));
+            self.state = result.state;
+        }
+        // Read under the guard, emitted after it: a callback never holds up local mapping.
+        let changes = self.watch.changes(&self.tracker.map().read());
+        changes.into_iter().for_each(|e| self.listeners.emit(e));
+        if result.t_cw.is_some() {
+            self.frames.push((t, id, result.clone()));
+        }
+        result
+    }
+
+    /// The error for images of another sensor setup than the system's.
+    fn wrong_images(&self, what: &str) -> Error {
+        Error::Input(format!(
+            "{what} given to a system of mode {}",
+            self.mode.name()
+        ))
+    }
+}

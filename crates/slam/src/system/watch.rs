@@ -1,0 +1,78 @@
+//! What local mapping and loop closing did since the system last looked: the map compared
+//! with what was seen of it. slam-vio knows nothing of the facade's events (it does not
+//! depend on `slam`), and its stages may run on their own threads; the map, their one shared
+//! product, says it all: keyframe ids are never reused, each loop correction adds a loop edge
+//! (never removed: its keyframes are never culled), the IMU initialisation is kept.
+
+use std::collections::BTreeSet;
+
+use slam_optim::lie::LieGroup;
+use slam_vio::{KeyFrameId, Map};
+
+use super::events::{Event, ImuInitialised, KeyFramePose, LoopClosed};
+
+/// What has been seen of a map.
+#[derive(Debug)]
+pub(crate) struct MapWatch {
+    keyframes: BTreeSet<KeyFrameId>,
+    loops: BTreeSet<(KeyFrameId, KeyFrameId)>,
+    imu_initialised: bool,
+}
+
+impl MapWatch {
+    /// Has seen `map` as it is (a loaded map's keyframes are no news).
+    pub(crate) fn new(map: &Map) -> Self {
+        Self {
+            keyframes: map.keyframes().map(|k| k.id()).collect(),
+            loops: map.loop_edges().collect(),
+            imu_initialised: map.imu_initialisation().is_some(),
+        }
+    }
+
+    /// What changed in `map` since the last look: keyframes erased, then inserted (by id),
+    /// loops closed, the IMU initialised. A keyframe inserted and erased between two looks is
+    /// neither.
+    pub(crate) fn changes(&mut self, map: &Map) -> Vec<Event> {
+        let mut events = Vec::new();
+        let inserted: Vec<KeyFramePose> = map
+            .keyframes()
+            .filter(|k| !self.keyframes.contains(&k.id()))
+            .map(|k| KeyFramePose {
+                id: k.id(),
+                frame: k.frame_id(),
+                t: k.stamp(),
+                t_wc: k.t_cw().inverse(),
+            })
+            .collect();
+        if self.keyframes.len() + inserted.len() != map.keyframe_count() {
+            self.keyframes.retain(|&id| {
+                let kept = map.keyframe(id).is_some();
+                if !kept {
+                    events.push(Event::KeyFrameErased(id));
+                }
+                kept
+            });
+        }
+        for keyframe in inserted {
+            self.keyframes.insert(keyframe.id);
+            events.push(Event::KeyFrameInserted(keyframe));
+        }
+        for (old, new) in map.loop_edges() {
+            if self.loops.insert((old, new)) {
+                events.push(Event::LoopClosed(LoopClosed {
+                    keyframe: new,
+                    loop_keyframe: old,
+                }));
+            }
+        }
+        if let Some(init) = map.imu_initialisation().filter(|_| !self.imu_initialised) {
+            self.imu_initialised = true;
+            events.push(Event::ImuInitialised(ImuInitialised {
+                t: init.stamp,
+                r_wg: init.estimate.r_wg,
+                bias: init.estimate.bias,
+            }));
+        }
+        events
+    }
+}
