@@ -72,12 +72,13 @@ pub struct Run {
     pub report: RunReport,
 }
 
-/// Runs visual odometry over `sequence`; `on_frame(i, result)` sees each frame's result (for
-/// a progress display; `None` for a skipped frame).
+/// Runs SLAM over `sequence`: a [`System`] given the sequence's IMU samples, then its frames
+/// one after the other; `on_frame(i, result)` sees each frame's result (for a progress
+/// display; `None` for a skipped frame).
 ///
 /// Bad input is skipped, not fatal: a frame whose image is missing, does not decode or has the
-/// wrong sample depth, or that the front end refuses (an image of the wrong size, a depth
-/// image without depth), is never given to the tracker; the run goes on with the next frame
+/// wrong sample depth, or that the system refuses (a stamp not after the frame before it, an
+/// image of the wrong size, a depth image without depth), is never given to the tracker; the run goes on with the next frame
 /// and the report counts and names it ([`RunReport::skipped`]), so what was tracked before is
 /// kept. A sequence whose every frame is skipped is an error (a wrong folder, not a bad frame),
 /// and so is a panic of local mapping's thread ([`crate::Error::Panicked`]).
