@@ -41,12 +41,14 @@ fn input() -> (Map, KeyFrameRequest) {
             if requests == KEYFRAME {
                 let map = tracker.map().read().clone();
                 let frame = tracker.last_frame().expect("tracked").clone();
+                let id = map.id();
                 return (
                     map,
                     KeyFrameRequest {
                         frame,
                         first: false,
                         imu: Vec::new(),
+                        map: id,
                     },
                 );
             }

@@ -29,11 +29,12 @@ pub struct RunReport {
     /// Those rows, with their file, line and value.
     #[serde(skip)]
     pub skipped_imu: Vec<SkippedRow>,
-    /// Keyframes in the map at the end.
+    /// Keyframes at the end, over every map.
     pub keyframes: usize,
-    /// Map points at the end.
+    /// Map points at the end, over every map.
     pub map_points: usize,
-    /// Maps at the end (one: a lost map is not replaced).
+    /// Maps in the atlas at the end (a new one starts when tracking stays lost; the lost one
+    /// is kept).
     pub maps: usize,
     /// Loops closed over the run; `null` when loop closing was off.
     pub loops_closed: Option<usize>,
@@ -234,6 +235,12 @@ impl RunReport {
         self
     }
 
+    /// The report with the number of maps at the end.
+    pub(crate) fn with_maps(mut self, maps: usize) -> Self {
+        self.maps = maps;
+        self
+    }
+
     /// The report with the number of frames whose pose the IMU alone gave.
     pub(crate) fn with_imu_only_frames(mut self, frames: usize) -> Self {
         self.imu_only_frames = frames;
@@ -262,11 +269,16 @@ impl std::fmt::Display for RunReport {
         writeln!(f)?;
         list_skipped(f, "frames", &self.skipped)?;
         list_skipped(f, "IMU samples", &self.skipped_imu)?;
-        writeln!(
+        write!(
             f,
             "map: {} keyframes, {} points",
             self.keyframes, self.map_points
         )?;
+        if self.maps > 1 {
+            // The ATE is the largest map's: the others are in worlds of their own.
+            write!(f, " in {} maps (ATE over the largest)", self.maps)?;
+        }
+        writeln!(f)?;
         let (timing, accuracy) = (&self.timing, &self.accuracy);
         if let (Some(median), Some(p99)) = (timing.median_frame_ms, timing.p99_frame_ms) {
             writeln!(

@@ -13,8 +13,8 @@ use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
-    KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats, Map,
-    MapStore, MappingStats, Tracker, TrackerConfig, TrackingResult, TrackingState,
+    Atlas, KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats,
+    Map, MapId, MapStore, MappingStats, Tracker, TrackerConfig, TrackingResult, TrackingState,
 };
 
 use crate::config::{Cameras, RgbdCalibration};
@@ -67,8 +67,10 @@ pub struct RunSettings {
 #[derive(Debug)]
 pub struct Run {
     /// The camera trajectory `T_wc` (the rectified left or the colour camera), world = the
-    /// first camera frame.
+    /// first camera frame of the frame's map (every frame's when the run made one map).
     pub trajectory: Trajectory,
+    /// The map of the atlas each pose of `trajectory` is in.
+    pub trajectory_maps: Vec<MapId>,
     /// The figures.
     pub report: RunReport,
 }
@@ -254,6 +256,7 @@ pub fn run(
     }
     let (stats, loops) = mapping.finish()?;
     let map = tracker.map().read();
+    // The active map is saved; the atlas's others are not written.
     if let Some(file) = &settings.save_map {
         map.save(file, Some(&vocabulary))?;
     }
@@ -261,7 +264,8 @@ pub fn run(
         .imu_initialisation()
         .and_then(|i| i.time_offset)
         .map(|o| o.seconds);
-    let mut trajectory = final_trajectory(&map, &frames, first_new_keyframe)?;
+    let (mut trajectory, trajectory_maps) =
+        final_trajectory(map.atlas(), &frames, first_new_keyframe)?;
     if let Some(offset) = time_offset {
         trajectory
             .stamps
@@ -275,8 +279,9 @@ pub fn run(
         .or_else(|| sequence.ground_truth());
     let t_xc = truth.as_ref().map(|truth| truth.t_xc(&rig, &t_bc));
     let truth = truth.as_ref().zip(t_xc.as_ref());
+    let evaluated = largest_map_frames(map.atlas(), &trajectory, &trajectory_maps);
     let evaluations = truth.map_or((None, None), |(truth, t_xc)| {
-        evaluation(truth, &trajectory, t_xc)
+        evaluation(truth, &evaluated, t_xc)
     });
     let t0 = frames.first().map_or(0.0, |f| f.0);
     let imu_figures = ImuFigures {
@@ -289,7 +294,7 @@ pub fn run(
         time_offset_ms: time_offset.map(|s| s * 1e3),
         ..crate::imu::figures(&map, truth, &trajectory, t0)
     };
-    let map_size = (map.keyframe_count(), map.point_count());
+    let map_size = (map.atlas().keyframe_count(), map.atlas().point_count());
     let report = RunReport::new(
         name,
         frame_ms,
@@ -301,6 +306,7 @@ pub fn run(
     .with_mapping(&stats)
     .with_loops(loops.as_ref(), t0)
     .with_relocalisations(relocalisations)
+    .with_maps(map.atlas().map_count())
     .with_imu_only_frames(imu_only)
     .with_skipped(
         skipped,
@@ -308,7 +314,11 @@ pub fn run(
             .then(|| sequence.skipped_imu_rows().to_vec()),
     )
     .with_imu(imu_figures);
-    Ok(Run { trajectory, report })
+    Ok(Run {
+        trajectory,
+        trajectory_maps,
+        report,
+    })
 }
 
 /// Local mapping inline after each frame, or on its own thread.
@@ -355,32 +365,55 @@ impl Mapping {
 /// The camera trajectory `T_wc` at the end of the run, as ORB-SLAM2 saves it: a frame that
 /// became a keyframe takes the keyframe's final pose, any other its pose relative to its
 /// reference keyframe on that keyframe's final pose (so local BA's corrections reach every
-/// frame), and a frame without a reference its pose when tracked. Keyframes before
-/// `first_new` (a loaded map's) are no frame's of this run.
+/// frame), and a frame without a reference its pose when tracked; each in the world of the map
+/// it was tracked in (keyframe ids are unique over the atlas), which comes with it. Keyframes
+/// before `first_new` (a loaded map's) are no frame's of this run.
 fn final_trajectory(
-    map: &Map,
+    atlas: &Atlas,
     frames: &[(f64, u64, TrackingResult)],
     first_new: KeyFrameId,
-) -> Result<Trajectory> {
-    let keyframe_of: BTreeMap<u64, KeyFrameId> = map
-        .keyframes()
+) -> Result<(Trajectory, Vec<MapId>)> {
+    let keyframe_of: BTreeMap<u64, KeyFrameId> = atlas
+        .maps()
+        .flat_map(Map::keyframes)
         .filter(|k| k.id() >= first_new)
         .map(|k| (k.frame_id(), k.id()))
         .collect();
-    let (stamps, t_wc) = frames
+    let (posed, maps): (Vec<(f64, Se3)>, Vec<MapId>) = frames
         .iter()
         .filter_map(|(t, id, result)| {
-            let own = keyframe_of.get(id).and_then(|kf| map.keyframe_pose(*kf));
+            let own = keyframe_of.get(id).and_then(|kf| atlas.keyframe_pose(*kf));
             let via_reference = || {
                 let (r, t_cr) = result.reference?;
-                Some(t_cr.compose(&map.keyframe_pose(r)?))
+                Some(t_cr.compose(&atlas.keyframe_pose(r)?))
             };
             let t_cw = own.or_else(via_reference).or(result.t_cw)?;
-            Some((*t, t_cw.inverse()))
+            Some(((*t, t_cw.inverse()), result.map))
         })
         .unzip();
-    Trajectory::stamped(stamps, t_wc)
-        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))
+    let (stamps, t_wc) = posed.into_iter().unzip();
+    let trajectory = Trajectory::stamped(stamps, t_wc)
+        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))?;
+    Ok((trajectory, maps))
+}
+
+/// The poses of `trajectory` in the map with the most keyframes, what is evaluated against the
+/// ground truth (ORB-SLAM3 saves that map's trajectory): the maps are in worlds of their own.
+fn largest_map_frames(atlas: &Atlas, trajectory: &Trajectory, maps: &[MapId]) -> Trajectory {
+    let Some(largest) = atlas.maps().max_by_key(|m| m.keyframe_count()).map(Map::id) else {
+        return trajectory.clone();
+    };
+    if maps.iter().all(|m| *m == largest) {
+        return trajectory.clone();
+    }
+    let kept: Vec<usize> = (0..maps.len()).filter(|&i| maps[i] == largest).collect();
+    Trajectory {
+        stamps: trajectory
+            .stamps
+            .as_ref()
+            .map(|stamps| kept.iter().map(|&i| stamps[i]).collect()),
+        poses: kept.iter().map(|&i| trajectory.poses[i]).collect(),
+    }
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,

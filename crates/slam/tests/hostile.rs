@@ -4,9 +4,11 @@
 //! 10 s, a camera that freezes for 5 s (no frame, then the frames from where they stopped), left and
 //! right swapped, frames at 1 Hz then 100 Hz. The run never fails or panics; a frame whose
 //! image shows nothing of the room is never tracked, every tracked frame is where the
-//! simulation's truth puts the image it shows, tracking is back by the end (but after the rates,
-//! which leave the rig where it has not mapped), and the map keeps the keyframes it had before
-//! the trouble (less one or two that culling may take out).
+//! simulation's truth puts the image it shows (relative to the first frame of its map), tracking
+//! is back for the last second, and the atlas keeps the keyframes it had before the trouble
+//! (less one or two that culling may take out). The rates leave the rig where it has not mapped:
+//! relocalisation fails for more than 3 s, and a second map starts; every other trouble keeps
+//! the one map.
 
 mod common;
 
@@ -20,7 +22,7 @@ use slam_dataset::Euroc;
 use slam_dataset::euroc::StereoFrame;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_sim::{Scenario, Simulation, writer};
-use slam_vio::TrackingState;
+use slam_vio::{MapId, TrackingState};
 
 /// Seconds of the intact sequence.
 const SECONDS: f64 = 9.0;
@@ -220,6 +222,7 @@ struct Seen {
     state: TrackingState,
     t_cw: Option<Se3>,
     keyframes: usize,
+    map: MapId,
 }
 
 /// Runs `trouble` and checks what the module's doc says.
@@ -240,6 +243,7 @@ fn survives(trouble: Trouble, deterministic: bool) {
             state: r.state,
             t_cw: r.t_cw,
             keyframes: r.keyframes,
+            map: r.map,
         });
     })
     .expect("runs");
@@ -284,7 +288,8 @@ fn survives(trouble: Trouble, deterministic: bool) {
     let (_, sim) = base();
     let truth =
         |(stamp, camera)| Se3::from_isometry(&sim.camera_pose(camera, stamp).expect("pose"));
-    let t_w0 = truth(shows[0].expect("a real first frame"));
+    // Each map's world is its first frame's camera: the estimate and the truth relative to it.
+    let mut first_of_map: Vec<(MapId, Se3, Se3)> = Vec::new();
     let mut worst = (0.0f64, 0);
     for (i, (s, shows)) in seen.iter().zip(&shows).enumerate() {
         if s.state != TrackingState::Ok {
@@ -292,8 +297,13 @@ fn survives(trouble: Trouble, deterministic: bool) {
         }
         let shows = shows.unwrap_or_else(|| panic!("{label}: frame {i} tracked on no image"));
         let t_cw = s.t_cw.expect("a tracked frame has a pose");
-        let t_0c = t_w0.inverse().compose(&truth(shows));
-        let (estimate, truth) = (t_cw.inverse().translation, t_0c.translation);
+        if !first_of_map.iter().any(|(m, ..)| *m == s.map) {
+            first_of_map.push((s.map, t_cw, truth(shows)));
+        }
+        let (_, t_fw, t_wf) = first_of_map.iter().find(|(m, ..)| *m == s.map).unwrap();
+        let t_fc = t_wf.inverse().compose(&truth(shows));
+        let estimate = t_fw.compose(&t_cw.inverse()).translation;
+        let truth = t_fc.translation;
         let error = (estimate - truth).norm();
         if error > worst.0 {
             worst = (error, i);
@@ -312,17 +322,26 @@ fn survives(trouble: Trouble, deterministic: bool) {
         "{label}: worst position error {:.3} m at frame {}",
         worst.0, worst.1
     );
-    // After the rates the rig is where it has not mapped (it went on while lost), and a lost
-    // frame is placed only where the map has been: no recovery to wait for.
-    if trouble != Trouble::Rates {
-        let end = seen.len() - (RATE_HZ as usize);
-        assert!(
-            seen[end..].iter().all(|s| s.state == TrackingState::Ok),
-            "{label}: tracking is back for the last second"
-        );
-    }
+    let last_stamp = shows.iter().flatten().map(|s| s.0).max().expect("frames");
+    let mut last_second = seen
+        .iter()
+        .zip(&shows)
+        .filter(|(_, shows)| shows.is_some_and(|s| s.0 > last_stamp - period_ns(1.0)));
+    assert!(
+        last_second.clone().count() >= RATE_HZ as usize
+            && last_second.all(|(s, _)| s.state == TrackingState::Ok),
+        "{label}: tracking is back for the last second"
+    );
+    // After the rates the rig is where it has not mapped (it went on while lost) and nothing
+    // is there to relocalise into: the tracker starts a second map (after 3 s of failed
+    // relocalisation: at the first 100 Hz frame, 4 s after the first lost one at 1 Hz) and
+    // tracks in it; shorter troubles keep the one map.
+    let maps = if trouble == Trouble::Rates { 2 } else { 1 };
+    assert_eq!(run.report.maps, maps, "{label}: {}", run.report);
+    assert_eq!(seen.last().map(|s| s.map), Some(MapId(maps as u64 - 1)));
     // Culling may take out a redundant keyframe (local mapping still works through the
-    // requests of before the trouble); losing the map would take them all.
+    // requests of before the trouble); losing the map would take them all. The counts are
+    // over every map of the atlas.
     let before = seen[frames.start - 1].keyframes;
     let fewest = seen[frames.start..].iter().map(|s| s.keyframes).min();
     assert!(

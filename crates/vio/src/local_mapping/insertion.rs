@@ -18,12 +18,16 @@ pub(super) struct Settings {
 /// `RECALIBRATION_PIXELS` away): for the map's first keyframe a point of
 /// every keypoint with depth; later, of the unmatched keypoints with depth, all of them with
 /// `far_points`, else the close ones and at least the 100 nearest. The keyframe and the points
-/// made; `None` when the frame has no pose.
+/// made; `None` when the frame has no pose, or was tracked in a map that tracking has set aside
+/// since (the atlas's new map is not that frame's).
 pub(super) fn insert(
     map: &mut Map,
     request: &KeyFrameRequest,
     settings: &Settings,
 ) -> Option<(KeyFrameId, Vec<MapPointId>)> {
+    if request.map != map.id() {
+        return None;
+    }
     let frame = &request.frame;
     if let Some(offset) = frame.disparity_offset {
         map.set_disparity_offset(offset, RECALIBRATION_PIXELS);

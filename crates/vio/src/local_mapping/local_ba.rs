@@ -22,7 +22,7 @@ use super::inertial::{self, Chain};
 use super::pause::MappingPause;
 use super::triangulation::{CHI2_MONO, CHI2_STEREO, within_gate};
 use crate::inertial::ImuInitialiser;
-use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
+use crate::map::{KeyFrameId, Map, MapId, MapPointId, MapStore};
 
 /// How a local BA ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,6 +121,8 @@ pub(crate) fn run_global(
 /// A global BA's copy of the map: every keyframe free but the first, every point.
 pub(crate) struct GlobalBa {
     window: Window,
+    /// The map copied: one set aside since (tracking started a new one) takes nothing.
+    map: MapId,
 }
 
 impl GlobalBa {
@@ -129,6 +131,7 @@ impl GlobalBa {
         let all: BTreeSet<KeyFrameId> = map.keyframes().map(|k| k.id()).collect();
         Some(Self {
             window: window(map, &all, None)?,
+            map: map.id(),
         })
     }
 
@@ -144,6 +147,9 @@ impl GlobalBa {
     /// a point added since with its reference keyframe (else its first observer that moved).
     /// Tracking is told, as after a loop correction ([`Map::mark_corrected`]).
     pub(crate) fn merge(&self, map: &mut Map) {
+        if map.id() != self.map {
+            return;
+        }
         let before: BTreeMap<KeyFrameId, Se3> =
             map.keyframes().map(|k| (k.id(), *k.t_cw())).collect();
         let mut after: BTreeMap<KeyFrameId, Se3> = self

@@ -1,5 +1,5 @@
 //! [`Map`], the arena of keyframes and points with the methods that change it, and
-//! [`MapStore`], the one owner of the map that the pipeline's threads share.
+//! [`MapStore`], the one owner of the maps (the [`Atlas`]) that the pipeline's threads share.
 //!
 //! Every change goes through a method of [`Map`] that leaves it consistent: a keyframe's
 //! keypoint refers to a point exactly when the point lists that keyframe and keypoint among its
@@ -15,9 +15,10 @@ use nalgebra::Vector3;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::bow::{BowVector, FeatureVector, Scoring};
 
+use super::atlas::Atlas;
 use super::covisibility::CovisibilityGraph;
 use super::database::KeyFrameDatabase;
-use super::ids::{KeyFrameId, MapPointId};
+use super::ids::{KeyFrameId, MapId, MapPointId};
 use super::keyframe::{KeyFrame, KeyFrameImu};
 use super::map_point::MapPoint;
 use crate::frame::Frame;
@@ -27,6 +28,9 @@ use crate::inertial::{ImuInitialisation, ImuState, TimeOffsetEstimate};
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Map {
+    /// Which map of the atlas it is (not written to files: a loaded map is its run's first).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub(super) id: MapId,
     // Visible to the map's modules: its tests recompute the points' statistics from them, its
     // file checks a loaded map with them.
     pub(super) keyframes: BTreeMap<KeyFrameId, KeyFrame>,
@@ -52,6 +56,11 @@ impl Map {
     /// An empty map.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Which map of the atlas it is.
+    pub fn id(&self) -> MapId {
+        self.id
     }
 
     /// The IMU initialisation, once local mapping has one.
@@ -470,12 +479,14 @@ impl Map {
     }
 }
 
-/// The one owner of the map, shared by the pipeline's threads (`Arc<MapStore>`): a
-/// readers-writer lock around the [`Map`] and a version that increases with every write, so
+/// The one owner of the maps, shared by the pipeline's threads (`Arc<MapStore>`): a
+/// readers-writer lock around the [`Atlas`] and a version that increases with every write, so
 /// that a thread that worked on a copy (local BA) can tell whether the map changed meanwhile.
+/// Its guards give the active map; [`MapReadGuard::atlas`] and [`MapWriteGuard::atlas_mut`] the
+/// others.
 #[derive(Debug, Default)]
 pub struct MapStore {
-    map: RwLock<Map>,
+    atlas: RwLock<Atlas>,
     version: AtomicU64,
 }
 
@@ -483,7 +494,7 @@ impl From<Map> for MapStore {
     /// A store holding `map` (a copy to work on, a map loaded from elsewhere).
     fn from(map: Map) -> Self {
         Self {
-            map: RwLock::new(map),
+            atlas: RwLock::new(Atlas::from(map)),
             version: AtomicU64::new(0),
         }
     }
@@ -495,15 +506,18 @@ impl MapStore {
         Self::default()
     }
 
-    /// Read access (a panicked writer leaves the data usable: it is plain data).
-    pub fn read(&self) -> RwLockReadGuard<'_, Map> {
-        self.map.read().unwrap_or_else(PoisonError::into_inner)
+    /// Read access to the active map (a panicked writer leaves the data usable: it is plain
+    /// data).
+    pub fn read(&self) -> MapReadGuard<'_> {
+        MapReadGuard {
+            atlas: self.atlas.read().unwrap_or_else(PoisonError::into_inner),
+        }
     }
 
     /// Write access; the version increases when the guard is dropped.
     pub fn write(&self) -> MapWriteGuard<'_> {
         MapWriteGuard {
-            map: self.map.write().unwrap_or_else(PoisonError::into_inner),
+            atlas: self.atlas.write().unwrap_or_else(PoisonError::into_inner),
             version: &self.version,
         }
     }
@@ -514,24 +528,57 @@ impl MapStore {
     }
 }
 
-/// Write access to the map of a [`MapStore`]; dropping it counts the write.
+/// Read access to the active map of a [`MapStore`].
+#[derive(Debug)]
+pub struct MapReadGuard<'a> {
+    atlas: RwLockReadGuard<'a, Atlas>,
+}
+
+impl MapReadGuard<'_> {
+    /// Every map.
+    pub fn atlas(&self) -> &Atlas {
+        &self.atlas
+    }
+}
+
+impl Deref for MapReadGuard<'_> {
+    type Target = Map;
+
+    fn deref(&self) -> &Map {
+        self.atlas.active()
+    }
+}
+
+/// Write access to the active map of a [`MapStore`]; dropping it counts the write.
 #[derive(Debug)]
 pub struct MapWriteGuard<'a> {
-    map: RwLockWriteGuard<'a, Map>,
+    atlas: RwLockWriteGuard<'a, Atlas>,
     version: &'a AtomicU64,
+}
+
+impl MapWriteGuard<'_> {
+    /// Every map.
+    pub fn atlas(&self) -> &Atlas {
+        &self.atlas
+    }
+
+    /// Every map, to change (e.g. [`Atlas::start_new_map`]).
+    pub fn atlas_mut(&mut self) -> &mut Atlas {
+        &mut self.atlas
+    }
 }
 
 impl Deref for MapWriteGuard<'_> {
     type Target = Map;
 
     fn deref(&self) -> &Map {
-        &self.map
+        self.atlas.active()
     }
 }
 
 impl DerefMut for MapWriteGuard<'_> {
     fn deref_mut(&mut self) -> &mut Map {
-        &mut self.map
+        self.atlas.active_mut()
     }
 }
 

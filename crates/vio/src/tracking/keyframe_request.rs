@@ -11,6 +11,7 @@ use std::time::Duration;
 use slam_preint::ImuSample;
 
 use crate::frame::Frame;
+use crate::map::MapId;
 
 /// A tracked frame to make a keyframe of.
 #[derive(Debug, Clone)]
@@ -21,6 +22,9 @@ pub struct KeyFrameRequest {
     pub first: bool,
     /// The IMU samples tracking received since the previous request (time order).
     pub imu: Vec<ImuSample>,
+    /// The map of the atlas the frame was tracked in: a request still queued when tracking
+    /// started a new map is not inserted into that one.
+    pub map: MapId,
 }
 
 /// Tracking's end of the keyframe channel.

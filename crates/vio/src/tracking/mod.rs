@@ -25,7 +25,11 @@
 //! reference keyframe by descriptor from the last tracked pose, then, failing that, searched
 //! with wide windows against the local map of the last keyframe, and last (with a vocabulary,
 //! [`Tracker::with_vocabulary`]) relocalised by place recognition in the map's keyframe
-//! database (`tracking/relocalisation.rs`); tracking resumes when one succeeds.
+//! database (`tracking/relocalisation.rs`); tracking resumes when one succeeds. When vision
+//! has failed for more than [`TrackerConfig::new_map_after_seconds`] (ORB-SLAM3's 3 s of
+//! relocalisation), the first frame that can start a map starts a new one in the atlas: the
+//! lost map is set aside as it is ([`Atlas::start_new_map`](crate::map::Atlas::start_new_map)),
+//! as ORB-SLAM3's `CreateMapInAtlas`, and tracking goes on in the new map.
 
 mod depth_lag;
 mod disparity_offset;
@@ -54,7 +58,7 @@ use slam_preint::{ImuSample, PreintegrationParams};
 
 use crate::frame::Frame;
 use crate::inertial::ImuState;
-use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
+use crate::map::{KeyFrameId, Map, MapId, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
 use inertial::TrackingImu;
 pub(crate) use local_map::project;
@@ -142,6 +146,12 @@ pub struct TrackerConfig {
     /// nothing changes the map (a loaded one, [`Map::load`](crate::Map)).
     #[cfg_attr(feature = "serde", serde(default))]
     pub localization_only: bool,
+    /// How long vision may fail to place the frames (relocalisation failing since the first
+    /// frame it lost), seconds, before a frame that can start a map starts a new one and the
+    /// lost map is set aside (ORB-SLAM3's 3 s for stereo / RGB-D); `None`: never, the lost map
+    /// stays active. Never in localisation-only mode.
+    #[cfg_attr(feature = "serde", serde(default = "default_new_map_after_seconds"))]
+    pub new_map_after_seconds: Option<f64>,
 }
 
 /// Which keyframes outside the covisible local map look at a frame's place: a camera that
@@ -196,6 +206,7 @@ impl Default for TrackerConfig {
             pose: PoseOnlyOptions::default(),
             imu_only_seconds: default_imu_only_seconds(),
             localization_only: false,
+            new_map_after_seconds: default_new_map_after_seconds(),
         }
     }
 }
@@ -203,6 +214,12 @@ impl Default for TrackerConfig {
 /// [`TrackerConfig::imu_only_seconds`]'s default.
 fn default_imu_only_seconds() -> f64 {
     3.0
+}
+
+/// [`TrackerConfig::new_map_after_seconds`]'s default (ORB-SLAM3's `Tracking::Track`: a
+/// visual map stays `RECENTLY_LOST`, relocalising, for 3 s).
+fn default_new_map_after_seconds() -> Option<f64> {
+    Some(3.0)
 }
 
 /// What happened to one frame.
@@ -224,11 +241,13 @@ pub struct TrackingResult {
     /// Where the map's IMU initialisation stands (local mapping makes it; tracking uses the
     /// IMU once it is initialised).
     pub imu: ImuState,
-    /// Keyframes in the map after the frame, as tracking sees it (local mapping may still
-    /// hold requests): what a caller watches to see that the map is kept.
+    /// Keyframes in the atlas (every map) after the frame, as tracking sees it (local mapping
+    /// may still hold requests): what a caller watches to see that the map is kept.
     pub keyframes: usize,
-    /// Map points in the map after the frame, likewise.
+    /// Map points in the atlas after the frame, likewise.
     pub points: usize,
+    /// The active map after the frame: the one the frame's pose is in when it has one.
+    pub map: MapId,
 }
 
 impl TrackingResult {
@@ -243,6 +262,7 @@ impl TrackingResult {
             imu: ImuState::NotInitialised,
             keyframes: 0,
             points: 0,
+            map: MapId::default(),
         }
     }
 }
@@ -280,6 +300,8 @@ pub struct Tracker {
     vocabulary: Option<Arc<Vocabulary>>,
     /// The IMU, when the rig has one.
     inertial: Option<TrackingImu>,
+    /// The stamp of the first frame vision lost since the last tracked one.
+    lost_since: Option<f64>,
 }
 
 impl Tracker {
@@ -312,6 +334,7 @@ impl Tracker {
             corrections: 0,
             vocabulary: None,
             inertial: None,
+            lost_since: None,
         }
     }
 
@@ -378,7 +401,9 @@ impl Tracker {
         let mut result = self.track_frame(frame);
         let map = self.map.read();
         result.imu = map.imu_state();
-        (result.keyframes, result.points) = (map.keyframe_count(), map.point_count());
+        result.map = map.id();
+        let atlas = map.atlas();
+        (result.keyframes, result.points) = (atlas.keyframe_count(), atlas.point_count());
         result
     }
 
@@ -402,6 +427,14 @@ impl Tracker {
         };
         let Some((matches, inliers)) = tracked else {
             self.t_cl = None;
+            let lost_since = *self.lost_since.get_or_insert(frame.stamp);
+            let given_up = self
+                .config
+                .new_map_after_seconds
+                .is_some_and(|s| frame.stamp - lost_since > s);
+            if given_up && !self.config.localization_only && self.can_start_map(&frame) {
+                return self.start_new_map(frame);
+            }
             // Keep the last tracked frame as the anchor of the recovery search.
             return self.carry_on_imu(&frame).unwrap_or_else(|| {
                 self.state = TrackingState::Lost;
@@ -437,6 +470,7 @@ impl Tracker {
             imu: ImuState::NotInitialised,
             keyframes: 0,
             points: 0,
+            map: MapId::default(),
         };
         if self.config.estimate_disparity_offset
             && self.state == TrackingState::Ok
@@ -445,9 +479,35 @@ impl Tracker {
             self.disparity_offset.observe(last, &frame);
         }
         self.state = TrackingState::Ok;
+        self.lost_since = None;
         self.last = Some(frame);
         self.last_reference = reference;
         result
+    }
+
+    /// Sets the lost map aside in the atlas and starts a new one from `frame` (module docs):
+    /// what the tracker knew of the old map goes, the rig's estimates (disparity offset, IMU
+    /// samples) stay.
+    fn start_new_map(&mut self, frame: Frame) -> TrackingResult {
+        self.map.write().atlas_mut().start_new_map();
+        self.last = None;
+        self.t_cl = None;
+        self.reference = None;
+        self.requested = None;
+        self.last_reference = None;
+        self.corrections = 0;
+        self.lost_since = None;
+        if let Some(inertial) = self.inertial.as_mut() {
+            inertial.reset();
+        }
+        self.state = TrackingState::NotInitialized;
+        self.initialize(frame)
+    }
+
+    /// Whether `frame` has the keypoints and depths to start a map.
+    fn can_start_map(&self, frame: &Frame) -> bool {
+        frame.len() >= self.config.min_init_keypoints
+            && frame.stereo_count() >= self.config.min_init_depths
     }
 
     /// A frame vision could not track takes the pose the IMU predicts from the last tracked
@@ -474,16 +534,14 @@ impl Tracker {
             imu: ImuState::NotInitialised,
             keyframes: 0,
             points: 0,
+            map: MapId::default(),
         })
     }
 
     /// Starts the map from the first frame with enough keypoints and depth: its keyframe
     /// makes a point of every keypoint with depth.
     fn initialize(&mut self, mut frame: Frame) -> TrackingResult {
-        if self.config.localization_only
-            || frame.len() < self.config.min_init_keypoints
-            || frame.stereo_count() < self.config.min_init_depths
-        {
+        if self.config.localization_only || !self.can_start_map(&frame) {
             return TrackingResult::untracked(TrackingState::NotInitialized);
         }
         frame.t_cw = Some(self.initial_t_cw);
@@ -505,6 +563,7 @@ impl Tracker {
             imu: ImuState::NotInitialised,
             keyframes: 0,
             points: 0,
+            map: MapId::default(),
         }
     }
 
@@ -514,6 +573,7 @@ impl Tracker {
             frame: frame.clone(),
             first,
             imu: std::mem::take(&mut self.imu),
+            map: self.map.read().id(),
         };
         let sent = self.keyframes.send(request);
         if sent {

@@ -310,3 +310,70 @@ fn the_motion_model_spans_a_gap_of_dropped_frames() {
     // Past a few dropped frames it predicts nothing.
     assert_eq!(super::motion_over(&t_cl, 0.05, 1.0), None);
 }
+
+/// Points of a second place: behind the cameras of [`scene`] (which the first `offset`
+/// indices of a frame's point list hold), 3 to 20 m deep the other way, with descriptors of
+/// their own.
+fn scene_behind(offset: u64, n: u64) -> Vec<Vector3<f64>> {
+    (offset..offset + n)
+        .map(|i| {
+            let z = 3.0 + 17.0 * uniform(3 * i);
+            let x = (uniform(3 * i + 1) - 0.5) * 1.2 * z;
+            let y = (uniform(3 * i + 2) - 0.5) * 0.9 * z;
+            Vector3::new(x, y, -z)
+        })
+        .collect()
+}
+
+#[test]
+fn a_tracker_lost_in_unmapped_space_starts_a_second_map_and_keeps_the_first() {
+    let mut points = scene(600);
+    points.extend(scene_behind(600, 600));
+    let (mut tracker, mut mapping) = pipeline(TrackerConfig::default(), Default::default());
+    let mut results = Vec::new();
+    let mut first_map_keyframes = None;
+    // 2.5 s mapping the first place (frames 0.1 s apart, turning 2° each: more keyframes come
+    // as the view leaves the first one's), then 4 s turned round to a place the map has never seen: no frame of it can be
+    // tracked in the first map.
+    for i in 0..65u64 {
+        let x = 0.02 * i as f64;
+        let yaw = if i < 25 { 2.0 * i as f64 } else { 180.0 };
+        let t_cw = camera(Vector3::new(x, 0.0, 0.0), yaw);
+        results.push(tracker.track(observe(i, &t_cw, &points)));
+        mapping.run();
+        if i == 24 {
+            let map = tracker.map().read();
+            let keyframes: Vec<(KeyFrameId, Se3)> =
+                map.keyframes().map(|k| (k.id(), *k.t_cw())).collect();
+            assert!(keyframes.len() >= 2, "{keyframes:?}");
+            first_map_keyframes = Some(keyframes);
+        }
+    }
+    let states: String = results
+        .iter()
+        .map(|r| match (r.state, r.map.0) {
+            (TrackingState::Ok, 0) => 'o',
+            (TrackingState::Ok, _) => '2',
+            _ => 'L',
+        })
+        .collect();
+    // Lost from frame 25 (2.5 s); relocalisation has failed for more than 3 s at frame 56.
+    assert_eq!(
+        states,
+        format!("{}{}{}", "o".repeat(25), "L".repeat(31), "2".repeat(9)),
+    );
+    let map = tracker.map().read();
+    let atlas = map.atlas();
+    assert_eq!(atlas.map_count(), 2);
+    assert_eq!(map.id(), MapId(1));
+    let kept: Vec<(KeyFrameId, Se3)> = atlas.inactive()[0]
+        .keyframes()
+        .map(|k| (k.id(), *k.t_cw()))
+        .collect();
+    assert_eq!(Some(kept), first_map_keyframes);
+    // Ids go on from map to map; the atlas's keyframes never drop.
+    let first_new = map.keyframes().next().expect("a keyframe").id();
+    assert!(atlas.inactive()[0].keyframes().all(|k| k.id() < first_new));
+    assert!(results.windows(2).all(|w| w[1].keyframes >= w[0].keyframes));
+    assert_eq!(results[64].keyframes, atlas.keyframe_count());
+}

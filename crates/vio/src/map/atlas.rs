@@ -1,0 +1,91 @@
+//! The atlas (ORB-SLAM3's `Atlas`): the active [`Map`], which tracking, local mapping and loop
+//! closing work on, and the maps set aside before it. When tracking stays lost where the active
+//! map cannot place it, a new map starts and the old one is kept as it is (keyframes, points,
+//! keyframe database), so that nothing mapped is lost. Ids of keyframes and points continue from
+//! map to map: an id names one keyframe or point in the whole atlas, and a stage still holding
+//! ids of a map set aside finds nothing under them in the new one.
+
+use slam_optim::lie::Se3;
+
+use super::ids::{KeyFrameId, MapId};
+use super::store::Map;
+
+/// The active map and the inactive ones, oldest first.
+#[derive(Debug, Clone, Default)]
+pub struct Atlas {
+    active: Map,
+    inactive: Vec<Map>,
+}
+
+impl From<Map> for Atlas {
+    /// An atlas whose only map is `map`.
+    fn from(map: Map) -> Self {
+        Self {
+            active: map,
+            inactive: Vec::new(),
+        }
+    }
+}
+
+impl Atlas {
+    /// The map being tracked and mapped.
+    pub fn active(&self) -> &Map {
+        &self.active
+    }
+
+    /// The same, to change.
+    pub fn active_mut(&mut self) -> &mut Map {
+        &mut self.active
+    }
+
+    /// The maps set aside, oldest first.
+    pub fn inactive(&self) -> &[Map] {
+        &self.inactive
+    }
+
+    /// Every map, oldest first (the active one last).
+    pub fn maps(&self) -> impl Iterator<Item = &Map> {
+        self.inactive.iter().chain(std::iter::once(&self.active))
+    }
+
+    /// Number of maps.
+    pub fn map_count(&self) -> usize {
+        self.inactive.len() + 1
+    }
+
+    /// Keyframes over every map.
+    pub fn keyframe_count(&self) -> usize {
+        self.maps().map(Map::keyframe_count).sum()
+    }
+
+    /// Map points over every map.
+    pub fn point_count(&self) -> usize {
+        self.maps().map(Map::point_count).sum()
+    }
+
+    /// The map that holds keyframe `kf` (or held it, if it was culled).
+    pub fn map_of(&self, kf: KeyFrameId) -> Option<&Map> {
+        self.maps().find(|m| m.keyframe_pose(kf).is_some())
+    }
+
+    /// `T_cw` of keyframe `kf` in the world of its map ([`Map::keyframe_pose`]).
+    pub fn keyframe_pose(&self, kf: KeyFrameId) -> Option<Se3> {
+        self.maps().find_map(|m| m.keyframe_pose(kf))
+    }
+
+    /// Sets the active map aside and makes a new, empty one active (ORB-SLAM3's
+    /// `CreateNewMap`); its id. The new map's keyframe and point ids continue from the old
+    /// one's.
+    pub fn start_new_map(&mut self) -> MapId {
+        let id = MapId(self.maps().map(|m| m.id.0).max().map_or(0, |i| i + 1));
+        let new = Map {
+            id,
+            next_keyframe: self.active.next_keyframe,
+            next_point: self.active.next_point,
+            ..Map::default()
+        };
+        let old = std::mem::replace(&mut self.active, new);
+        self.inactive.push(old);
+        id
+    }
+}
