@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 
 use super::*;
 use crate::frame::Frame;
-use crate::map::{Map, MapStore};
+use crate::map::{Map, MapId, MapStore};
 use crate::test_scene;
 
 const CAMERA: StereoPinhole = StereoPinhole {
@@ -280,4 +280,37 @@ fn a_global_ba_moves_what_was_added_during_it_with_its_parent() {
         (own_after - own_in_k2).norm() < 1e-9,
         "the point kept its place in k2"
     );
+}
+
+/// A keyframe request still queued when tracking starts a new map (it was tracked in the map
+/// set aside) is not inserted into the new one; the next map's requests are.
+#[test]
+fn a_request_of_a_map_set_aside_is_not_inserted_into_the_new_map() {
+    let points = wall(6);
+    let (sink, queue) = keyframe_channel();
+    let store = Arc::new(MapStore::new());
+    let config = TrackerConfig::default();
+    let mut mapping = LocalMapping::new(Arc::clone(&store), queue, &config, Default::default());
+    let request = |id: u64, map| KeyFrameRequest {
+        frame: frame(id, pose(0.1 * id as f64), &points, true),
+        first: id == 0,
+        imu: Vec::new(),
+        map,
+    };
+    assert!(sink.send(request(0, MapId(0))));
+    assert_eq!(mapping.run().len(), 1);
+    assert!(sink.send(request(1, MapId(0))));
+    let new = store.write().atlas_mut().start_new_map();
+    assert!(mapping.run().is_empty());
+    assert_eq!(store.read().keyframe_count(), 0);
+    assert_eq!(store.read().atlas().inactive()[0].keyframe_count(), 1);
+    assert!(sink.send(KeyFrameRequest {
+        first: true,
+        ..request(2, new)
+    }));
+    let inserted = mapping.run();
+    assert_eq!(inserted.len(), 1);
+    // Ids go on from the map set aside.
+    assert!(inserted[0] > KeyFrameId(0));
+    assert_eq!(store.read().atlas().keyframe_count(), 2);
 }
