@@ -13,7 +13,7 @@ use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
-    LocalMappingConfig, LoopClosingConfig, Map, TrackerConfig, TrackingResult, TrackingState,
+    LocalMappingConfig, LoopClosingConfig, Map, MapId, TrackerConfig, TrackingResult, TrackingState,
 };
 
 use crate::config::RgbdCalibration;
@@ -21,7 +21,7 @@ use crate::error::Result;
 use crate::mode::Mode;
 use crate::report::{ImuFigures, RunReport, SkippedFrame};
 use crate::sequence::{Images, Sequence};
-use crate::system::{Depth, Execution, Finished, System};
+use crate::system::{Depth, Execution, Finished, System, largest_map_frames};
 use crate::truth::GroundTruth;
 
 /// Settings of a run.
@@ -66,8 +66,10 @@ pub struct RunSettings {
 #[derive(Debug)]
 pub struct Run {
     /// The camera trajectory `T_wc` (the rectified left or the colour camera), world = the
-    /// first camera frame.
+    /// first camera frame of the frame's map (every frame's when the run made one map).
     pub trajectory: Trajectory,
+    /// The map of the atlas each pose of `trajectory` is in.
+    pub trajectory_maps: Vec<MapId>,
     /// The figures.
     pub report: RunReport,
 }
@@ -208,12 +210,14 @@ pub fn run(
     }
     let Finished {
         trajectory,
+        trajectory_maps,
         map,
         mapping: stats,
         loops,
         first_keyframe,
     } = system.finish()?;
     let map = map.read();
+    // The active map is saved; the atlas's others are not written.
     if let Some(file) = &settings.save_map {
         map.save(file, Some(&vocabulary))?;
     }
@@ -227,8 +231,9 @@ pub fn run(
         .or_else(|| sequence.ground_truth());
     let t_xc = truth.as_ref().map(|truth| truth.t_xc(&rig, &t_bc));
     let truth = truth.as_ref().zip(t_xc.as_ref());
+    let evaluated = largest_map_frames(map.atlas(), &trajectory, &trajectory_maps);
     let evaluations = truth.map_or((None, None), |(truth, t_xc)| {
-        evaluation(truth, &trajectory, t_xc)
+        evaluation(truth, &evaluated, t_xc)
     });
     let t0 = t0.unwrap_or(0.0);
     let imu_figures = ImuFigures {
@@ -241,7 +246,7 @@ pub fn run(
         time_offset_ms: time_offset.map(|s| s * 1e3),
         ..crate::imu::figures(&map, truth, &trajectory, t0)
     };
-    let map_size = (map.keyframe_count(), map.point_count());
+    let map_size = (map.atlas().keyframe_count(), map.atlas().point_count());
     let report = RunReport::new(
         name,
         frame_ms,
@@ -253,6 +258,7 @@ pub fn run(
     .with_mapping(&stats)
     .with_loops(loops.as_ref(), t0)
     .with_relocalisations(relocalisations.load(Ordering::Relaxed))
+    .with_maps(map.atlas().map_count())
     .with_imu_only_frames(imu_only)
     .with_skipped(
         skipped,
@@ -260,7 +266,11 @@ pub fn run(
             .then(|| sequence.skipped_imu_rows().to_vec()),
     )
     .with_imu(imu_figures);
-    Ok(Run { trajectory, report })
+    Ok(Run {
+        trajectory,
+        trajectory_maps,
+        report,
+    })
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,

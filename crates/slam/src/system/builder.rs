@@ -223,8 +223,8 @@ impl SystemBuilder {
         // The frames of this run that became keyframes take the keyframes' final poses; those
         // of a loaded map came from another run.
         let first_keyframe = KeyFrameId(map.latest_keyframe().map_or(0, |k| k.id().0 + 1));
-        let watch = MapWatch::new(&map);
         let store = Arc::new(MapStore::from(map));
+        let watch = MapWatch::new(store.read().atlas());
         let (sink, queue) = slam_vio::tracking::keyframe_channel();
         let mut local_mapping = LocalMapping::new(Arc::clone(&store), queue, &tracker, mapping);
         let mut tracker = Tracker::new(tracker, store, sink);

@@ -18,13 +18,14 @@ use slam_dataset::Trajectory;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::ImuSample;
 use slam_vio::{
-    Frame, KeyFrameId, LoopStats, MapStore, MappingStats, RgbdFrontEnd, StereoFrontEnd, Tracker,
-    TrackingResult, TrackingState,
+    Frame, KeyFrameId, LoopStats, MapId, MapStore, MappingStats, RgbdFrontEnd, StereoFrontEnd,
+    Tracker, TrackingResult, TrackingState,
 };
 
 pub use builder::SystemBuilder;
 pub use events::{Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, StateChange};
 pub use mapping::Execution;
+pub(crate) use trajectory::largest_map_frames;
 
 use events::Listeners;
 use input::{ImuInput, Stamps};
@@ -98,7 +99,9 @@ pub struct Finished {
     /// first camera frame), each frame on its keyframe's pose after the last BA
     /// ([`System::trajectory`]).
     pub trajectory: Trajectory,
-    /// The map.
+    /// The map of the atlas each pose of `trajectory` is in (each map has its own world).
+    pub trajectory_maps: Vec<MapId>,
+    /// The map (the atlas: the active map and those set aside).
     pub map: Arc<MapStore>,
     /// What local mapping did.
     pub mapping: MappingStats,
@@ -200,14 +203,14 @@ impl System {
         self.tracker.map()
     }
 
-    /// The keyframes in the map now.
+    /// The keyframes in the atlas's maps now.
     pub fn keyframe_count(&self) -> usize {
-        self.map().read().keyframe_count()
+        self.map().read().atlas().keyframe_count()
     }
 
-    /// The map points in the map now.
+    /// The map points in the atlas's maps now.
     pub fn point_count(&self) -> usize {
-        self.map().read().point_count()
+        self.map().read().atlas().point_count()
     }
 
     /// The keyframes in the map and their poses now, by id.
@@ -226,9 +229,11 @@ impl System {
 
     /// The camera trajectory `T_wc` of the frames so far on the map as it is now: a frame
     /// that became a keyframe on the keyframe's pose, any other on its reference keyframe's
-    /// (so local BA's and loop closing's corrections reach every frame).
+    /// (so local BA's and loop closing's corrections reach every frame); each in the world of
+    /// the atlas's map it was tracked in.
     pub fn trajectory(&self) -> Result<Trajectory> {
-        trajectory::trajectory(&self.map().read(), &self.frames, self.first_keyframe)
+        let map = self.map().read();
+        trajectory::trajectory(map.atlas(), &self.frames, self.first_keyframe).map(|(t, _)| t)
     }
 
     /// Waits for local mapping and loop closing to finish what they were given (the global BA
@@ -247,12 +252,14 @@ impl System {
         let (mapping, loops) = mapping.finish()?;
         let map = Arc::clone(tracker.map());
         drop(tracker);
-        let changes = watch.changes(&map.read());
+        let changes = watch.changes(map.read().atlas());
         changes.into_iter().for_each(|e| listeners.emit(e));
         drop(listeners);
-        let trajectory = trajectory::trajectory(&map.read(), &frames, first_keyframe)?;
+        let (trajectory, trajectory_maps) =
+            trajectory::trajectory(map.read().atlas(), &frames, first_keyframe)?;
         Ok(Finished {
             trajectory,
+            trajectory_maps,
             map,
             mapping,
             loops,
@@ -285,7 +292,7 @@ impl System {
             self.state = result.state;
         }
         // Read under the guard, emitted after it: a callback never holds up local mapping.
-        let changes = self.watch.changes(&self.tracker.map().read());
+        let changes = self.watch.changes(self.tracker.map().read().atlas());
         changes.into_iter().for_each(|e| self.listeners.emit(e));
         if result.t_cw.is_some() {
             self.frames.push((t, id, result.clone()));

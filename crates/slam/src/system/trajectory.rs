@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 
 use slam_dataset::Trajectory;
-use slam_optim::lie::LieGroup;
-use slam_vio::{KeyFrameId, Map, TrackingResult};
+use slam_optim::lie::{LieGroup, Se3};
+use slam_vio::{Atlas, KeyFrameId, Map, MapId, TrackingResult};
 
 use crate::error::Result;
 
@@ -12,37 +12,66 @@ use crate::error::Result;
 pub(crate) type TrackedFrame = (f64, u64, TrackingResult);
 
 /// The camera trajectory `T_wc`, as ORB-SLAM2 saves it: a frame that became a keyframe takes
-/// the keyframe's pose in `map`, any other its pose relative to its reference keyframe on that
+/// the keyframe's pose, any other its pose relative to its reference keyframe on that
 /// keyframe's pose (so local BA's and loop closing's corrections reach every frame), and a
-/// frame without a reference its pose when tracked. Keyframes before `first_new` (a loaded
-/// map's) are no frame's of this run. With the camera–IMU time offset estimated, the stamps
-/// are on the IMU's clock (`t_camera + offset`, the map's final estimate).
+/// frame without a reference its pose when tracked; each in the world of the atlas's map it
+/// was tracked in (keyframe ids are unique over the atlas), which comes with it. Keyframes
+/// before `first_new` (a loaded map's) are no frame's of this run. With the camera–IMU time
+/// offset estimated, the stamps are on the IMU's clock (`t_camera + offset`, the active map's
+/// final estimate).
 pub(crate) fn trajectory(
-    map: &Map,
+    atlas: &Atlas,
     frames: &[TrackedFrame],
     first_new: KeyFrameId,
-) -> Result<Trajectory> {
-    let keyframe_of: BTreeMap<u64, KeyFrameId> = map
-        .keyframes()
+) -> Result<(Trajectory, Vec<MapId>)> {
+    let keyframe_of: BTreeMap<u64, KeyFrameId> = atlas
+        .maps()
+        .flat_map(Map::keyframes)
         .filter(|k| k.id() >= first_new)
         .map(|k| (k.frame_id(), k.id()))
         .collect();
-    let offset = map
+    let offset = atlas
+        .active()
         .imu_initialisation()
         .and_then(|i| i.time_offset)
         .map(|o| o.seconds);
-    let (stamps, t_wc) = frames
+    let (posed, maps): (Vec<(f64, Se3)>, Vec<MapId>) = frames
         .iter()
         .filter_map(|(t, id, result)| {
-            let own = keyframe_of.get(id).and_then(|kf| map.keyframe_pose(*kf));
+            let own = keyframe_of.get(id).and_then(|kf| atlas.keyframe_pose(*kf));
             let via_reference = || {
                 let (r, t_cr) = result.reference?;
-                Some(t_cr.compose(&map.keyframe_pose(r)?))
+                Some(t_cr.compose(&atlas.keyframe_pose(r)?))
             };
             let t_cw = own.or_else(via_reference).or(result.t_cw)?;
-            Some((offset.map_or(*t, |o| t + o), t_cw.inverse()))
+            Some(((offset.map_or(*t, |o| t + o), t_cw.inverse()), result.map))
         })
         .unzip();
-    Trajectory::stamped(stamps, t_wc)
-        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))
+    let (stamps, t_wc) = posed.into_iter().unzip();
+    let trajectory = Trajectory::stamped(stamps, t_wc)
+        .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))?;
+    Ok((trajectory, maps))
+}
+
+/// The poses of `trajectory` in the map with the most keyframes, what is evaluated against the
+/// ground truth (ORB-SLAM3 saves that map's trajectory): the maps are in worlds of their own.
+pub(crate) fn largest_map_frames(
+    atlas: &Atlas,
+    trajectory: &Trajectory,
+    maps: &[MapId],
+) -> Trajectory {
+    let Some(largest) = atlas.maps().max_by_key(|m| m.keyframe_count()).map(Map::id) else {
+        return trajectory.clone();
+    };
+    if maps.iter().all(|m| *m == largest) {
+        return trajectory.clone();
+    }
+    let kept: Vec<usize> = (0..maps.len()).filter(|&i| maps[i] == largest).collect();
+    Trajectory {
+        stamps: trajectory
+            .stamps
+            .as_ref()
+            .map(|stamps| kept.iter().map(|&i| stamps[i]).collect()),
+        poses: kept.iter().map(|&i| trajectory.poses[i]).collect(),
+    }
 }

@@ -2,12 +2,13 @@
 //! with what was seen of it. slam-vio knows nothing of the facade's events (it does not
 //! depend on `slam`), and its stages may run on their own threads; the map, their one shared
 //! product, says it all: keyframe ids are never reused, each loop correction adds a loop edge
-//! (never removed: its keyframes are never culled), the IMU initialisation is kept.
+//! (never removed: its keyframes are never culled), the IMU initialisation is kept. The
+//! atlas's maps are all looked at: a map set aside keeps its keyframes.
 
 use std::collections::BTreeSet;
 
 use slam_optim::lie::LieGroup;
-use slam_vio::{KeyFrameId, Map};
+use slam_vio::{Atlas, KeyFrameId, Map};
 
 use super::events::{Event, ImuInitialised, KeyFramePose, LoopClosed};
 
@@ -20,22 +21,27 @@ pub(crate) struct MapWatch {
 }
 
 impl MapWatch {
-    /// Has seen `map` as it is (a loaded map's keyframes are no news).
-    pub(crate) fn new(map: &Map) -> Self {
+    /// Has seen `atlas` as it is (a loaded map's keyframes are no news).
+    pub(crate) fn new(atlas: &Atlas) -> Self {
         Self {
-            keyframes: map.keyframes().map(|k| k.id()).collect(),
-            loops: map.loop_edges().collect(),
-            imu_initialised: map.imu_initialisation().is_some(),
+            keyframes: atlas
+                .maps()
+                .flat_map(Map::keyframes)
+                .map(|k| k.id())
+                .collect(),
+            loops: atlas.maps().flat_map(Map::loop_edges).collect(),
+            imu_initialised: atlas.active().imu_initialisation().is_some(),
         }
     }
 
     /// What changed in `map` since the last look: keyframes erased, then inserted (by id),
     /// loops closed, the IMU initialised. A keyframe inserted and erased between two looks is
     /// neither.
-    pub(crate) fn changes(&mut self, map: &Map) -> Vec<Event> {
+    pub(crate) fn changes(&mut self, atlas: &Atlas) -> Vec<Event> {
         let mut events = Vec::new();
-        let inserted: Vec<KeyFramePose> = map
-            .keyframes()
+        let inserted: Vec<KeyFramePose> = atlas
+            .maps()
+            .flat_map(Map::keyframes)
             .filter(|k| !self.keyframes.contains(&k.id()))
             .map(|k| KeyFramePose {
                 id: k.id(),
@@ -44,9 +50,9 @@ impl MapWatch {
                 t_wc: k.t_cw().inverse(),
             })
             .collect();
-        if self.keyframes.len() + inserted.len() != map.keyframe_count() {
+        if self.keyframes.len() + inserted.len() != atlas.keyframe_count() {
             self.keyframes.retain(|&id| {
-                let kept = map.keyframe(id).is_some();
+                let kept = atlas.keyframe_pose(id).is_some();
                 if !kept {
                     events.push(Event::KeyFrameErased(id));
                 }
@@ -57,7 +63,7 @@ impl MapWatch {
             self.keyframes.insert(keyframe.id);
             events.push(Event::KeyFrameInserted(keyframe));
         }
-        for (old, new) in map.loop_edges() {
+        for (old, new) in atlas.maps().flat_map(Map::loop_edges) {
             if self.loops.insert((old, new)) {
                 events.push(Event::LoopClosed(LoopClosed {
                     keyframe: new,
@@ -65,7 +71,11 @@ impl MapWatch {
                 }));
             }
         }
-        if let Some(init) = map.imu_initialisation().filter(|_| !self.imu_initialised) {
+        let active = atlas.active();
+        if let Some(init) = active
+            .imu_initialisation()
+            .filter(|_| !self.imu_initialised)
+        {
             self.imu_initialised = true;
             events.push(Event::ImuInitialised(ImuInitialised {
                 t: init.stamp,
