@@ -8,7 +8,9 @@ use slam_optim::camera::StereoPinhole;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_sim::{Imaging, Simulation};
-use slam_vio::{KINECT_DEPTH_NOISE, KINECT_REGISTRATION_PX, RgbdFrontEnd, StereoFrontEnd};
+use slam_vio::{
+    KINECT_DEPTH_NOISE, KINECT_REGISTRATION_PX, MonocularFrontEnd, RgbdFrontEnd, StereoFrontEnd,
+};
 
 use crate::error::{Error, Result};
 
@@ -218,6 +220,18 @@ impl Rig {
             }
             Cameras::Rgbd { .. } => Err(Error::Rig("an RGB-D rig has no stereo pair".into())),
         }
+    }
+
+    /// The monocular front end of the rig's first camera (the left one, raw with its
+    /// distortion or rectified, or the RGB-D camera's colour image) and that camera in the
+    /// body.
+    pub fn mono_front_end(&self, orb: &OrbConfig) -> Result<(MonocularFrontEnd, Se3)> {
+        let camera = match self.cameras {
+            Cameras::Stereo { left, .. } | Cameras::RectifiedStereo { left, .. } => left,
+            Cameras::Rgbd { camera, .. } => camera,
+        };
+        let front_end = MonocularFrontEnd::new(camera.camera, camera.resolution, orb)?;
+        Ok((front_end, camera.t_bc))
     }
 
     /// The RGB-D front end (keypoints undistorted, depth from the registered image).

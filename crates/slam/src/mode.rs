@@ -34,7 +34,7 @@ impl Mode {
         });
         let refuse = |why: &str| Err(Error::Rig(format!("--mode {}: {why}", mode.name())));
         match mode {
-            Mode::Mono | Mode::MonoInertial => refuse("monocular SLAM is not built yet"),
+            Mode::MonoInertial => refuse("monocular-inertial SLAM is not built yet"),
             Mode::RgbdInertial if rgbd && imu => {
                 refuse("RGB-D with an IMU is not built yet (use --mode rgbd)")
             }

@@ -14,7 +14,8 @@ use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
     KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, LoopStats, Map,
-    MapStore, MappingStats, Tracker, TrackerConfig, TrackingResult, TrackingState,
+    MapStore, MappingStats, MonocularFrontEnd, RgbdFrontEnd, StereoFrontEnd, Tracker,
+    TrackerConfig, TrackingResult, TrackingState,
 };
 
 use crate::config::{Cameras, RgbdCalibration};
@@ -117,27 +118,21 @@ pub fn run(
         settings.mapping.clone(),
     );
     let mut tracker = Tracker::new(tracker_config, store, sink);
-    let (stereo, rgbd, t_bc, timed) = match (&rig.cameras, settings.deterministic) {
-        (Cameras::Rgbd { camera, .. }, deterministic) => (
-            None,
-            Some(rig.rgbd_front_end(&settings.orb)?),
+    let (front_end, t_bc) = match (&rig.cameras, mode) {
+        (_, Mode::Mono) => {
+            let (front_end, t_bc) = rig.mono_front_end(&settings.orb)?;
+            (FrontEnd::Mono(front_end), t_bc)
+        }
+        (Cameras::Rgbd { camera, .. }, _) => (
+            FrontEnd::Rgbd(rig.rgbd_front_end(&settings.orb)?),
             camera.t_bc,
-            if deterministic {
-                "ORB + undistortion + depth + tracking + local mapping"
-            } else {
-                "ORB + undistortion + depth + tracking"
-            },
         ),
-        (_, deterministic) => {
+        _ => {
             let setup = rig.stereo_front_end(&settings.orb)?;
-            let timed = if deterministic {
-                "rectify + 2x ORB + stereo + tracking + local mapping"
-            } else {
-                "rectify + 2x ORB + stereo + tracking"
-            };
-            (Some(setup.front_end), None, setup.t_bc, timed)
+            (FrontEnd::Stereo(Box::new(setup.front_end)), setup.t_bc)
         }
     };
+    let timed = front_end.timed(settings.deterministic);
     if settings.estimate_time_offset && !mode.inertial() {
         return Err(crate::Error::Rig(format!(
             "the time offset is the camera's to the IMU: mode {mode:?} has none"
@@ -161,7 +156,12 @@ pub fn run(
     };
     tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
     let local_mapping = local_mapping.with_vocabulary(Arc::clone(&vocabulary));
-    let local_mapping = match &settings.loop_closing {
+    // Loop closing corrects by SE3: a monocular map's scale drift needs Sim3, not built yet.
+    let loop_closing = settings
+        .loop_closing
+        .as_ref()
+        .filter(|_| mode != Mode::Mono);
+    let local_mapping = match loop_closing {
         Some(config) => {
             let map = Arc::clone(local_mapping.map());
             local_mapping.with_loop_closing(LoopClosing::new(map, config.clone()))
@@ -195,13 +195,16 @@ pub fn run(
             imu.feed_until(t + imu_ahead, &mut tracker);
         }
         let start = Instant::now();
-        let frame = match (&images, &stereo, &rgbd) {
-            (Images::Stereo(l, r), Some(front), _) => front.frame(i as u64, t, l, r),
-            (Images::Rgbd(g, d, lag), _, Some(front)) => {
+        let frame = match (&images, &front_end) {
+            (Images::Stereo(l, r), FrontEnd::Stereo(front)) => front.frame(i as u64, t, l, r),
+            (Images::Rgbd(g, d, lag), FrontEnd::Rgbd(front)) => {
                 front.frame(i as u64, t, g, d).map(|mut frame| {
                     frame.depth_lag = *lag;
                     frame
                 })
+            }
+            (Images::Stereo(image, _) | Images::Rgbd(image, ..), FrontEnd::Mono(front)) => {
+                front.frame(i as u64, t, image)
             }
             _ => return Err(crate::Error::Rig("images do not fit the rig".into())),
         };
@@ -311,6 +314,27 @@ pub fn run(
     Ok(Run { trajectory, report })
 }
 
+/// The front end of the run's mode.
+enum FrontEnd {
+    Stereo(Box<StereoFrontEnd>),
+    Rgbd(RgbdFrontEnd),
+    Mono(MonocularFrontEnd),
+}
+
+impl FrontEnd {
+    /// What a frame's time covers.
+    fn timed(&self, deterministic: bool) -> &'static str {
+        match (self, deterministic) {
+            (Self::Stereo(_), false) => "rectify + 2x ORB + stereo + tracking",
+            (Self::Stereo(_), true) => "rectify + 2x ORB + stereo + tracking + local mapping",
+            (Self::Rgbd(_), false) => "ORB + undistortion + depth + tracking",
+            (Self::Rgbd(_), true) => "ORB + undistortion + depth + tracking + local mapping",
+            (Self::Mono(_), false) => "ORB + undistortion + tracking",
+            (Self::Mono(_), true) => "ORB + undistortion + tracking + local mapping",
+        }
+    }
+}
+
 /// Local mapping inline after each frame, or on its own thread.
 enum Mapping {
     Sequential(Box<LocalMapping>),
@@ -383,28 +407,31 @@ fn final_trajectory(
         .ok_or_else(|| crate::Error::Rig("frame stamps go backwards".into()))
 }
 
-/// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,
-/// in the ground truth's frame (camera poses `T_wc` moved to `T_wx = T_wc · T_xc⁻¹`).
+/// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth.
+/// The SE(3) one in the ground truth's frame (camera poses `T_wc` moved to
+/// `T_wx = T_wc · T_xc⁻¹`); the Sim(3) one in the camera's (the truth moved to
+/// `T_wc = T_wx · T_xc`): a trajectory whose scale is unknown (monocular) cannot be moved by
+/// the metric `T_xc` before its scale is found, the truth can.
 fn evaluation(
     truth: &GroundTruth,
     trajectory: &Trajectory,
     t_xc: &Se3,
 ) -> (Option<slam_eval::Evaluation>, Option<slam_eval::Evaluation>) {
-    let t_cx = t_xc.inverse();
-    let estimate = Trajectory {
-        stamps: trajectory.stamps.clone(),
-        poses: trajectory
-            .poses
-            .iter()
-            .map(|t_wc| t_wc.compose(&t_cx))
-            .collect(),
+    let moved = |t: &Trajectory, by: &Se3| Trajectory {
+        stamps: t.stamps.clone(),
+        poses: t.poses.iter().map(|pose| pose.compose(by)).collect(),
     };
-    let with = |align| {
+    let with = |truth: &Trajectory, estimate: &Trajectory, align| {
         let settings = EvalSettings {
             align,
             ..EvalSettings::default()
         };
-        evaluate(&truth.trajectory, &estimate, &settings).ok()
+        evaluate(truth, estimate, &settings).ok()
     };
-    (with(Alignment::Se3), with(Alignment::Sim3))
+    let in_truth_frame = moved(trajectory, &t_xc.inverse());
+    let truth_of_camera = moved(&truth.trajectory, t_xc);
+    (
+        with(&truth.trajectory, &in_truth_frame, Alignment::Se3),
+        with(&truth_of_camera, trajectory, Alignment::Sim3),
+    )
 }

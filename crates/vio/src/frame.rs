@@ -107,9 +107,15 @@ impl Frame {
         self.depth.iter().flatten().count()
     }
 
-    /// Baseline (real or virtual), metres.
+    /// Baseline (real or virtual), metres; 0 for a monocular frame.
     pub fn baseline(&self) -> f64 {
         self.camera.bf / self.camera.fx
+    }
+
+    /// Whether the frame is of one camera (`bf = 0`): no keypoint has depth, and its map's
+    /// scale is the monocular start's (median depth 1), not metres.
+    pub fn is_monocular(&self) -> bool {
+        self.camera.bf == 0.0
     }
 
     /// The pinhole of the undistorted keypoints.

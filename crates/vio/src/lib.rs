@@ -18,7 +18,9 @@ pub mod tracking;
 
 pub use error::{Error, Result};
 pub use frame::Frame;
-pub use frontend::{KINECT_DEPTH_NOISE, KINECT_REGISTRATION_PX, RgbdFrontEnd, StereoFrontEnd};
+pub use frontend::{
+    KINECT_DEPTH_NOISE, KINECT_REGISTRATION_PX, MonocularFrontEnd, RgbdFrontEnd, StereoFrontEnd,
+};
 pub use local_mapping::{
     LocalMapping, LocalMappingConfig, LocalMappingThread, MappingStats, pipeline,
 };

@@ -75,9 +75,11 @@ pub fn search_from_last_frame(current: &mut Frame, last: &Frame, map: &Map, th: 
     };
     let centre = t_cw.inverse_act(&Vector3::zeros());
     let t_lc = t_lw.act(&centre);
+    // A monocular camera's motion along its axis is at an unknown scale: every level nearby.
     let baseline = current.baseline();
-    let forward = t_lc.z > baseline;
-    let backward = -t_lc.z > baseline;
+    let stereo = !current.is_monocular();
+    let forward = stereo && t_lc.z > baseline;
+    let backward = stereo && -t_lc.z > baseline;
     let bf = current.camera.bf;
     let mut histogram = RotationHistogram::new(RotationHistogram::DEFAULT_BINS);
     let mut matched = Vec::new();

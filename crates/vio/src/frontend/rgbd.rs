@@ -12,12 +12,11 @@
 //! 3.6 mm become 3.3, 4.1 mm with 2 pixels).
 
 use image::GrayImage;
-use nalgebra::Vector2;
-use slam_camera::{Camera, CameraModel};
+use slam_camera::Camera;
 use slam_optim::camera::StereoPinhole;
 use slam_orb::{OrbConfig, OrbExtractor};
 
-use super::check_size;
+use super::{Undistortion, check_size};
 use crate::error::{Error, Result, check_positive};
 use crate::frame::Frame;
 
@@ -44,10 +43,9 @@ const DEPTH_EDGE_RATIO: f32 = 1.05;
 #[derive(Debug, Clone)]
 pub struct RgbdFrontEnd {
     extractor: OrbExtractor,
-    camera: Camera,
+    undistortion: Undistortion,
     stereo: StereoPinhole,
     size: (u32, u32),
-    bounds: [f32; 4],
     /// `σ_z / z²` of the depth sensor; `None` weighs the disparity as the keypoint (ORB-SLAM2).
     depth_noise: Option<f64>,
     /// How far (pixels) a depth edge may be from a keypoint for it to take the nearest
@@ -60,27 +58,8 @@ impl RgbdFrontEnd {
     /// baseline, e.g. 40 for TUM's Kinect).
     pub fn new(camera: Camera, size: (u32, u32), bf: f64, orb: &OrbConfig) -> Result<Self> {
         check_positive("bf", bf)?;
+        let undistortion = Undistortion::new(camera, size)?;
         let k = *camera.pinhole();
-        let (w, h) = (f64::from(size.0), f64::from(size.1));
-        // The undistorted image's extent: the undistorted corners (as ORB-SLAM2).
-        let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)];
-        let mut bounds = [
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        ];
-        for (u, v) in corners {
-            let p = camera
-                .undistort(&Vector2::new(u, v), &k)
-                .ok_or(Error::Undistortion { u, v })?;
-            bounds = [
-                bounds[0].min(p.x as f32),
-                bounds[1].max(p.x as f32),
-                bounds[2].min(p.y as f32),
-                bounds[3].max(p.y as f32),
-            ];
-        }
         Ok(Self {
             extractor: OrbExtractor::new(orb.clone())?,
             stereo: StereoPinhole {
@@ -90,9 +69,8 @@ impl RgbdFrontEnd {
                 cy: k.cy,
                 bf,
             },
-            camera,
+            undistortion,
             size,
-            bounds,
             depth_noise: Some(KINECT_DEPTH_NOISE),
             registration_px: 0,
         })
@@ -137,7 +115,6 @@ impl RgbdFrontEnd {
             return Err(Error::NoDepth);
         }
         let mut features = self.extractor.extract(image);
-        let k = *self.camera.pinhole();
         let mut u_right = Vec::with_capacity(features.len());
         let mut depths = Vec::with_capacity(features.len());
         for kp in &mut features.keypoints {
@@ -145,14 +122,7 @@ impl RgbdFrontEnd {
             let (x, y) = (kp.x.round() as usize, kp.y.round() as usize);
             let pixel = (x.min(w - 1), y.min(h - 1));
             let z = keypoint_depth(depth, (w, h), pixel, self.registration_px);
-            let und = self
-                .camera
-                .undistort(&Vector2::new(f64::from(kp.x), f64::from(kp.y)), &k);
-            if let Some(p) = und {
-                kp.x = p.x as f32;
-                kp.y = p.y as f32;
-            }
-            let z = z.filter(|_| und.is_some());
+            let z = z.filter(|_| self.undistortion.undistort(kp));
             depths.push(z);
             u_right.push(z.map(|z| kp.x - (self.stereo.bf / f64::from(z)) as f32));
         }
@@ -163,7 +133,7 @@ impl RgbdFrontEnd {
             features,
             u_right,
             depths,
-            self.bounds,
+            self.undistortion.bounds,
             self.extractor.scale_factors().to_vec(),
         );
         // σ(bf / z) = bf · σ_z / z²: the same for every depth when σ_z grows with z².

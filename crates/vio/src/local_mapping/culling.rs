@@ -11,6 +11,8 @@ const MIN_FOUND_RATIO: f64 = 0.25;
 /// Observation weight a point needs two keyframes after its creation (ORB-SLAM2's `cnThObs`
 /// for stereo / RGB-D: 3; a monocular observation counts 1, one with depth 2).
 const MIN_OBSERVATION_WEIGHT: usize = 3;
+/// The same in a monocular map, whose observations all count 1 (ORB-SLAM2's 2).
+const MIN_MONOCULAR_OBSERVATION_WEIGHT: usize = 2;
 /// Observers (besides the keyframe) that make one of its points redundant.
 const REDUNDANT_OBSERVERS: usize = 3;
 
@@ -23,6 +25,14 @@ pub(super) fn cull_recent_points(
     current: KeyFrameId,
     recent: &mut Vec<MapPointId>,
 ) -> usize {
+    let monocular = map
+        .keyframe(current)
+        .is_some_and(|k| k.frame().is_monocular());
+    let min_weight = if monocular {
+        MIN_MONOCULAR_OBSERVATION_WEIGHT
+    } else {
+        MIN_OBSERVATION_WEIGHT
+    };
     let mut erased = 0;
     recent.retain(|&mp| {
         let Some(point) = map.point(mp) else {
@@ -30,9 +40,7 @@ pub(super) fn cull_recent_points(
         };
         let age = current.0.saturating_sub(point.reference().0);
         let found_ratio = f64::from(point.found()) / f64::from(point.visible().max(1));
-        if found_ratio < MIN_FOUND_RATIO
-            || (age >= 2 && point.observation_weight() <= MIN_OBSERVATION_WEIGHT)
-        {
+        if found_ratio < MIN_FOUND_RATIO || (age >= 2 && point.observation_weight() <= min_weight) {
             map.erase_point(mp);
             erased += 1;
             false
@@ -121,6 +129,7 @@ fn is_redundant(map: &Map, kf: KeyFrameId, close_depth_baselines: f64, redundanc
         // Keypoints without depth (monocular observations) count only in a monocular map.
         match frame.depth[i] {
             Some(z) if f64::from(z) <= close && z > 0.0 => {}
+            None if frame.is_monocular() => {}
             _ => continue,
         }
         counted += 1;

@@ -9,8 +9,8 @@ use std::collections::BTreeSet;
 
 use slam_orb::{TH_LOW, hamming};
 
-use super::LocalMappingConfig;
 use super::triangulation::reprojects;
+use super::{LocalMappingConfig, MONOCULAR_NEIGHBOURS};
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::in_frustum;
 
@@ -43,7 +43,9 @@ fn targets(map: &Map, kf: KeyFrameId, config: &LocalMappingConfig) -> Vec<KeyFra
     let graph = map.covisibility();
     let mut targets: Vec<KeyFrameId> = Vec::new();
     let mut chosen = BTreeSet::from([kf]);
-    for n in graph.best_covisible(kf, config.fusion_neighbours) {
+    let monocular = map.keyframe(kf).is_some_and(|k| k.frame().is_monocular());
+    let first_hop = config.fusion_neighbours * if monocular { MONOCULAR_NEIGHBOURS } else { 1 };
+    for n in graph.best_covisible(kf, first_hop) {
         if chosen.insert(n) {
             targets.push(n);
         }

@@ -59,15 +59,19 @@ pub fn pipeline(tracker: TrackerConfig, mapping: LocalMappingConfig) -> (Tracker
     (Tracker::new(tracker, map, sink), local_mapping)
 }
 
+/// How many times the neighbours a monocular keyframe triangulates against and fuses with
+/// (ORB-SLAM2's 20 against 10): its points all come from triangulation, none from depth.
+pub const MONOCULAR_NEIGHBOURS: usize = 2;
+
 /// Settings of local mapping (ORB-SLAM2's values by default).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LocalMappingConfig {
     /// Best covisible keyframes a new keyframe triangulates against (ORB-SLAM2: 10 for
-    /// stereo / RGB-D, 20 for monocular).
+    /// stereo / RGB-D; a monocular keyframe takes [`MONOCULAR_NEIGHBOURS`] times as many, 20).
     pub triangulation_neighbours: usize,
-    /// First-hop neighbours searched for duplicates (ORB-SLAM2: 10), each with this many of
-    /// its own (`fusion_second_hop`, 5).
+    /// First-hop neighbours searched for duplicates (ORB-SLAM2: 10; monocular: times
+    /// [`MONOCULAR_NEIGHBOURS`]), each with this many of its own (`fusion_second_hop`, 5).
     pub fusion_neighbours: usize,
     /// See `fusion_neighbours`.
     pub fusion_second_hop: usize,
@@ -326,11 +330,18 @@ impl LocalMapping {
         if let Some(imu) = self.imu.as_mut() {
             self.stats.dropped_imu_samples += imu.extend(&request.imu);
         }
-        let (kf, made) = insertion::insert(&mut self.map.write(), request, &settings)?;
+        let inserted = insertion::insert(&mut self.map.write(), request, &settings)?;
+        let (kf, made) = (inserted.keyframe, inserted.made);
         if let Some(vocabulary) = &self.vocabulary {
-            let (bow, features) = image_vectors(vocabulary, &request.frame.descriptors);
-            let scoring = vocabulary.scoring();
-            self.map.write().add_to_database(kf, bow, features, scoring);
+            let reference = inserted
+                .monocular_reference
+                .zip(request.monocular_start.as_ref().map(|s| &s.reference));
+            let frames = reference.into_iter().chain([(kf, &request.frame)]);
+            for (id, frame) in frames {
+                let (bow, features) = image_vectors(vocabulary, &frame.descriptors);
+                let scoring = vocabulary.scoring();
+                self.map.write().add_to_database(id, bow, features, scoring);
+            }
         }
         if let Some(imu) = self.imu.as_ref() {
             inertial::predict_state(&mut self.map.write(), imu, kf);

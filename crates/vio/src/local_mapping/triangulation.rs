@@ -9,7 +9,7 @@ use slam_optim::camera::{Information, Measurement, StereoPinhole, residual};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::{RotationHistogram, TH_LOW, hamming};
 
-use super::LocalMappingConfig;
+use super::{LocalMappingConfig, MONOCULAR_NEIGHBOURS};
 use crate::frame::Frame;
 use crate::geometry::{fundamental, triangulate as triangulate_rays};
 use crate::map::{KeyFrame, KeyFrameId, Map, MapPointId, MapStore};
@@ -20,6 +20,9 @@ pub(crate) const CHI2_MONO: f64 = 5.991;
 pub(crate) const CHI2_STEREO: f64 = 7.815;
 /// χ² at 95 % of 1 dof: a match must lie this close to its epipolar line (in σ²).
 const CHI2_EPIPOLAR: f64 = 3.84;
+/// A monocular pair of keyframes closer than this fraction of the scene's depth triangulates
+/// nothing (ORB-SLAM2's 0.01).
+const MIN_MONOCULAR_BASELINE_DEPTHS: f64 = 0.01;
 /// Rays closer than this cosine have too little parallax for a monocular triangulation.
 const MIN_PARALLAX_COS: f64 = 0.9998;
 
@@ -32,10 +35,12 @@ pub(super) fn triangulate(
     kf: KeyFrameId,
     config: &LocalMappingConfig,
 ) -> Vec<MapPointId> {
-    let neighbours = store
-        .read()
-        .covisibility()
-        .best_covisible(kf, config.triangulation_neighbours);
+    let neighbours = {
+        let map = store.read();
+        let monocular = map.keyframe(kf).is_some_and(|k| k.frame().is_monocular());
+        let n = config.triangulation_neighbours * if monocular { MONOCULAR_NEIGHBOURS } else { 1 };
+        map.covisibility().best_covisible(kf, n)
+    };
     let mut made = Vec::new();
     for other in neighbours {
         let points = new_points(&store.read(), kf, other);
@@ -59,8 +64,17 @@ fn new_points(map: &Map, kf: KeyFrameId, other: KeyFrameId) -> Vec<(usize, usize
     let (Some(k1), Some(k2)) = (map.keyframe(kf), map.keyframe(other)) else {
         return Vec::new();
     };
-    // Too short a baseline for depth: the neighbour's own stereo sees better.
-    if (k2.centre() - k1.centre()).norm() < k2.frame().baseline() {
+    // Too short a baseline for depth: the neighbour's own stereo sees better; a monocular
+    // pair, under 1 % of the neighbour's median depth (ORB-SLAM2).
+    let baseline = (k2.centre() - k1.centre()).norm();
+    let too_short = if k2.frame().is_monocular() {
+        let points = k2.map_points().iter().flatten().copied();
+        map.median_depth(k2.t_cw(), points)
+            .is_none_or(|z| baseline < MIN_MONOCULAR_BASELINE_DEPTHS * z)
+    } else {
+        baseline < k2.frame().baseline()
+    };
+    if too_short {
         return Vec::new();
     }
     search_for_triangulation(k1, k2)

@@ -202,6 +202,27 @@ impl Map {
         &self.covisibility
     }
 
+    /// The median depth, in the camera at `t_cw`, of the points `ids` in front of it
+    /// (ORB-SLAM2's `ComputeSceneMedianDepth`): the length a monocular map's distances compare
+    /// to, its scale being arbitrary. `None` without such a point.
+    pub fn median_depth(
+        &self,
+        t_cw: &Se3,
+        ids: impl IntoIterator<Item = MapPointId>,
+    ) -> Option<f64> {
+        let mut depths: Vec<f64> = ids
+            .into_iter()
+            .filter_map(|id| Some(t_cw.act(self.points.get(&id)?.position()).z))
+            .filter(|z| *z > 0.0)
+            .collect();
+        if depths.is_empty() {
+            return None;
+        }
+        let mid = (depths.len() - 1) / 2;
+        let (_, median, _) = depths.select_nth_unstable_by(mid, f64::total_cmp);
+        Some(*median)
+    }
+
     /// Counts a frame that predicted point `id` in its view (for culling by local mapping).
     /// Tracking counts under a read guard: statistics, not a change of the map.
     pub fn mark_visible(&self, id: MapPointId) {

@@ -8,9 +8,11 @@
 
 mod bundle;
 mod initialiser;
+mod matching;
 #[cfg(test)]
 mod tests;
 
 pub use initialiser::{
     InitialPoint, MonocularStartConfig, NotYet, TwoViewModel, TwoViewStart, initialise,
 };
+pub use matching::search_for_initialisation;

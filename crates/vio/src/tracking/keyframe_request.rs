@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::Duration;
 
+use nalgebra::Vector3;
 use slam_preint::ImuSample;
 
 use crate::frame::Frame;
@@ -21,6 +22,18 @@ pub struct KeyFrameRequest {
     pub first: bool,
     /// The IMU samples tracking received since the previous request (time order).
     pub imu: Vec<ImuSample>,
+    /// A monocular map's start: the reference frame becomes the first keyframe, `frame` the
+    /// second, and the start's points are seen by both.
+    pub monocular_start: Option<Box<MonocularMapStart>>,
+}
+
+/// The two views and points a monocular map starts from ([`crate::monocular::initialise`]).
+#[derive(Debug, Clone)]
+pub struct MonocularMapStart {
+    /// The reference frame, with its pose `t_cw`.
+    pub reference: Frame,
+    /// `(reference keypoint, keypoint of the request's frame, world position)` of each point.
+    pub points: Vec<(usize, usize, Vector3<f64>)>,
 }
 
 /// Tracking's end of the keyframe channel.
@@ -37,6 +50,18 @@ impl KeyFrameSink {
     /// Whether the other end accepts keyframes now (it is not busy inserting).
     pub fn accepts(&self) -> bool {
         self.accepting.load(Ordering::Acquire)
+    }
+
+    /// Waits up to `timeout` for the other end to accept keyframes; whether it does.
+    pub fn await_accepting(&self, timeout: Duration) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        while !self.accepts() {
+            if std::time::Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        true
     }
 
     /// Sends a request and asks the other end to cut its bundle adjustment short; `false`

@@ -80,7 +80,12 @@ pub(super) fn viewing_keyframes(
     if limits.count == 0 {
         return Vec::new();
     }
-    let (Some(t_cw), Some(depth)) = (frame.t_cw.as_ref(), median_depth(frame)) else {
+    let Some(t_cw) = frame.t_cw.as_ref() else {
+        return Vec::new();
+    };
+    // A monocular frame's depths are those of the map points it matched.
+    let matched = || map.median_depth(t_cw, frame.map_points.iter().flatten().copied());
+    let Some(depth) = median_depth(frame).or_else(matched) else {
         return Vec::new();
     };
     let max_distance = limits.max_distance_depths * depth;

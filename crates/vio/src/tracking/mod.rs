@@ -41,7 +41,7 @@ mod tests;
 use disparity_offset::DisparityOffset;
 pub(crate) use disparity_offset::RECALIBRATION_PIXELS;
 pub use keyframe_request::{
-    KeyFrameQueue, KeyFrameRequest, KeyFrameSink, Waited, keyframe_channel,
+    KeyFrameQueue, KeyFrameRequest, KeyFrameSink, MonocularMapStart, Waited, keyframe_channel,
 };
 
 use std::sync::Arc;
@@ -56,6 +56,7 @@ use crate::frame::Frame;
 use crate::inertial::ImuState;
 use crate::map::{KeyFrameId, Map, MapPointId, MapStore};
 use crate::matcher::{search_from_last_frame, search_local_points};
+use crate::monocular::{MonocularStartConfig, search_for_initialisation};
 use inertial::TrackingImu;
 pub(crate) use local_map::project;
 use local_map::{keyframes_of, local_keyframes, points_of, viewing_keyframes};
@@ -142,6 +143,9 @@ pub struct TrackerConfig {
     /// nothing changes the map (a loaded one, [`Map::load`](crate::Map)).
     #[cfg_attr(feature = "serde", serde(default))]
     pub localization_only: bool,
+    /// The two-view start of a monocular map.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub monocular_start: MonocularStartConfig,
 }
 
 /// Which keyframes outside the covisible local map look at a frame's place: a camera that
@@ -196,6 +200,7 @@ impl Default for TrackerConfig {
             pose: PoseOnlyOptions::default(),
             imu_only_seconds: default_imu_only_seconds(),
             localization_only: false,
+            monocular_start: MonocularStartConfig::default(),
         }
     }
 }
@@ -280,6 +285,8 @@ pub struct Tracker {
     vocabulary: Option<Arc<Vocabulary>>,
     /// The IMU, when the rig has one.
     inertial: Option<TrackingImu>,
+    /// A monocular map's first view, until a later frame starts the map with it.
+    monocular_reference: Option<Frame>,
 }
 
 impl Tracker {
@@ -312,6 +319,7 @@ impl Tracker {
             corrections: 0,
             vocabulary: None,
             inertial: None,
+            monocular_reference: None,
         }
     }
 
@@ -388,11 +396,16 @@ impl Tracker {
             frame.set_disparity_offset(self.disparity_offset.offset() as f32);
         }
         if self.state == TrackingState::NotInitialized {
-            return self.initialize(frame);
+            return if frame.is_monocular() {
+                self.initialize_monocular(frame)
+            } else {
+                self.initialize(frame)
+            };
         }
         if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
             depth_lag::move_depth_to_colour_instant(&mut frame, t_cl, self.t_cl_interval);
         }
+        self.await_monocular_start();
         let tracked = if self.track_motion_model(&mut frame) {
             let (matches, inliers) = self.track_local_map(&mut frame);
             (inliers >= self.config.min_inliers && self.pose_supported(&frame))
@@ -508,12 +521,92 @@ impl Tracker {
         }
     }
 
+    /// Starts a monocular map (ORB-SLAM2's `MonocularInitialization`): the first frame with
+    /// enough keypoints is the reference; each later one is matched to it and, when
+    /// [`crate::monocular::initialise`] accepts the two views, the two become the map's first
+    /// keyframes with the points they triangulate (the reference at the initial pose). Too few
+    /// matches make the frame the new reference; any other refusal keeps the reference.
+    fn initialize_monocular(&mut self, mut frame: Frame) -> TrackingResult {
+        let not_yet = TrackingResult::untracked(TrackingState::NotInitialized);
+        let required = self.config.monocular_start.min_matches;
+        if self.config.localization_only || frame.len() <= required {
+            self.monocular_reference = None;
+            return not_yet;
+        }
+        let Some(mut reference) = self.monocular_reference.take() else {
+            self.monocular_reference = Some(frame);
+            return not_yet;
+        };
+        let matches = search_for_initialisation(&reference, &frame, MONOCULAR_START_WINDOW);
+        if matches.len() < required {
+            self.monocular_reference = Some(frame);
+            return not_yet;
+        }
+        let config = &self.config.monocular_start;
+        let Ok(start) = crate::monocular::initialise(&reference, &frame, &matches, config) else {
+            self.monocular_reference = Some(reference);
+            return not_yet;
+        };
+        let t_rw = self.initial_t_cw;
+        reference.t_cw = Some(t_rw);
+        frame.t_cw = Some(start.t_cr.compose(&t_rw));
+        let points: Vec<_> = start
+            .points
+            .iter()
+            .map(|p| (p.reference, p.current, t_rw.inverse_act(&p.p_r)))
+            .collect();
+        let made = points.len();
+        let start = MonocularMapStart { reference, points };
+        let keyframe_requested = self.send_keyframe_request(&frame, true, Some(Box::new(start)));
+        self.state = TrackingState::Ok;
+        self.t_cl = None;
+        let t_cw = frame.t_cw;
+        self.last = Some(frame);
+        self.last_reference = None;
+        TrackingResult {
+            state: TrackingState::Ok,
+            t_cw,
+            matches: made,
+            inliers: made,
+            keyframe_requested,
+            reference: None,
+            imu: ImuState::NotInitialised,
+            keyframes: 0,
+            points: 0,
+        }
+    }
+
+    /// Right after a monocular start, waits (up to [`MONOCULAR_START_WAIT`]) for local mapping
+    /// to insert it: the start's points are all the map has, and the frame has nothing to
+    /// match until they exist. (A stereo / RGB-D frame has its own depth meanwhile.)
+    fn await_monocular_start(&self) {
+        let started = self.reference.is_none() && self.requested.is_some();
+        if !started || !self.last.as_ref().is_some_and(Frame::is_monocular) {
+            return;
+        }
+        let deadline = std::time::Instant::now() + MONOCULAR_START_WAIT;
+        while self.map.read().keyframe_count() < 2 && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+
     /// Sends a keyframe request for `frame`; whether it went.
     fn request_keyframe(&mut self, frame: &Frame, first: bool) -> bool {
+        self.send_keyframe_request(frame, first, None)
+    }
+
+    /// [`Self::request_keyframe`], for a monocular start too.
+    fn send_keyframe_request(
+        &mut self,
+        frame: &Frame,
+        first: bool,
+        monocular_start: Option<Box<MonocularMapStart>>,
+    ) -> bool {
         let request = KeyFrameRequest {
             frame: frame.clone(),
             first,
             imu: std::mem::take(&mut self.imu),
+            monocular_start,
         };
         let sent = self.keyframes.send(request);
         if sent {
@@ -727,13 +820,24 @@ impl Tracker {
             }
         }
         let need_close = tracked_close < 100 && untracked_close > 70;
-        let ratio = if keyframes < 2 { 0.4 } else { 0.75 };
+        // A monocular frame has no close points, and ORB-SLAM2 asks more of its tracking.
+        let ratio = match (frame.is_monocular(), keyframes < 2) {
+            (true, _) => 0.9,
+            (false, true) => 0.4,
+            (false, false) => 0.75,
+        };
         let timeout =
             frame.id >= self.last_keyframe_frame + self.config.max_frames_between_keyframes;
-        let weak = (inliers as f64) < reference_matches as f64 * 0.25 || need_close;
-        let idle = self.keyframes.accepts();
+        let weak = !frame.is_monocular()
+            && ((inliers as f64) < reference_matches as f64 * 0.25 || need_close);
         let c2 =
             ((inliers as f64) < reference_matches as f64 * ratio || need_close) && inliers > 15;
+        // A monocular map has no depth to make points of: tracking waits for local mapping to
+        // take the keyframe it needs rather than run ahead of the points it will need.
+        let idle = self.keyframes.accepts()
+            || (c2
+                && frame.is_monocular()
+                && self.keyframes.await_accepting(MONOCULAR_KEYFRAME_WAIT));
         // A keyframe carries a changed disparity-offset correction into the map.
         let recalibrated = frame
             .disparity_offset
@@ -742,6 +846,17 @@ impl Tracker {
         ((timeout || idle || weak) && c2) || (recalibrated && idle)
     }
 }
+
+/// How long monocular tracking waits for local mapping to accept a keyframe it needs: about
+/// a frame interval of the slower datasets (KITTI's 10 Hz).
+const MONOCULAR_KEYFRAME_WAIT: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// How long tracking waits for local mapping to insert a monocular start.
+const MONOCULAR_START_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Pixels around a reference keypoint searched for its match in a monocular start
+/// (ORB-SLAM2's 100).
+const MONOCULAR_START_WINDOW: f32 = 100.0;
 
 /// Shortest and longest gap between frames, relative to the motion model's interval, for which
 /// the model is taken as it is: a frame rate's jitter (TUM's stamps step 32–36 ms at 30 Hz).

@@ -15,6 +15,11 @@ use super::Tracker;
 use crate::frame::Frame;
 use crate::map::Map;
 
+/// Largest standard deviation of a monocular frame's position, in its median depths: a
+/// baseline of the stereo rigs' threshold is 1–3 % of their scenes' depth; a monocular map's
+/// scale is arbitrary, so its frames are held to a fraction of what they see.
+const MONOCULAR_POSITION_SIGMA_DEPTHS: f64 = 0.05;
+
 /// Eigenvalues of the information below this fraction of the largest count as zero.
 const SINGULAR: f64 = 1e-12;
 
@@ -77,10 +82,20 @@ pub(super) fn pose_support(frame: &Frame, map: &Map) -> PoseSupport {
 
 impl Tracker {
     /// Whether `frame`'s pose is pinned down by its inliers: its position to
-    /// `max_position_sigma_baselines` and its orientation to `max_rotation_sigma`.
+    /// `max_position_sigma_baselines` (a monocular frame, without a baseline: to
+    /// [`MONOCULAR_POSITION_SIGMA_DEPTHS`] of its median depth) and its orientation to
+    /// `max_rotation_sigma`.
     pub(super) fn pose_supported(&self, frame: &Frame) -> bool {
-        let support = pose_support(frame, &self.map.read());
-        support.position_sigma <= self.config.max_position_sigma_baselines * frame.baseline()
+        let map = self.map.read();
+        let support = pose_support(frame, &map);
+        let max_position_sigma = if frame.is_monocular() {
+            let points = frame.map_points.iter().flatten().copied();
+            let depth = frame.t_cw.and_then(|t_cw| map.median_depth(&t_cw, points));
+            depth.map_or(0.0, |z| MONOCULAR_POSITION_SIGMA_DEPTHS * z)
+        } else {
+            self.config.max_position_sigma_baselines * frame.baseline()
+        };
+        support.position_sigma <= max_position_sigma
             && support.rotation_sigma <= self.config.max_rotation_sigma
     }
 }
