@@ -49,6 +49,7 @@ fn input() -> (Map, KeyFrameRequest) {
                         first: false,
                         imu: Vec::new(),
                         map: id,
+                        monocular_start: None,
                     },
                 );
             }

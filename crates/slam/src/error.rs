@@ -39,9 +39,6 @@ pub enum Error {
     /// another sensor setup than the system's.
     #[error("{0}")]
     Input(String),
-    /// What the pipeline does not do yet.
-    #[error("{0} is not supported yet")]
-    Unsupported(&'static str),
     /// Flags that do not go together (a simulated sequence's flags given with a folder).
     #[error("{0}")]
     Usage(String),

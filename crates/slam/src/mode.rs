@@ -40,7 +40,7 @@ impl Mode {
     pub(crate) fn check(self, sensors: &str, rgbd: bool, imu: bool) -> Result<Mode> {
         let refuse = |why: &str| Err(Error::Rig(format!("--mode {}: {why}", self.name())));
         match self {
-            Mode::Mono | Mode::MonoInertial => refuse("monocular SLAM is not built yet"),
+            Mode::MonoInertial => refuse("monocular-inertial SLAM is not built yet"),
             Mode::RgbdInertial if rgbd && imu => {
                 refuse("RGB-D with an IMU is not built yet (use --mode rgbd)")
             }

@@ -132,11 +132,14 @@ pub fn run(
         }
     }
     let t_bc = system.t_bc();
-    let timed = match (sequence.is_rgbd(), settings.deterministic) {
-        (true, true) => "ORB + undistortion + depth + tracking + local mapping",
-        (true, false) => "ORB + undistortion + depth + tracking",
-        (false, true) => "rectify + 2x ORB + stereo + tracking + local mapping",
-        (false, false) => "rectify + 2x ORB + stereo + tracking",
+    let mono = mode == Mode::Mono;
+    let timed = match (mono, sequence.is_rgbd(), settings.deterministic) {
+        (true, _, true) => "ORB + undistortion + tracking + local mapping",
+        (true, _, false) => "ORB + undistortion + tracking",
+        (false, true, true) => "ORB + undistortion + depth + tracking + local mapping",
+        (false, true, false) => "ORB + undistortion + depth + tracking",
+        (false, false, true) => "rectify + 2x ORB + stereo + tracking + local mapping",
+        (false, false, false) => "rectify + 2x ORB + stereo + tracking",
     };
     let (mut frame_ms, mut tracked, mut lost, mut imu_only) = (Vec::new(), 0, 0, 0);
     let mut t0 = None;
@@ -161,6 +164,9 @@ pub fn run(
         let t = stamp_ns as f64 * 1e-9;
         let start = Instant::now();
         let result = match &images {
+            Images::Stereo(image, _) | Images::Rgbd(image, ..) if mono => {
+                system.track_mono(t, image)
+            }
             Images::Stereo(left, right) => system.track_stereo(t, left, right),
             Images::Rgbd(gray, depth, lag) => system.track_rgbd(
                 t,
@@ -273,28 +279,31 @@ pub fn run(
     })
 }
 
-/// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth,
-/// in the ground truth's frame (camera poses `T_wc` moved to `T_wx = T_wc · T_xc⁻¹`).
+/// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth.
+/// The SE(3) one in the ground truth's frame (camera poses `T_wc` moved to
+/// `T_wx = T_wc · T_xc⁻¹`); the Sim(3) one in the camera's (the truth moved to
+/// `T_wc = T_wx · T_xc`): a trajectory whose scale is unknown (monocular) cannot be moved by
+/// the metric `T_xc` before its scale is found, the truth can.
 fn evaluation(
     truth: &GroundTruth,
     trajectory: &Trajectory,
     t_xc: &Se3,
 ) -> (Option<slam_eval::Evaluation>, Option<slam_eval::Evaluation>) {
-    let t_cx = t_xc.inverse();
-    let estimate = Trajectory {
-        stamps: trajectory.stamps.clone(),
-        poses: trajectory
-            .poses
-            .iter()
-            .map(|t_wc| t_wc.compose(&t_cx))
-            .collect(),
+    let moved = |t: &Trajectory, by: &Se3| Trajectory {
+        stamps: t.stamps.clone(),
+        poses: t.poses.iter().map(|pose| pose.compose(by)).collect(),
     };
-    let with = |align| {
+    let with = |truth: &Trajectory, estimate: &Trajectory, align| {
         let settings = EvalSettings {
             align,
             ..EvalSettings::default()
         };
-        evaluate(&truth.trajectory, &estimate, &settings).ok()
+        evaluate(truth, estimate, &settings).ok()
     };
-    (with(Alignment::Se3), with(Alignment::Sim3))
+    let in_truth_frame = moved(trajectory, &t_xc.inverse());
+    let truth_of_camera = moved(&truth.trajectory, t_xc);
+    (
+        with(&truth.trajectory, &in_truth_frame, Alignment::Se3),
+        with(&truth_of_camera, trajectory, Alignment::Sim3),
+    )
 }

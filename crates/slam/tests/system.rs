@@ -287,10 +287,7 @@ fn stamps_out_of_order_or_repeated_are_refused_and_change_nothing() {
         system.track_stereo(f64::NAN, &l1, &r1),
         Err(Error::Input(_))
     ));
-    assert!(matches!(
-        system.track_mono(t1, &l1),
-        Err(Error::Unsupported(_))
-    ));
+    assert!(matches!(system.track_mono(t1, &l1), Err(Error::Input(_))));
     assert!(matches!(
         system.track_rgbd(t1, &l1, &[1.0_f32][..]),
         Err(Error::Input(_))

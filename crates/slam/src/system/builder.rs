@@ -206,6 +206,10 @@ impl SystemBuilder {
                 .get_or_insert(crate::imu::KEYFRAME_INTERVAL);
         }
         let (front_end, t_bc) = match rig.cameras {
+            _ if mode == Mode::Mono => {
+                let (front_end, t_bc) = rig.mono_front_end(&orb)?;
+                (FrontEnd::Mono(Box::new(front_end)), t_bc)
+            }
             Cameras::Rgbd { camera, .. } => (
                 FrontEnd::Rgbd(Box::new(rig.rgbd_front_end(&orb)?)),
                 camera.t_bc,
@@ -246,7 +250,9 @@ impl SystemBuilder {
         };
         tracker = tracker.with_vocabulary(Arc::clone(&vocabulary));
         local_mapping = local_mapping.with_vocabulary(vocabulary);
-        if let Some(config) = loop_closing {
+        // Loop closing corrects by SE3: a monocular map's scale drift needs Sim3, not built
+        // yet.
+        if let Some(config) = loop_closing.filter(|_| mode != Mode::Mono) {
             let map = Arc::clone(local_mapping.map());
             local_mapping = local_mapping.with_loop_closing(LoopClosing::new(map, config));
         }

@@ -18,8 +18,8 @@ use slam_dataset::Trajectory;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::ImuSample;
 use slam_vio::{
-    Frame, KeyFrameId, LoopStats, MapId, MapStore, MappingStats, RgbdFrontEnd, StereoFrontEnd,
-    Tracker, TrackingResult, TrackingState,
+    Frame, KeyFrameId, LoopStats, MapId, MapStore, MappingStats, MonocularFrontEnd, RgbdFrontEnd,
+    StereoFrontEnd, Tracker, TrackingResult, TrackingState,
 };
 
 pub use builder::SystemBuilder;
@@ -73,6 +73,7 @@ pub struct System {
 enum FrontEnd {
     Stereo(Box<StereoFrontEnd>),
     Rgbd(Box<RgbdFrontEnd>),
+    Mono(Box<MonocularFrontEnd>),
 }
 
 /// A depth image registered to the colour image: metres, 0 where unknown, row major.
@@ -150,11 +151,16 @@ impl System {
         Ok(self.track(frame))
     }
 
-    /// One camera's image: monocular tracking is not wired into the system yet
-    /// ([`Error::Unsupported`]).
+    /// Tracks one camera's image taken at `t` (seconds; the raw image of the rig's first
+    /// camera). An error for a stamp not after the last frame's, an image of the wrong size,
+    /// or a system of another mode; the frame is then not taken.
     pub fn track_mono(&mut self, t: f64, image: &GrayImage) -> Result<TrackingResult> {
-        let _ = (t, image);
-        Err(Error::Unsupported("monocular tracking"))
+        self.frame_stamps.check(t)?;
+        let FrontEnd::Mono(front_end) = &self.front_end else {
+            return Err(self.wrong_images("one camera's image"));
+        };
+        let frame = front_end.frame(self.frame_count, t, image)?;
+        Ok(self.track(frame))
     }
 
     /// Takes an IMU sample (its stamp on the frames' clock): held until the first frame

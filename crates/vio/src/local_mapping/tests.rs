@@ -296,6 +296,7 @@ fn a_request_of_a_map_set_aside_is_not_inserted_into_the_new_map() {
         first: id == 0,
         imu: Vec::new(),
         map,
+        monocular_start: None,
     };
     assert!(sink.send(request(0, MapId(0))));
     assert_eq!(mapping.run().len(), 1);
