@@ -52,7 +52,7 @@ impl MapWatch {
             .collect();
         if self.keyframes.len() + inserted.len() != atlas.keyframe_count() {
             self.keyframes.retain(|&id| {
-                let kept = atlas.keyframe_pose(id).is_some();
+                let kept = atlas.maps().any(|m| m.keyframe(id).is_some());
                 if !kept {
                     events.push(Event::KeyFrameErased(id));
                 }
