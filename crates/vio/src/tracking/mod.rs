@@ -562,7 +562,14 @@ impl Tracker {
             .filter(|&i| frame.point_in_world(i).is_some())
             .count();
         let keyframe_requested = self.request_keyframe(&frame, true);
+        self.started(frame, points, keyframe_requested)
+    }
+
+    /// Tracking from `frame`, which started the map with `points` points (its keyframe
+    /// requested or not): no motion model yet, no reference until the keyframe is in the map.
+    fn started(&mut self, frame: Frame, points: usize, keyframe_requested: bool) -> TrackingResult {
         self.state = TrackingState::Ok;
+        self.t_cl = None;
         let t_cw = frame.t_cw;
         self.last = Some(frame);
         self.last_reference = None;
@@ -617,23 +624,7 @@ impl Tracker {
         let made = points.len();
         let start = MonocularMapStart { reference, points };
         let keyframe_requested = self.send_keyframe_request(&frame, true, Some(Box::new(start)));
-        self.state = TrackingState::Ok;
-        self.t_cl = None;
-        let t_cw = frame.t_cw;
-        self.last = Some(frame);
-        self.last_reference = None;
-        TrackingResult {
-            state: TrackingState::Ok,
-            t_cw,
-            matches: made,
-            inliers: made,
-            keyframe_requested,
-            reference: None,
-            imu: ImuState::NotInitialised,
-            keyframes: 0,
-            points: 0,
-            map: MapId::default(),
-        }
+        self.started(frame, made, keyframe_requested)
     }
 
     /// Right after a monocular start, waits (up to [`MONOCULAR_START_WAIT`]) for local mapping
