@@ -21,12 +21,19 @@ fn the_mode_is_the_most_capable_the_data_allows_and_refuses_what_it_cannot() {
         Mode::resolve(Some(Mode::Stereo), &stereo).unwrap(),
         Mode::Stereo
     );
-    for refused in [Mode::Rgbd, Mode::Mono, Mode::MonoInertial] {
+    for refused in [Mode::Rgbd, Mode::MonoInertial] {
         let error = Mode::resolve(Some(refused), &stereo).unwrap_err();
         assert!(error.to_string().contains(refused.name()), "{error}");
     }
     let rgbd = simulated("rgbd-easy", 1.0);
     assert_eq!(Mode::resolve(None, &rgbd).unwrap(), Mode::Rgbd);
+    // One camera of either rig: the left one, the colour one.
+    for sequence in [&stereo, &rgbd] {
+        assert_eq!(
+            Mode::resolve(Some(Mode::Mono), sequence).unwrap(),
+            Mode::Mono
+        );
+    }
     assert!(Mode::resolve(Some(Mode::StereoInertial), &rgbd).is_err());
 }
 
