@@ -38,6 +38,7 @@ pub fn read_mcap_with(
         message,
     };
     let bytes = std::fs::read(path).map_err(Error::io(path))?;
+    check_uncompressed_chunks(&bytes).map_err(error)?;
     let is_imu = |channel: &mcap::Channel| {
         channel
             .schema
@@ -93,6 +94,91 @@ pub fn read_mcap_with(
     }
     progress(count, 0);
     Ok(samples)
+}
+
+/// MCAP's opcode of a chunk record.
+const CHUNK_OPCODE: u8 = 0x06;
+
+/// Refuses an uncompressed chunk whose records run past its end. `mcap`'s linear reader
+/// subtracts each record's length from what is left of the chunk unchecked: such a record
+/// overflowed it (a panic with overflow checks, a read past the chunk without; a fuzz finding).
+/// The walk stops at the first top-level record that does not fit in the file, which `mcap`
+/// refuses itself.
+fn check_uncompressed_chunks(bytes: &[u8]) -> std::result::Result<(), String> {
+    const MAGIC: usize = 8;
+    /// Opcode and length of a record.
+    const HEADER: usize = 9;
+    let length_at = |data: &[u8], at: usize| -> Option<usize> {
+        let raw: [u8; 8] = data.get(at..at.checked_add(8)?)?.try_into().ok()?;
+        usize::try_from(u64::from_le_bytes(raw)).ok()
+    };
+    let mut at = MAGIC;
+    while let Some(len) = length_at(bytes, at + 1) {
+        let Some(body) = (at + HEADER)
+            .checked_add(len)
+            .and_then(|end| bytes.get(at + HEADER..end))
+        else {
+            return Ok(());
+        };
+        if bytes[at] == CHUNK_OPCODE {
+            check_chunk(body).map_err(|e| format!("chunk at byte {at}: {e}"))?;
+        }
+        at += HEADER + len;
+    }
+    Ok(())
+}
+
+/// The records of an uncompressed chunk's `body` each within the chunk (see
+/// [`check_uncompressed_chunks`]); a compressed chunk is left to `mcap`.
+fn check_chunk(body: &[u8]) -> std::result::Result<(), String> {
+    // Start and end time, uncompressed size (u64 each), uncompressed CRC (u32).
+    let compression_at = 28;
+    let word = |at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(body.get(at..at + 8)?.try_into().ok()?))
+    };
+    let Some(name_len) = body
+        .get(compression_at..compression_at + 4)
+        .and_then(|b| b.try_into().ok())
+        .map(u32::from_le_bytes)
+        .and_then(|n| usize::try_from(n).ok())
+    else {
+        return Ok(());
+    };
+    let records_at = compression_at + 4 + name_len;
+    let (Some(compression), Some(records_len)) =
+        (body.get(compression_at + 4..records_at), word(records_at))
+    else {
+        return Ok(());
+    };
+    if !compression.is_empty() {
+        return Ok(());
+    }
+    let Some(records) = usize::try_from(records_len)
+        .ok()
+        .and_then(|n| body.get(records_at + 8..(records_at + 8).checked_add(n)?))
+    else {
+        return Ok(());
+    };
+    let mut at = 0;
+    while at < records.len() {
+        let declared = records
+            .get(at + 1..at + 9)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes);
+        let fits = declared
+            .and_then(|n| usize::try_from(n).ok())
+            .and_then(|n| (at + 9).checked_add(n))
+            .filter(|end| *end <= records.len());
+        let Some(end) = fits else {
+            return Err(format!(
+                "a record at byte {at} of its {} bytes of records declares {} bytes",
+                records.len(),
+                declared.map_or_else(|| "a truncated length of".to_string(), |n| n.to_string())
+            ));
+        };
+        at = end;
+    }
+    Ok(())
 }
 
 /// The most a record inside a chunk may declare, unless the file itself is larger: enough for
@@ -338,6 +424,49 @@ mod tests {
         std::fs::remove_file(&path).unwrap();
         match result {
             Err(Error::Mcap { path: named, .. }) => assert_eq!(named, path),
+            other => panic!("expected an MCAP error naming the file, got {other:?}"),
+        }
+    }
+
+    /// Fuzz finding (`fuzz/`, target `imu_mcap`, 2026-12-21): a record inside an uncompressed
+    /// chunk declaring more bytes than the chunk has left overflowed `mcap`'s count of what
+    /// remains (a panic under the fuzzer's overflow checks).
+    #[test]
+    fn a_record_longer_than_its_uncompressed_chunk_is_an_error() {
+        let mut records = vec![0x05]; // message
+        records.extend(100_u64.to_le_bytes());
+        records.extend([0; 8]);
+        let mut chunk = Vec::new();
+        chunk.extend(0_u64.to_le_bytes()); // message start time
+        chunk.extend(0_u64.to_le_bytes()); // message end time
+        chunk.extend((records.len() as u64).to_le_bytes()); // uncompressed size
+        chunk.extend(0_u32.to_le_bytes()); // uncompressed CRC (none)
+        chunk.extend(0_u32.to_le_bytes()); // no compression
+        chunk.extend((records.len() as u64).to_le_bytes());
+        chunk.extend(&records);
+        let magic = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
+        let mut file = magic.to_vec();
+        for (opcode, body) in [(0x01, vec![0; 8]), (0x06, chunk)] {
+            file.push(opcode);
+            file.extend((body.len() as u64).to_le_bytes());
+            file.extend(body);
+        }
+        file.extend(magic);
+        let path = std::env::temp_dir().join(format!(
+            "slam-dataset-mcap-plain-chunk-{}.mcap",
+            std::process::id()
+        ));
+        std::fs::write(&path, &file).unwrap();
+        let result = read_mcap(&path);
+        std::fs::remove_file(&path).unwrap();
+        match result {
+            Err(Error::Mcap {
+                path: named,
+                message,
+            }) => {
+                assert_eq!(named, path);
+                assert!(message.contains("declares 100 bytes"), "{message}");
+            }
             other => panic!("expected an MCAP error naming the file, got {other:?}"),
         }
     }
