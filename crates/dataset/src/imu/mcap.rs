@@ -99,43 +99,44 @@ pub fn read_mcap_with(
 /// MCAP's opcode of a chunk record.
 const CHUNK_OPCODE: u8 = 0x06;
 
-/// Refuses an uncompressed chunk whose records run past its end. `mcap`'s linear reader
-/// subtracts each record's length from what is left of the chunk unchecked: such a record
-/// overflowed it (a panic with overflow checks, a read past the chunk without; a fuzz finding).
-/// The walk stops at the first top-level record that does not fit in the file, which `mcap`
-/// refuses itself.
+/// Refuses an uncompressed chunk whose records run past its declared end. `mcap`'s linear
+/// reader subtracts each record's length from what is left of the chunk unchecked: such a
+/// record overflowed it (a panic with overflow checks, a read past the chunk without; fuzz
+/// findings). A chunk cut short by the end of the file is checked as far as it goes (the
+/// reader streams it, and meets the record before the end); the walk ends there.
 fn check_uncompressed_chunks(bytes: &[u8]) -> std::result::Result<(), String> {
     const MAGIC: usize = 8;
-    /// Opcode and length of a record.
-    const HEADER: usize = 9;
-    let length_at = |data: &[u8], at: usize| -> Option<usize> {
-        let raw: [u8; 8] = data.get(at..at.checked_add(8)?)?.try_into().ok()?;
-        usize::try_from(u64::from_le_bytes(raw)).ok()
-    };
     let mut at = MAGIC;
     while let Some(len) = length_at(bytes, at + 1) {
-        let Some(body) = (at + HEADER)
-            .checked_add(len)
-            .and_then(|end| bytes.get(at + HEADER..end))
-        else {
-            return Ok(());
-        };
+        let start = at + RECORD_HEADER;
+        let end = start.saturating_add(len);
+        let body = bytes.get(start..end.min(bytes.len())).unwrap_or_default();
         if bytes[at] == CHUNK_OPCODE {
             check_chunk(body).map_err(|e| format!("chunk at byte {at}: {e}"))?;
         }
-        at += HEADER + len;
+        if end >= bytes.len() {
+            break;
+        }
+        at = end;
     }
     Ok(())
 }
 
-/// The records of an uncompressed chunk's `body` each within the chunk (see
-/// [`check_uncompressed_chunks`]); a compressed chunk is left to `mcap`.
+/// Opcode (1 byte) and length (u64) of an MCAP record.
+const RECORD_HEADER: usize = 9;
+
+/// The little-endian u64 at `at` of `data` as a length, if there.
+fn length_at(data: &[u8], at: usize) -> Option<usize> {
+    let raw: [u8; 8] = data.get(at..at.checked_add(8)?)?.try_into().ok()?;
+    usize::try_from(u64::from_le_bytes(raw)).ok()
+}
+
+/// The records of an uncompressed chunk's `body` (possibly cut short by the end of the file)
+/// each within the chunk's declared records length (see [`check_uncompressed_chunks`]); a
+/// compressed chunk is left to `mcap`.
 fn check_chunk(body: &[u8]) -> std::result::Result<(), String> {
     // Start and end time, uncompressed size (u64 each), uncompressed CRC (u32).
     let compression_at = 28;
-    let word = |at: usize| -> Option<u64> {
-        Some(u64::from_le_bytes(body.get(at..at + 8)?.try_into().ok()?))
-    };
     let Some(name_len) = body
         .get(compression_at..compression_at + 4)
         .and_then(|b| b.try_into().ok())
@@ -145,35 +146,22 @@ fn check_chunk(body: &[u8]) -> std::result::Result<(), String> {
         return Ok(());
     };
     let records_at = compression_at + 4 + name_len;
-    let (Some(compression), Some(records_len)) =
-        (body.get(compression_at + 4..records_at), word(records_at))
-    else {
+    let (Some(compression), Some(declared_len)) = (
+        body.get(compression_at + 4..records_at),
+        length_at(body, records_at),
+    ) else {
         return Ok(());
     };
     if !compression.is_empty() {
         return Ok(());
     }
-    let Some(records) = usize::try_from(records_len)
-        .ok()
-        .and_then(|n| body.get(records_at + 8..(records_at + 8).checked_add(n)?))
-    else {
-        return Ok(());
-    };
+    let records = body.get(records_at + 8..).unwrap_or_default();
     let mut at = 0;
-    while at < records.len() {
-        let declared = records
-            .get(at + 1..at + 9)
-            .and_then(|b| b.try_into().ok())
-            .map(u64::from_le_bytes);
-        let fits = declared
-            .and_then(|n| usize::try_from(n).ok())
-            .and_then(|n| (at + 9).checked_add(n))
-            .filter(|end| *end <= records.len());
-        let Some(end) = fits else {
+    while let Some(len) = length_at(records, at + 1) {
+        let end = (at + RECORD_HEADER).checked_add(len);
+        let Some(end) = end.filter(|end| *end <= declared_len) else {
             return Err(format!(
-                "a record at byte {at} of its {} bytes of records declares {} bytes",
-                records.len(),
-                declared.map_or_else(|| "a truncated length of".to_string(), |n| n.to_string())
+                "a record at byte {at} of its {declared_len} bytes of records declares {len} bytes"
             ));
         };
         at = end;
@@ -428,9 +416,10 @@ mod tests {
         }
     }
 
-    /// Fuzz finding (`fuzz/`, target `imu_mcap`, 2026-12-21): a record inside an uncompressed
+    /// Fuzz findings (`fuzz/`, target `imu_mcap`, 2026-12-21): a record inside an uncompressed
     /// chunk declaring more bytes than the chunk has left overflowed `mcap`'s count of what
-    /// remains (a panic under the fuzzer's overflow checks).
+    /// remains (a panic under the fuzzer's overflow checks), in a whole file and in one cut
+    /// short.
     #[test]
     fn a_record_longer_than_its_uncompressed_chunk_is_an_error() {
         let mut records = vec![0x05]; // message
@@ -451,23 +440,28 @@ mod tests {
             file.extend((body.len() as u64).to_le_bytes());
             file.extend(body);
         }
-        file.extend(magic);
-        let path = std::env::temp_dir().join(format!(
-            "slam-dataset-mcap-plain-chunk-{}.mcap",
-            std::process::id()
-        ));
-        std::fs::write(&path, &file).unwrap();
-        let result = read_mcap(&path);
-        std::fs::remove_file(&path).unwrap();
-        match result {
-            Err(Error::Mcap {
-                path: named,
-                message,
-            }) => {
-                assert_eq!(named, path);
-                assert!(message.contains("declares 100 bytes"), "{message}");
+        let whole = [file.as_slice(), &magic].concat();
+        // Also cut short inside the record, with the chunk's length running past the end
+        // (the second finding: the reader streams the chunk and meets the record first).
+        let cut = &file[..file.len() - 4];
+        for (case, bytes) in [("whole", whole.as_slice()), ("cut", cut)] {
+            let path = std::env::temp_dir().join(format!(
+                "slam-dataset-mcap-plain-chunk-{case}-{}.mcap",
+                std::process::id()
+            ));
+            std::fs::write(&path, bytes).unwrap();
+            let result = read_mcap(&path);
+            std::fs::remove_file(&path).unwrap();
+            match result {
+                Err(Error::Mcap {
+                    path: named,
+                    message,
+                }) => {
+                    assert_eq!(named, path);
+                    assert!(message.contains("declares 100 bytes"), "{case}: {message}");
+                }
+                other => panic!("{case}: expected an MCAP error naming the file, got {other:?}"),
             }
-            other => panic!("expected an MCAP error naming the file, got {other:?}"),
         }
     }
 
