@@ -416,6 +416,51 @@ mod tests {
         }
     }
 
+    /// An MCAP file (no footer) of a header record and one chunk of `records` (their
+    /// `uncompressed_size` bytes before `compression`, none when empty).
+    fn chunk_file(compression: &str, uncompressed_size: usize, records: &[u8]) -> Vec<u8> {
+        let mut chunk = Vec::new();
+        chunk.extend(0_u64.to_le_bytes()); // message start time
+        chunk.extend(0_u64.to_le_bytes()); // message end time
+        chunk.extend((uncompressed_size as u64).to_le_bytes());
+        chunk.extend(0_u32.to_le_bytes()); // uncompressed CRC (none)
+        chunk.extend((compression.len() as u32).to_le_bytes());
+        chunk.extend(compression.as_bytes());
+        chunk.extend((records.len() as u64).to_le_bytes());
+        chunk.extend(records);
+        let mut file = MCAP_MAGIC.to_vec();
+        for (opcode, body) in [(0x01, vec![0; 8]), (CHUNK_OPCODE, chunk)] {
+            file.push(opcode);
+            file.extend((body.len() as u64).to_le_bytes());
+            file.extend(body);
+        }
+        file
+    }
+
+    const MCAP_MAGIC: [u8; 8] = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
+
+    /// Reads `bytes` as an MCAP file named after `case`; the error message, checked to name
+    /// the file.
+    fn mcap_error(case: &str, bytes: &[u8]) -> String {
+        let path = std::env::temp_dir().join(format!(
+            "slam-dataset-mcap-{case}-{}.mcap",
+            std::process::id()
+        ));
+        std::fs::write(&path, bytes).unwrap();
+        let result = read_mcap(&path);
+        std::fs::remove_file(&path).unwrap();
+        match result {
+            Err(Error::Mcap {
+                path: named,
+                message,
+            }) => {
+                assert_eq!(named, path);
+                message
+            }
+            other => panic!("{case}: expected an MCAP error naming the file, got {other:?}"),
+        }
+    }
+
     /// Fuzz findings (`fuzz/`, target `imu_mcap`, 2026-12-21): a record inside an uncompressed
     /// chunk declaring more bytes than the chunk has left overflowed `mcap`'s count of what
     /// remains (a panic under the fuzzer's overflow checks), in a whole file and in one cut
@@ -425,43 +470,17 @@ mod tests {
         let mut records = vec![0x05]; // message
         records.extend(100_u64.to_le_bytes());
         records.extend([0; 8]);
-        let mut chunk = Vec::new();
-        chunk.extend(0_u64.to_le_bytes()); // message start time
-        chunk.extend(0_u64.to_le_bytes()); // message end time
-        chunk.extend((records.len() as u64).to_le_bytes()); // uncompressed size
-        chunk.extend(0_u32.to_le_bytes()); // uncompressed CRC (none)
-        chunk.extend(0_u32.to_le_bytes()); // no compression
-        chunk.extend((records.len() as u64).to_le_bytes());
-        chunk.extend(&records);
-        let magic = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
-        let mut file = magic.to_vec();
-        for (opcode, body) in [(0x01, vec![0; 8]), (0x06, chunk)] {
-            file.push(opcode);
-            file.extend((body.len() as u64).to_le_bytes());
-            file.extend(body);
-        }
-        let whole = [file.as_slice(), &magic].concat();
+        let file = chunk_file("", records.len(), &records);
+        let whole = [file.as_slice(), &MCAP_MAGIC].concat();
         // Also cut short inside the record, with the chunk's length running past the end
         // (the second finding: the reader streams the chunk and meets the record first).
         let cut = &file[..file.len() - 4];
-        for (case, bytes) in [("whole", whole.as_slice()), ("cut", cut)] {
-            let path = std::env::temp_dir().join(format!(
-                "slam-dataset-mcap-plain-chunk-{case}-{}.mcap",
-                std::process::id()
-            ));
-            std::fs::write(&path, bytes).unwrap();
-            let result = read_mcap(&path);
-            std::fs::remove_file(&path).unwrap();
-            match result {
-                Err(Error::Mcap {
-                    path: named,
-                    message,
-                }) => {
-                    assert_eq!(named, path);
-                    assert!(message.contains("declares 100 bytes"), "{case}: {message}");
-                }
-                other => panic!("{case}: expected an MCAP error naming the file, got {other:?}"),
-            }
+        for (case, bytes) in [
+            ("plain-chunk-whole", whole.as_slice()),
+            ("plain-chunk-cut", cut),
+        ] {
+            let message = mcap_error(case, bytes);
+            assert!(message.contains("declares 100 bytes"), "{case}: {message}");
         }
     }
 
@@ -478,38 +497,7 @@ mod tests {
         let block = (inner.len() as u32) << 3 | 1; // last block, raw, its size
         frame.extend(&block.to_le_bytes()[..3]);
         frame.extend(&inner);
-        let mut chunk = Vec::new();
-        chunk.extend(0_u64.to_le_bytes()); // message start time
-        chunk.extend(0_u64.to_le_bytes()); // message end time
-        chunk.extend((inner.len() as u64).to_le_bytes()); // uncompressed size
-        chunk.extend(0_u32.to_le_bytes()); // uncompressed CRC (none)
-        chunk.extend(4_u32.to_le_bytes());
-        chunk.extend(b"zstd");
-        chunk.extend((frame.len() as u64).to_le_bytes());
-        chunk.extend(&frame);
-        let magic = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
-        let mut file = magic.to_vec();
-        for (opcode, body) in [(0x01, vec![0; 8]), (0x06, chunk)] {
-            file.push(opcode);
-            file.extend((body.len() as u64).to_le_bytes());
-            file.extend(body);
-        }
-        let path = std::env::temp_dir().join(format!(
-            "slam-dataset-mcap-chunk-{}.mcap",
-            std::process::id()
-        ));
-        std::fs::write(&path, &file).unwrap();
-        let result = read_mcap(&path);
-        std::fs::remove_file(&path).unwrap();
-        match result {
-            Err(Error::Mcap {
-                path: named,
-                message,
-            }) => {
-                assert_eq!(named, path);
-                assert!(message.contains(&declared.to_string()), "{message}");
-            }
-            other => panic!("expected an MCAP error naming the file, got {other:?}"),
-        }
+        let message = mcap_error("chunk", &chunk_file("zstd", inner.len(), &frame));
+        assert!(message.contains(&declared.to_string()), "{message}");
     }
 }
