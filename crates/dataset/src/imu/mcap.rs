@@ -403,17 +403,7 @@ mod tests {
             137, 77, 67, 65, 80, 48, 13, 10, 1, 24, 0, 0, 0, 0, 0, 0, 0, 0, 0, 44, 161, 7, 64, 237,
             175, 77, 181, 131, 12, 109, 148, 231, 79, 133, 137, 77, 67, 65, 80, 48, 13, 10,
         ];
-        let path = std::env::temp_dir().join(format!(
-            "slam-dataset-mcap-string-{}.mcap",
-            std::process::id()
-        ));
-        std::fs::write(&path, INPUT).unwrap();
-        let result = read_mcap(&path);
-        std::fs::remove_file(&path).unwrap();
-        match result {
-            Err(Error::Mcap { path: named, .. }) => assert_eq!(named, path),
-            other => panic!("expected an MCAP error naming the file, got {other:?}"),
-        }
+        mcap_error("string", &INPUT);
     }
 
     /// An MCAP file (no footer) of a header record and one chunk of `records` (their
