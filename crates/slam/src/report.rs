@@ -31,6 +31,12 @@ pub struct RunReport {
     pub skipped_imu: Vec<SkippedRow>,
     /// Keyframes at the end, over every map.
     pub keyframes: usize,
+    /// Keyframes local mapping inserted over the run (a loaded map's not counted).
+    pub keyframes_inserted: usize,
+    /// Of those and a loaded map's, keyframes culled as redundant (ORB-SLAM's culling: 90 % of
+    /// their points seen by 3 others). The only way a keyframe leaves the map: `keyframes` is
+    /// the loaded ones plus `keyframes_inserted` minus `keyframes_culled`.
+    pub keyframes_culled: usize,
     /// Map points at the end, over every map.
     pub map_points: usize,
     /// Maps in the atlas at the end (a new one starts when tracking stays lost; the lost one
@@ -180,6 +186,8 @@ impl RunReport {
             skipped_imu_samples: None,
             skipped_imu: Vec::new(),
             keyframes,
+            keyframes_inserted: 0,
+            keyframes_culled: 0,
             map_points,
             maps: 1,
             loops_closed: None,
@@ -252,6 +260,8 @@ impl RunReport {
         let mut ba = stats.local_ba_ms.clone();
         ba.sort_by(f64::total_cmp);
         self.timing.local_ba_ms = ba.get(ba.len() / 2).copied();
+        self.keyframes_inserted = stats.keyframes;
+        self.keyframes_culled = stats.culled_keyframes;
         self
     }
 }
@@ -271,8 +281,8 @@ impl std::fmt::Display for RunReport {
         list_skipped(f, "IMU samples", &self.skipped_imu)?;
         write!(
             f,
-            "map: {} keyframes, {} points",
-            self.keyframes, self.map_points
+            "map: {} keyframes ({} inserted, {} culled), {} points",
+            self.keyframes, self.keyframes_inserted, self.keyframes_culled, self.map_points
         )?;
         if self.maps > 1 {
             // The ATE is the largest map's: the others are in worlds of their own.
@@ -401,6 +411,8 @@ mod tests {
             "imu_initialised_s",
             "imu_only_frames",
             "keyframes",
+            "keyframes_culled",
+            "keyframes_inserted",
             "local_ba_ms",
             "loop_detection_ms",
             "loop_times_s",

@@ -5,8 +5,9 @@
 //! right swapped, frames at 1 Hz then 100 Hz. The run never fails or panics; a frame whose
 //! image shows nothing of the room is never tracked, every tracked frame is where the
 //! simulation's truth puts the image it shows (relative to the first frame of its map), tracking
-//! is back for the last second, and the atlas keeps the keyframes it had before the trouble
-//! (less one or two that culling may take out). The rates leave the rig where it has not mapped:
+//! is back for the last second, and no keyframe is lost: each one inserted is in the atlas at
+//! the end unless culling found it redundant, and the count never falls below the one before
+//! the trouble by more than those culled. The rates leave the rig where it has not mapped:
 //! relocalisation fails for more than 3 s, and a second map starts; every other trouble keeps
 //! the one map.
 
@@ -339,20 +340,23 @@ fn survives(trouble: Trouble, deterministic: bool) {
     let maps = if trouble == Trouble::Rates { 2 } else { 1 };
     assert_eq!(run.report.maps, maps, "{label}: {}", run.report);
     assert_eq!(seen.last().map(|s| s.map), Some(MapId(maps as u64 - 1)));
-    // Culling may take out a redundant keyframe (local mapping still works through the
-    // requests of before the trouble); losing the map would take them all. The counts are
-    // over every map of the atlas.
+    // Nothing of the map is lost: a keyframe leaves it only when culling finds it redundant
+    // (its points seen by others; ORB-SLAM's culling, which works on through the trouble on
+    // the requests of before it), never by the trouble. The counts are over every map.
+    let report = &run.report;
+    assert_eq!(
+        report.keyframes + report.keyframes_culled,
+        report.keyframes_inserted,
+        "{label}: every keyframe inserted is in the atlas or was culled"
+    );
     let before = seen[frames.start - 1].keyframes;
     let fewest = seen[frames.start..].iter().map(|s| s.keyframes).min();
+    eprintln!("{label}: {before} keyframes before the trouble, {fewest:?} after, {report}");
     assert!(
-        fewest >= Some(before.saturating_sub(2)),
+        fewest >= Some(before.saturating_sub(report.keyframes_culled)),
         "{label}: {before} keyframes before the trouble, {fewest:?} after"
     );
-    assert!(
-        run.report.keyframes + 2 >= before,
-        "{label}: {}",
-        run.report
-    );
+    assert!(report.keyframes >= before, "{label}: {report}");
     if trouble == Trouble::Repeated {
         // A camera that stands still adds (almost) no keyframe.
         let most = seen[frames.clone()].iter().map(|s| s.keyframes).max();

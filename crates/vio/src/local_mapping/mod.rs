@@ -113,7 +113,7 @@ impl Default for LocalMappingConfig {
 /// What local mapping has done so far.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MappingStats {
-    /// Keyframes inserted.
+    /// Keyframes inserted (a monocular start's two included).
     pub keyframes: usize,
     /// Points made from depth at insertion.
     pub points_from_depth: usize,
@@ -332,6 +332,8 @@ impl LocalMapping {
         }
         let inserted = insertion::insert(&mut self.map.write(), request, &settings)?;
         let (kf, made) = (inserted.keyframe, inserted.made);
+        // A monocular start inserts its reference keyframe too.
+        self.stats.keyframes += 1 + usize::from(inserted.monocular_reference.is_some());
         if let Some(vocabulary) = &self.vocabulary {
             let reference = inserted
                 .monocular_reference
@@ -346,7 +348,6 @@ impl LocalMapping {
         if let Some(imu) = self.imu.as_ref() {
             inertial::predict_state(&mut self.map.write(), imu, kf);
         }
-        self.stats.keyframes += 1;
         self.stats.points_from_depth += made.len();
         self.recent.extend(made);
         let culled = culling::cull_recent_points(&mut self.map.write(), kf, &mut self.recent);
