@@ -23,7 +23,7 @@ pub use sequence::{Images, Sequence};
 pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
 pub use system::{
     Depth, Event, Execution, Finished, FramePose, ImuInitialised, KeyFramePose, LoopClosed,
-    StateChange, System, SystemBuilder,
+    MapsMerged, StateChange, System, SystemBuilder,
 };
 pub use truth::{GroundTruth, QuaternionConvention, TruthFrame, guess_frame};
 pub use vocabulary::load_vocabulary;

@@ -46,6 +46,9 @@ pub struct RunReport {
     pub loops_closed: Option<usize>,
     /// The sequence time of each closed loop's keyframe, seconds from the first frame.
     pub loop_times_s: Vec<f64>,
+    /// Maps merged into another over the run (the active map found a map set aside again);
+    /// `null` when loop closing, which finds them, was off.
+    pub maps_merged: Option<usize>,
     /// Frames tracked again after a lost stretch.
     pub relocalisations: usize,
     /// Of the tracked frames, those whose pose is the IMU's alone (vision lost them).
@@ -192,6 +195,7 @@ impl RunReport {
             maps: 1,
             loops_closed: None,
             loop_times_s: Vec::new(),
+            maps_merged: None,
             relocalisations: 0,
             imu_only_frames: 0,
             map_resets: 0,
@@ -224,10 +228,16 @@ impl RunReport {
 
     /// The report with loop closing's figures.
     pub(crate) fn with_loops(mut self, stats: Option<&slam_vio::LoopStats>, t0: f64) -> Self {
-        self.loops_closed = stats.map(|s| s.corrections.len());
-        self.loop_times_s = stats
-            .map(|s| s.corrections.iter().map(|c| c.stamp - t0).collect())
-            .unwrap_or_default();
+        let loops = |s: &slam_vio::LoopStats| -> Vec<f64> {
+            s.corrections
+                .iter()
+                .filter(|c| c.merged_into.is_none())
+                .map(|c| c.stamp - t0)
+                .collect()
+        };
+        self.loop_times_s = stats.map(loops).unwrap_or_default();
+        self.loops_closed = stats.map(|_| self.loop_times_s.len());
+        self.maps_merged = stats.map(|s| s.corrections.len() - self.loop_times_s.len());
         if let Some(stats) = stats {
             let mut detection = stats.detection_ms.clone();
             detection.sort_by(f64::total_cmp);
@@ -309,6 +319,9 @@ impl std::fmt::Display for RunReport {
                     .map(|t| format!("{t:.2} s"))
                     .collect();
                 write!(f, " (at {})", times.join(", "))?;
+            }
+            if let Some(merged) = self.maps_merged.filter(|m| *m > 0) {
+                write!(f, ", maps merged: {merged}")?;
             }
             write!(f, ", relocalisations: {}", self.relocalisations)?;
             if let Some(ms) = timing.loop_detection_ms {
@@ -421,6 +434,7 @@ mod tests {
             "map_points",
             "map_resets",
             "maps",
+            "maps_merged",
             "median_frame_ms",
             "p99_frame_ms",
             "relocalisations",

@@ -25,7 +25,7 @@ pub use local_mapping::{
     LocalMapping, LocalMappingConfig, LocalMappingThread, MappingStats, pipeline,
 };
 pub use loop_closing::{LoopClosing, LoopClosingConfig, LoopCorrection, LoopStats};
-pub use map::{Atlas, KeyFrame, KeyFrameId, Map, MapId, MapPoint, MapPointId, MapStore};
+pub use map::{Atlas, KeyFrame, KeyFrameId, Map, MapId, MapMerge, MapPoint, MapPointId, MapStore};
 pub use monocular::{MonocularStartConfig, NotYet, TwoViewStart};
 pub use tracking::{
     KeyFrameRequest, KeyFrameSink, Tracker, TrackerConfig, TrackingResult, TrackingState,

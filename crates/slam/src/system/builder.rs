@@ -13,7 +13,7 @@ use slam_vio::{
 };
 
 use super::events::{
-    Event, FramePose, ImuInitialised, KeyFramePose, Listeners, LoopClosed, StateChange,
+    Event, FramePose, ImuInitialised, KeyFramePose, Listeners, LoopClosed, MapsMerged, StateChange,
 };
 use super::input::{ImuInput, Stamps};
 use super::mapping::{Execution, Mapping};
@@ -151,6 +151,15 @@ impl SystemBuilder {
         self.on_event(move |event| {
             if let Event::LoopClosed(closed) = event {
                 callback(closed);
+            }
+        })
+    }
+
+    /// Calls `callback` with every merge of two maps ([`Event::MapsMerged`]).
+    pub fn on_maps_merged(self, mut callback: impl FnMut(&MapsMerged) + Send + 'static) -> Self {
+        self.on_event(move |event| {
+            if let Event::MapsMerged(merged) = event {
+                callback(merged);
             }
         })
     }

@@ -8,7 +8,7 @@ use std::sync::mpsc::{Receiver, channel};
 
 use slam_optim::lie::{Se3, So3};
 use slam_preint::ImuBias;
-use slam_vio::{KeyFrameId, TrackingState};
+use slam_vio::{KeyFrameId, MapId, TrackingState};
 
 /// Something that happened in the system.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,6 +24,9 @@ pub enum Event {
     KeyFrameErased(KeyFrameId),
     /// Loop closing corrected a loop.
     LoopClosed(LoopClosed),
+    /// Loop closing found the active map's place in a map set aside and merged the two: the
+    /// keyframes and frames of `from` are in `into`'s world from now on.
+    MapsMerged(MapsMerged),
     /// Local mapping initialised the IMU (gravity direction, biases, velocities).
     ImuInitialised(ImuInitialised),
 }
@@ -83,6 +86,19 @@ pub struct LoopClosed {
     pub keyframe: KeyFrameId,
     /// The old keyframe it closed the loop with.
     pub loop_keyframe: KeyFrameId,
+}
+
+/// Two maps merged into one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapsMerged {
+    /// The map that went (the active one then).
+    pub from: MapId,
+    /// The map it went into, now the active one.
+    pub into: MapId,
+    /// The keyframe of `from` that found `into`'s place.
+    pub keyframe: KeyFrameId,
+    /// The keyframe of `into` it found.
+    pub old_keyframe: KeyFrameId,
 }
 
 /// The IMU's initialisation.

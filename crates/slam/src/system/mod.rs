@@ -23,7 +23,9 @@ use slam_vio::{
 };
 
 pub use builder::SystemBuilder;
-pub use events::{Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, StateChange};
+pub use events::{
+    Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, MapsMerged, StateChange,
+};
 pub use mapping::Execution;
 pub(crate) use trajectory::largest_map_frames;
 

@@ -15,7 +15,8 @@ pub(crate) type TrackedFrame = (f64, u64, TrackingResult);
 /// the keyframe's pose, any other its pose relative to its reference keyframe on that
 /// keyframe's pose (so local BA's and loop closing's corrections reach every frame), and a
 /// frame without a reference its pose when tracked; each in the world of the atlas's map it
-/// was tracked in (keyframe ids are unique over the atlas), which comes with it. Keyframes
+/// was tracked in (keyframe ids are unique over the atlas), or of the map that one was merged
+/// into, which comes with it. Keyframes
 /// before `first_new` (a loaded map's) are no frame's of this run. With the camera–IMU time
 /// offset estimated, the stamps are on the IMU's clock (`t_camera + offset`, the active map's
 /// final estimate).
@@ -43,8 +44,11 @@ pub(crate) fn trajectory(
                 let (r, t_cr) = result.reference?;
                 Some(t_cr.compose(&atlas.keyframe_pose(r)?))
             };
-            let t_cw = own.or_else(via_reference).or(result.t_cw)?;
-            Some(((offset.map_or(*t, |o| t + o), t_cw.inverse()), result.map))
+            // A frame of a map merged since is in the world of the map it went into.
+            let (map, t_into_map) = atlas.resolve(result.map);
+            let tracked = || Some(result.t_cw?.compose(&t_into_map.inverse()));
+            let t_cw = own.or_else(via_reference).or_else(tracked)?;
+            Some(((offset.map_or(*t, |o| t + o), t_cw.inverse()), map))
         })
         .unzip();
     let (stamps, t_wc) = posed.into_iter().unzip();

@@ -10,13 +10,15 @@ use std::collections::BTreeSet;
 use slam_optim::lie::LieGroup;
 use slam_vio::{Atlas, KeyFrameId, Map};
 
-use super::events::{Event, ImuInitialised, KeyFramePose, LoopClosed};
+use super::events::{Event, ImuInitialised, KeyFramePose, LoopClosed, MapsMerged};
 
 /// What has been seen of a map.
 #[derive(Debug)]
 pub(crate) struct MapWatch {
     keyframes: BTreeSet<KeyFrameId>,
     loops: BTreeSet<(KeyFrameId, KeyFrameId)>,
+    /// The atlas's merges seen.
+    merges: usize,
     imu_initialised: bool,
 }
 
@@ -30,12 +32,13 @@ impl MapWatch {
                 .map(|k| k.id())
                 .collect(),
             loops: atlas.maps().flat_map(Map::loop_edges).collect(),
+            merges: atlas.merges().len(),
             imu_initialised: atlas.active().imu_initialisation().is_some(),
         }
     }
 
     /// What changed in `map` since the last look: keyframes erased, then inserted (by id),
-    /// loops closed, the IMU initialised. A keyframe inserted and erased between two looks is
+    /// maps merged, loops closed (a merge's link is no loop), the IMU initialised. A keyframe inserted and erased between two looks is
     /// neither.
     pub(crate) fn changes(&mut self, atlas: &Atlas) -> Vec<Event> {
         let mut events = Vec::new();
@@ -63,6 +66,17 @@ impl MapWatch {
             self.keyframes.insert(keyframe.id);
             events.push(Event::KeyFrameInserted(keyframe));
         }
+        for merge in &atlas.merges()[self.merges..] {
+            let link = (merge.keyframe, merge.old_keyframe);
+            self.loops.insert((link.0.min(link.1), link.0.max(link.1)));
+            events.push(Event::MapsMerged(MapsMerged {
+                from: merge.from,
+                into: merge.into,
+                keyframe: merge.keyframe,
+                old_keyframe: merge.old_keyframe,
+            }));
+        }
+        self.merges = atlas.merges().len();
         for (old, new) in atlas.maps().flat_map(Map::loop_edges) {
             if self.loops.insert((old, new)) {
                 events.push(Event::LoopClosed(LoopClosed {

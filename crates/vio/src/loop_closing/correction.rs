@@ -17,7 +17,7 @@ use slam_optim::{FactorGraph, Solver, SolverOptions};
 use super::LoopClosingConfig;
 use super::alignment::Alignment;
 use crate::local_mapping::fusion::{distinct_points_of, fuse_batch};
-use crate::map::{KeyFrameId, Map, MapPointId};
+use crate::map::{KeyFrameId, Map, MapId, MapPointId};
 
 /// What one correction did.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +34,9 @@ pub struct LoopCorrection {
     pub fused: usize,
     /// Edges of the essential graph.
     pub edges: usize,
+    /// For a merge, the map set aside the keyframe's map was merged into (and which is now
+    /// the active map); `None` for a loop within a map.
+    pub merged_into: Option<MapId>,
 }
 
 /// Corrects the loop from keyframe `kf` to `alignment.keyframe` in `map`.
@@ -107,6 +110,7 @@ pub(super) fn correct(
         translation,
         fused,
         edges: edges.len(),
+        merged_into: None,
     })
 }
 

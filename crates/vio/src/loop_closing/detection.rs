@@ -22,24 +22,37 @@ const GROUP_NEIGHBOURS: usize = 10;
 /// ten best neighbours among the candidates) only the best, and only groups scoring 0.75 of
 /// the best group. Best first.
 pub(super) fn candidates(map: &Map, kf: KeyFrameId, bow: &BowVector) -> Vec<KeyFrameId> {
-    let Some(database) = map.database() else {
+    let (Some(database), Some(min_score)) = (map.database(), lowest_neighbour_score(map, kf, bow))
+    else {
         return Vec::new();
     };
-    let graph = map.covisibility();
-    let connected = graph.neighbourhood(kf);
-    // The lowest similarity of a keyframe that shares points with `kf`: a loop candidate must
-    // look at least as much like it.
-    let min_score = connected
+    let connected = map.covisibility().neighbourhood(kf);
+    let found = database.query(bow, |k| !connected.contains(&k));
+    best_of_groups(map, found, min_score)
+}
+
+/// The lowest similarity to `kf` (bag-of-words vector `bow`) of a keyframe that shares points
+/// with it: a place it revisits must look at least as much like it. `None` without a
+/// neighbour in the database.
+pub(super) fn lowest_neighbour_score(map: &Map, kf: KeyFrameId, bow: &BowVector) -> Option<f64> {
+    let database = map.database()?;
+    map.covisibility()
+        .neighbourhood(kf)
         .iter()
         .filter(|&&n| n != kf)
         .filter_map(|&n| database.bow(n))
         .map(|b| database.score(bow, b))
-        .reduce(f64::min);
-    let Some(min_score) = min_score else {
-        return Vec::new();
-    };
-    let found = database.query(bow, |k| !connected.contains(&k));
-    best_of_groups(map, found, min_score)
+        .reduce(f64::min)
+}
+
+/// The keyframes of another map, `other`, that may show the place of a keyframe with
+/// bag-of-words vector `bow` scoring at least `min_score` ([`lowest_neighbour_score`] in its
+/// own map), as [`candidates`] chooses them. Best first.
+pub(super) fn candidates_in(other: &Map, bow: &BowVector, min_score: f64) -> Vec<KeyFrameId> {
+    match other.database() {
+        Some(database) => best_of_groups(other, database.query(bow, |_| true), min_score),
+        None => Vec::new(),
+    }
 }
 
 /// The keyframes of the database that may place a lost frame with bag-of-words vector `bow`

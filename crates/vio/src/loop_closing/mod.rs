@@ -4,7 +4,10 @@
 //! above its own neighbours, consistent over consecutive keyframes), verified geometrically
 //! (`alignment`: BoW matches, RANSAC on the 3-D pairs, search by projection and pose
 //! optimisation) and corrected (`correction`: the new side moved onto the old, the duplicated
-//! points fused, the essential graph optimised).
+//! points fused, the essential graph optimised). A keyframe that finds no loop in its own map
+//! looks for its place in the atlas's maps set aside (`merging`, ORB-SLAM3's map merging):
+//! found and verified the same way, the active map is moved into the old map's world and
+//! merged into it, then corrected as a loop between the two sides.
 //!
 //! Each correction is followed by a global bundle adjustment. In the sequential mode
 //! [`LoopClosing::process`] runs inline after local mapping has mapped the keyframe; with local
@@ -16,6 +19,7 @@
 pub(crate) mod alignment;
 mod correction;
 pub(crate) mod detection;
+mod merging;
 mod thread;
 mod window;
 
@@ -27,9 +31,12 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
+use slam_optim::lie::LieGroup;
+
 use crate::local_mapping::{LocalBaOutcome, local_ba};
-use crate::map::{KeyFrameId, MapStore};
+use crate::map::{KeyFrameId, MapId, MapStore, MapWriteGuard};
 use alignment::Alignment;
+use merging::MergeSearch;
 
 /// Settings of loop closing (ORB-SLAM2's values by default).
 #[derive(Debug, Clone, PartialEq)]
@@ -54,6 +61,15 @@ pub struct LoopClosingConfig {
     /// Iterations of the global bundle adjustment after a correction, before and after its
     /// outliers go (ORB-SLAM2: 10 in all); `(0, 0)`: none.
     pub global_ba_iterations: (usize, usize),
+    /// Merge the active map into a map set aside whose place it revisits (ORB-SLAM3's
+    /// Atlas); visual maps only for now (an IMU-initialised map's merge is not built).
+    #[cfg_attr(feature = "serde", serde(default = "merge_maps_default"))]
+    pub merge_maps: bool,
+}
+
+#[cfg(feature = "serde")]
+fn merge_maps_default() -> bool {
+    true
 }
 
 impl LoopClosingConfig {
@@ -79,6 +95,7 @@ impl Default for LoopClosingConfig {
             neighbourhood: 10,
             essential_min_weight: 100,
             global_ba_iterations: (5, 10),
+            merge_maps: true,
         }
     }
 }
@@ -90,7 +107,7 @@ pub struct LoopStats {
     pub keyframes: usize,
     /// Candidates that passed the consistency check and were verified geometrically.
     pub verified: usize,
-    /// The corrections, in order.
+    /// The corrections, in order: loops and merges ([`LoopCorrection::merged_into`]).
     pub corrections: Vec<LoopCorrection>,
     /// Wall-clock milliseconds of each keyframe's detection and verification.
     pub detection_ms: Vec<f64>,
@@ -107,6 +124,8 @@ pub struct LoopClosing {
     map: Arc<MapStore>,
     config: LoopClosingConfig,
     consistency: detection::Consistency,
+    /// The search for the active map's places in the maps set aside.
+    merges: MergeSearch,
     /// Keyframes processed since the last closed loop (or the start).
     since_loop: usize,
     stats: LoopStats,
@@ -120,6 +139,7 @@ impl LoopClosing {
             map,
             config,
             consistency: detection::Consistency::default(),
+            merges: MergeSearch::default(),
             since_loop: 0,
             stats: LoopStats::default(),
         }
@@ -134,8 +154,8 @@ impl LoopClosing {
     /// the global BA; all inline (the sequential mode, or loop closing on local mapping's
     /// thread).
     pub fn process(&mut self, kf: KeyFrameId) -> Option<LoopCorrection> {
-        let alignment = self.detect(kf)?;
-        let corrected = correction::correct(&mut self.map.write(), kf, &alignment, &self.config)?;
+        let revisit = self.detect(kf)?;
+        let corrected = revisit.correct(&mut self.map.write(), kf, &self.config)?;
         if self.config.global_ba_iterations != (0, 0) {
             let start = Instant::now();
             let never = AtomicBool::new(false);
@@ -149,12 +169,13 @@ impl LoopClosing {
     /// Detection and verification of a loop at `kf` without correcting it: the old keyframe
     /// it closes the loop with, if any (for measurements; [`LoopClosing::process`] corrects).
     pub fn find_loop(&mut self, kf: KeyFrameId) -> Option<KeyFrameId> {
-        self.detect(kf).map(|a| a.keyframe)
+        self.detect(kf).map(|r| r.alignment.keyframe)
     }
 
     /// Detection and verification of a loop at `kf` (under one read guard; local mapping may
-    /// go on meanwhile): the alignment of `kf` with the old side, if a loop is found.
-    fn detect(&mut self, kf: KeyFrameId) -> Option<Alignment> {
+    /// go on meanwhile), else of its place in a map set aside: the alignment of `kf` with the
+    /// old side, if one is found.
+    fn detect(&mut self, kf: KeyFrameId) -> Option<Revisit> {
         let start = Instant::now();
         self.stats.keyframes += 1;
         self.since_loop += 1;
@@ -177,12 +198,24 @@ impl LoopClosing {
             let seed = kf.0 ^ candidate.0.rotate_left(32);
             let thresholds = self.config.thresholds();
             let aligned = alignment::align(&map, frame, features, candidate, &thresholds, seed)?;
-            window::refine(&map, kf, &aligned, &self.config)
+            window::refine(&map, &map, kf, &aligned, &self.config)
         });
+        let revisit = match alignment {
+            Some(alignment) => Some(Revisit {
+                alignment,
+                merge: None,
+            }),
+            None if self.config.merge_maps => {
+                let found = self.merges.search(map.atlas(), kf, &self.config);
+                self.stats.verified += found.verified;
+                found.revisit
+            }
+            None => None,
+        };
         self.stats
             .detection_ms
             .push(start.elapsed().as_secs_f64() * 1e3);
-        alignment
+        revisit
     }
 
     /// Counts a global BA that ended as `outcome` after `took`.
@@ -197,8 +230,55 @@ impl LoopClosing {
     /// Books a closed loop: the next detection needs new keyframes and new consistency.
     fn closed(&mut self, corrected: LoopCorrection) -> LoopCorrection {
         self.consistency.clear();
+        self.merges.clear();
         self.since_loop = 0;
         self.stats.corrections.push(corrected.clone());
         corrected
+    }
+}
+
+/// A place a keyframe revisits, verified: in its own map (a loop) or in a map set aside (a
+/// merge).
+#[derive(Debug, Clone)]
+pub(crate) struct Revisit {
+    /// The keyframe's pose in the old side's world and its matches there.
+    alignment: Alignment,
+    /// The map set aside the place is in; `None` for a loop in the active map.
+    merge: Option<MapId>,
+}
+
+impl Revisit {
+    /// Corrects it at keyframe `kf` of the active map: a merge first moves the active map
+    /// into the old map's world (where the alignment puts `kf`) and merges the two
+    /// ([`Atlas::merge_active_into`](crate::map::Atlas::merge_active_into)); then the loop
+    /// between the two sides is corrected, which for a merge has no pose to move and fuses the
+    /// places mapped twice. `None` when the correction fails (a merge stays done).
+    fn correct(
+        &self,
+        map: &mut MapWriteGuard<'_>,
+        kf: KeyFrameId,
+        config: &LoopClosingConfig,
+    ) -> Option<LoopCorrection> {
+        let merged = match self.merge {
+            Some(old) => {
+                let from = map.id();
+                let t_old_active = self
+                    .alignment
+                    .t_cw
+                    .inverse()
+                    .compose(map.keyframe(kf)?.t_cw());
+                let link = (kf, self.alignment.keyframe);
+                map.atlas_mut()
+                    .merge_active_into(old, &t_old_active, link)
+                    .then_some((from, old))
+            }
+            None => None,
+        };
+        if self.merge.is_some() && merged.is_none() {
+            return None;
+        }
+        let mut corrected = correction::correct(map, kf, &self.alignment, config)?;
+        corrected.merged_into = merged.map(|(_, into)| into);
+        Some(corrected)
     }
 }

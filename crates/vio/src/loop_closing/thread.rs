@@ -18,7 +18,7 @@ use std::sync::mpsc::{self, RecvTimeoutError, Sender};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::{LoopClosing, correction};
+use super::LoopClosing;
 use crate::local_mapping::pause::MappingPause;
 use crate::local_mapping::{LocalBaOutcome, local_ba};
 use crate::map::{KeyFrameId, MapStore};
@@ -84,7 +84,7 @@ impl LoopClosing {
         pause: &Arc<MappingPause>,
         stop: &AtomicBool,
     ) {
-        let Some(alignment) = self.detect(kf) else {
+        let Some(revisit) = self.detect(kf) else {
             return;
         };
         if let Some(running) = global_ba.take() {
@@ -96,7 +96,7 @@ impl LoopClosing {
                 return;
             };
             crate::stress::delay(crate::stress::Point::LoopCorrection);
-            correction::correct(&mut self.map.write(), kf, &alignment, &self.config)
+            revisit.correct(&mut self.map.write(), kf, &self.config)
         };
         let Some(corrected) = corrected else { return };
         self.closed(corrected);

@@ -33,18 +33,20 @@ struct WindowMatch {
     point: MapPointId,
 }
 
-/// `alignment` of keyframe `kf` refined over `kf` and its best covisible neighbours: the
-/// old points searched by projection in each from the alignment's pose, then `kf`'s pose
+/// `alignment` of keyframe `kf` (of map `current`) refined over `kf` and its best covisible
+/// neighbours: the old points (of map `old`: `current` itself for a loop, a map set aside for
+/// a merge) searched by projection in each from the alignment's pose, then `kf`'s pose
 /// optimised on all matches; `None` with fewer inliers than `config.min_inliers`.
 pub(super) fn refine(
-    map: &Map,
+    current: &Map,
+    old: &Map,
     kf: KeyFrameId,
     alignment: &Alignment,
     config: &LoopClosingConfig,
 ) -> Option<Alignment> {
-    let t_cw_old = *map.keyframe(kf)?.t_cw();
+    let t_cw_old = *current.keyframe(kf)?.t_cw();
     let t_wc_old = t_cw_old.inverse();
-    let points = loop_points(map, alignment.keyframe, config.neighbourhood);
+    let points = loop_points(old, alignment.keyframe, config.neighbourhood);
     let mut matches: Vec<WindowMatch> = alignment
         .matches
         .iter()
@@ -55,13 +57,13 @@ pub(super) fn refine(
             point,
         })
         .collect();
-    let window: BTreeSet<KeyFrameId> = map
+    let window: BTreeSet<KeyFrameId> = current
         .covisibility()
         .best_covisible(kf, config.neighbourhood)
         .into_iter()
         .collect();
     for &k in &window {
-        let Some(keyframe) = map.keyframe(k) else {
+        let Some(keyframe) = current.keyframe(k) else {
             continue;
         };
         let t_ic = keyframe.t_cw().compose(&t_wc_old);
@@ -69,8 +71,8 @@ pub(super) fn refine(
         frame.map_points.fill(None);
         frame.outliers.fill(false);
         frame.t_cw = Some(t_ic.compose(&alignment.t_cw));
-        let projections = project(map, &frame, &points);
-        search_local_points(&mut frame, &projections, map, SEARCH_WINDOW);
+        let projections = project(old, &frame, &points);
+        search_local_points(&mut frame, &projections, old, SEARCH_WINDOW);
         for (index, point) in frame.map_points.iter().enumerate() {
             if let Some(point) = point {
                 matches.push(WindowMatch {
@@ -82,7 +84,7 @@ pub(super) fn refine(
             }
         }
     }
-    let (t_cw, inliers) = optimise(map, &matches, &alignment.t_cw)?;
+    let (t_cw, inliers) = optimise(current, old, &matches, &alignment.t_cw)?;
     if inliers.iter().filter(|i| **i).count() < config.min_inliers {
         return None;
     }
@@ -102,7 +104,12 @@ pub(super) fn refine(
 /// The new keyframe's `T_cw` from `initial` on the window's matches (the old points fixed),
 /// Huber-weighted, in two rounds with the outliers of the first dropped; the pose and which
 /// matches are inliers.
-fn optimise(map: &Map, matches: &[WindowMatch], initial: &Se3) -> Option<(Se3, Vec<bool>)> {
+fn optimise(
+    current: &Map,
+    old: &Map,
+    matches: &[WindowMatch],
+    initial: &Se3,
+) -> Option<(Se3, Vec<bool>)> {
     let mut inliers = vec![true; matches.len()];
     let mut t_cw = *initial;
     for _round in 0..2 {
@@ -110,7 +117,7 @@ fn optimise(map: &Map, matches: &[WindowMatch], initial: &Se3) -> Option<(Se3, V
         let t_wc = graph.add_variable(t_cw.inverse());
         let mut used = Vec::new();
         for (m, _) in matches.iter().zip(&inliers).filter(|(_, inlier)| **inlier) {
-            let (Some(keyframe), Some(point)) = (map.keyframe(m.keyframe), map.point(m.point))
+            let (Some(keyframe), Some(point)) = (current.keyframe(m.keyframe), old.point(m.point))
             else {
                 continue;
             };
@@ -137,15 +144,15 @@ fn optimise(map: &Map, matches: &[WindowMatch], initial: &Se3) -> Option<(Se3, V
         solver.solve(&mut graph).ok()?;
         t_cw = graph.value(t_wc)?.inverse();
         for (k, m) in matches.iter().enumerate() {
-            inliers[k] = within_gate(map, m, &t_cw);
+            inliers[k] = within_gate(current, old, m, &t_cw);
         }
     }
     Some((t_cw, inliers))
 }
 
 /// Whether match `m` reprojects within its χ² gate from the new keyframe's pose `t_cw`.
-fn within_gate(map: &Map, m: &WindowMatch, t_cw: &Se3) -> bool {
-    let (Some(keyframe), Some(point)) = (map.keyframe(m.keyframe), map.point(m.point)) else {
+fn within_gate(current: &Map, old: &Map, m: &WindowMatch, t_cw: &Se3) -> bool {
+    let (Some(keyframe), Some(point)) = (current.keyframe(m.keyframe), old.point(m.point)) else {
         return false;
     };
     let (measurement, information) = keyframe.frame().measurement(m.index);

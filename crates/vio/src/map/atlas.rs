@@ -3,9 +3,11 @@
 //! map cannot place it, a new map starts and the old one is kept as it is (keyframes, points,
 //! keyframe database), so that nothing mapped is lost. Ids of keyframes and points continue from
 //! map to map: an id names one keyframe or point in the whole atlas, and a stage still holding
-//! ids of a map set aside finds nothing under them in the new one.
+//! ids of a map set aside finds nothing under them in the new one. When place recognition finds
+//! the active map's place in a map set aside, the active map is merged into it (loop closing's
+//! `merging`): one map again, in the old map's world.
 
-use slam_optim::lie::Se3;
+use slam_optim::lie::{LieGroup, Se3};
 
 use super::ids::{KeyFrameId, MapId};
 use super::store::Map;
@@ -15,6 +17,23 @@ use super::store::Map;
 pub struct Atlas {
     active: Map,
     inactive: Vec<Map>,
+    /// The merges so far, in order.
+    merged: Vec<MapMerge>,
+}
+
+/// One map merged into another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapMerge {
+    /// The map that went (the active one then).
+    pub from: MapId,
+    /// The map it went into.
+    pub into: MapId,
+    /// `from`'s world in `into`'s: `p_into = T · p_from`.
+    pub t_into_from: Se3,
+    /// The keyframe of `from` that found `into`'s place.
+    pub keyframe: KeyFrameId,
+    /// The keyframe of `into` it found.
+    pub old_keyframe: KeyFrameId,
 }
 
 impl From<Map> for Atlas {
@@ -23,6 +42,7 @@ impl From<Map> for Atlas {
         Self {
             active: map,
             inactive: Vec::new(),
+            merged: Vec::new(),
         }
     }
 }
@@ -87,5 +107,53 @@ impl Atlas {
         let old = std::mem::replace(&mut self.active, new);
         self.inactive.push(old);
         id
+    }
+
+    /// Merges the active map into the inactive map `old` (ORB-SLAM3's `MergeLocal`, its
+    /// rigid part), where its keyframe `keyframe` found `old`'s `old_keyframe`: the active
+    /// map's world moved onto `old`'s by `t_old_active` ([`Map::absorb`]); `old`, holding
+    /// both, becomes the active map. `false` (nothing changed) when `old` is not a map set
+    /// aside.
+    pub fn merge_active_into(
+        &mut self,
+        old: MapId,
+        t_old_active: &Se3,
+        (keyframe, old_keyframe): (KeyFrameId, KeyFrameId),
+    ) -> bool {
+        let Some(index) = self.inactive.iter().position(|m| m.id == old) else {
+            return false;
+        };
+        let mut merged = self.inactive.remove(index);
+        let active = std::mem::take(&mut self.active);
+        self.merged.push(MapMerge {
+            from: active.id,
+            into: old,
+            t_into_from: *t_old_active,
+            keyframe,
+            old_keyframe,
+        });
+        merged.absorb(active, t_old_active);
+        self.active = merged;
+        true
+    }
+
+    /// The merges so far, in order.
+    pub fn merges(&self) -> &[MapMerge] {
+        &self.merged
+    }
+
+    /// The map that holds what map `id` held, and `id`'s world in that map's (`p = T ·
+    /// p_id`): `id` itself and the identity, or the map it was merged into, followed through
+    /// later merges. A pose tracked in `id` is in that map's world once moved by it.
+    pub fn resolve(&self, id: MapId) -> (MapId, Se3) {
+        self.merged
+            .iter()
+            .fold((id, Se3::identity()), |(at, t_at_id), merge| {
+                if merge.from == at {
+                    (merge.into, merge.t_into_from.compose(&t_at_id))
+                } else {
+                    (at, t_at_id)
+                }
+            })
     }
 }

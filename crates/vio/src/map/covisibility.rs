@@ -164,6 +164,16 @@ impl CovisibilityGraph {
         }
     }
 
+    /// Takes `other`'s keyframes, whose ids are not this graph's (another map of the atlas,
+    /// merged into this one): the two share no points yet, so each keeps its edges and tree.
+    pub(super) fn absorb(&mut self, other: CovisibilityGraph) {
+        self.shared.extend(other.shared);
+        self.fallback.extend(other.fallback);
+        self.fallback_of.extend(other.fallback_of);
+        self.parents.extend(other.parents);
+        self.children.extend(other.children);
+    }
+
     /// Makes the neighbour `kf` shares most points with its spanning-tree parent, if it has no
     /// parent yet (a keyframe's first connection, at insertion).
     pub(super) fn set_parent_to_best(&mut self, kf: KeyFrameId) {

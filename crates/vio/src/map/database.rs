@@ -88,6 +88,15 @@ impl KeyFrameDatabase {
         self.keyframes.insert(entry, kf);
     }
 
+    /// Adds every keyframe of `other` (a map merged into this one's).
+    pub(super) fn absorb(&mut self, other: &KeyFrameDatabase) {
+        for kf in other.entries.keys() {
+            if let (Some(bow), Some(features)) = (other.bow(*kf), other.features(*kf)) {
+                self.add(*kf, bow.clone(), features.clone());
+            }
+        }
+    }
+
     /// Removes keyframe `kf`, if it is in.
     pub(super) fn remove(&mut self, kf: KeyFrameId) {
         if let Some(entry) = self.entries.remove(&kf) {

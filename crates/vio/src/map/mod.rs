@@ -21,7 +21,7 @@ mod store;
 #[cfg(test)]
 mod tests;
 
-pub use atlas::Atlas;
+pub use atlas::{Atlas, MapMerge};
 pub use covisibility::{COVISIBILITY_THRESHOLD, CovisibilityGraph};
 pub use database::{FEATURE_NODE_DEPTH, KeyFrameDatabase, PlaceCandidate, image_vectors};
 #[cfg(feature = "serde")]

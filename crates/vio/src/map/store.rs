@@ -152,6 +152,42 @@ impl Map {
         self.corrections += 1;
     }
 
+    /// Takes every keyframe, point, covisibility edge, database entry and loop edge of
+    /// `other` (another map of the atlas, ORB-SLAM3's map merging) into this map, `other`'s
+    /// world moved onto this one's by `t_self_other` (`p_self = T · p_other`; velocities
+    /// rotate with it). Ids are unique over the atlas, so nothing collides; the two sides share
+    /// no point yet (the merge fuses them next). Counts as a correction: a tracker on `other`
+    /// moves its last frame with its reference keyframe.
+    pub(super) fn absorb(&mut self, other: Map, t_self_other: &Se3) {
+        let t_other_self = t_self_other.inverse();
+        let rotation = t_self_other.rotation;
+        for (id, mut keyframe) in other.keyframes {
+            keyframe.set_t_cw(keyframe.t_cw().compose(&t_other_self));
+            if let Some(imu) = keyframe.imu().copied() {
+                keyframe.set_imu(KeyFrameImu {
+                    velocity: rotation.act(&imu.velocity),
+                    ..imu
+                });
+            }
+            self.keyframes.insert(id, keyframe);
+        }
+        for (id, mut point) in other.points {
+            point.set_position(t_self_other.act(point.position()), &self.keyframes);
+            self.points.insert(id, point);
+        }
+        self.covisibility.absorb(other.covisibility);
+        self.erased.extend(other.erased);
+        match (&mut self.database, &other.database) {
+            (Some(mine), Some(theirs)) => mine.absorb(theirs),
+            (None, Some(_)) => self.database = other.database,
+            _ => {}
+        }
+        self.loop_edges.extend(other.loop_edges);
+        self.next_keyframe = self.next_keyframe.max(other.next_keyframe);
+        self.next_point = self.next_point.max(other.next_point);
+        self.corrections = self.corrections.max(other.corrections) + 1;
+    }
+
     /// Number of keyframes.
     pub fn keyframe_count(&self) -> usize {
         self.keyframes.len()
