@@ -111,9 +111,9 @@ impl Atlas {
 
     /// Merges the active map into the inactive map `old` (ORB-SLAM3's `MergeLocal`, its
     /// rigid part), where its keyframe `keyframe` found `old`'s `old_keyframe`: the active
-    /// map's world moved onto `old`'s by `t_old_active` (every keyframe, point, covisibility edge and database entry: poses and velocities moved, ids kept); `old`, holding
-    /// both, becomes the active map. `false` (nothing changed) when `old` is not a map set
-    /// aside.
+    /// map's world moved onto `old`'s by `t_old_active` (every keyframe, point, covisibility
+    /// edge and database entry: poses and velocities moved, ids kept); `old`, holding both,
+    /// becomes the active map. `false` (nothing changed) when `old` is not a map set aside.
     pub fn merge_active_into(
         &mut self,
         old: MapId,
