@@ -397,3 +397,41 @@ fn the_keyframe_database_follows_the_keyframes_and_the_map_keeps_loop_edges() {
     assert_eq!(map.loop_edges().collect::<Vec<_>>(), vec![(a, c)]);
     check_consistent(&map);
 }
+
+/// A merge moves the active map's keyframes and points into the old map's world, keeps every
+/// id and observation, leaves one consistent map active under the old map's id, and
+/// `resolve` takes the merged map's id to the old one with the transform.
+#[test]
+fn merging_the_active_map_moves_it_into_the_old_world() {
+    let mut atlas = Atlas::from(Map::new());
+    let ([old_kf, ..], _) = three_keyframes(atlas.active_mut());
+    let new_id = atlas.start_new_map();
+    let ([new_kf, ..], new_points) = three_keyframes(atlas.active_mut());
+    let before = atlas.active().clone();
+    let t_old_new = Se3::exp(&nalgebra::Vector6::new(0.1, -0.2, 0.3, 1.0, 2.0, -0.5));
+    assert!(!atlas.merge_active_into(MapId(7), &t_old_new, (new_kf, old_kf)));
+    assert_eq!(atlas.map_count(), 2);
+    assert!(atlas.merge_active_into(MapId(0), &t_old_new, (new_kf, old_kf)));
+    assert_eq!(atlas.map_count(), 1);
+    let merged = atlas.active();
+    assert_eq!(merged.id(), MapId(0));
+    assert_eq!(merged.keyframe_count(), 6);
+    check_consistent(merged);
+    for kf in before.keyframes() {
+        let centre = |t_cw: &Se3| t_cw.inverse().translation;
+        let moved = merged.keyframe(kf.id()).expect("kept").t_cw();
+        let expected = t_old_new.act(&centre(kf.t_cw()));
+        assert!((centre(moved) - expected).norm() < 1e-12);
+    }
+    for mp in new_points {
+        let (was, now) = (before.point(mp).unwrap(), merged.point(mp).unwrap());
+        assert!((now.position() - t_old_new.act(was.position())).norm() < 1e-12);
+        assert_eq!(now.observations(), was.observations());
+    }
+    assert!(merged.corrections() > before.corrections());
+    let (into, t) = atlas.resolve(new_id);
+    assert_eq!(into, MapId(0));
+    assert!((t.log() - t_old_new.log()).norm() < 1e-12);
+    assert_eq!(atlas.resolve(MapId(0)).0, MapId(0));
+    assert_eq!(atlas.merges().len(), 1);
+}
