@@ -2,7 +2,9 @@
 //! `Optimizer::PoseOptimization`). One camera pose `T_cw`, fixed world points observed in a
 //! rectified pinhole camera (monocular `(u, v)` or stereo `(u, v, u_right)`), Huber kernel, and
 //! rounds of optimisation followed by χ² inlier tests; no sparse machinery, only 6x6 normal
-//! equations.
+//! equations. [`optimize_rig_pose`] is the same for observations made by several cameras
+//! rigidly fixed to the optimised one (a loop's keyframe and its covisible window, moved as
+//! one body).
 //!
 //! Differences from ORB-SLAM2, on purpose: each round starts from the previous round's pose
 //! instead of the initial one (the outliers found so far no longer pull it), and a round stops
@@ -12,7 +14,7 @@ pub use crate::camera::{Information, Measurement, StereoPinhole, level_informati
 
 use crate::camera::residual;
 use crate::lie::{LieGroup, Se3};
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 /// One observation of a fixed world point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +60,27 @@ impl Default for PoseOnlyOptions {
     }
 }
 
+/// A camera rigidly fixed to the optimised one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RigCamera {
+    /// Its calibration.
+    pub camera: StereoPinhole,
+    /// Its pose relative to the optimised camera, `T_ic` (the identity for that camera
+    /// itself): the optimised `T_cw` puts it at `T_iw = T_ic · T_cw`.
+    pub t_ic: Se3,
+}
+
+/// One observation by a camera of a rig.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RigObservation {
+    /// The index of the observing camera in the rig.
+    pub camera: usize,
+    /// What it observed.
+    pub observation: PoseObservation,
+}
+
 /// The optimised pose and which observations are inliers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseOnlyResult {
@@ -100,6 +123,108 @@ fn jacobian_rows(camera: &StereoPinhole, pc: &Vector3<f64>) -> [[f64; 6]; 3] {
     [du, dv, dur].map(|row| row.map(|d| -d))
 }
 
+/// Where observations are made: each one's observing camera, the point in it and the Jacobian
+/// rows of its residual with respect to the optimised pose's perturbation. Monomorphised: the
+/// one-camera path costs what it did before rigs.
+trait Observers<O> {
+    /// What `o` observed.
+    fn observation<'a>(&self, o: &'a O) -> &'a PoseObservation;
+    /// The observing camera and the point in it, from the point `pc` in the optimised camera;
+    /// `None` for an observation naming no camera of the rig.
+    fn view(&self, o: &O, pc: &Vector3<f64>) -> Option<(&StereoPinhole, Vector3<f64>)>;
+    /// The residual's Jacobian rows at `pc` (optimised camera) seen as `p` in `camera`.
+    fn rows(
+        &self,
+        o: &O,
+        camera: &StereoPinhole,
+        pc: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> [[f64; 6]; 3];
+}
+
+/// Observations made by the optimised camera itself.
+struct OneCamera<'a>(&'a StereoPinhole);
+
+impl Observers<PoseObservation> for OneCamera<'_> {
+    fn observation<'a>(&self, o: &'a PoseObservation) -> &'a PoseObservation {
+        o
+    }
+
+    fn view(
+        &self,
+        _: &PoseObservation,
+        pc: &Vector3<f64>,
+    ) -> Option<(&StereoPinhole, Vector3<f64>)> {
+        Some((self.0, *pc))
+    }
+
+    fn rows(
+        &self,
+        _: &PoseObservation,
+        camera: &StereoPinhole,
+        pc: &Vector3<f64>,
+        _: &Vector3<f64>,
+    ) -> [[f64; 6]; 3] {
+        jacobian_rows(camera, pc)
+    }
+}
+
+/// Observations made by the cameras of a rig, with each camera's adjoint.
+struct Rig<'a> {
+    cameras: &'a [RigCamera],
+    /// `Ad(T_ic)` of each camera split in its blocks: `R_ic` and `[t_ic]× · R_ic`.
+    blocks: Vec<(Matrix3<f64>, Matrix3<f64>)>,
+}
+
+impl<'a> Rig<'a> {
+    fn new(cameras: &'a [RigCamera]) -> Self {
+        let blocks = cameras
+            .iter()
+            .map(|c| {
+                let r = c.t_ic.rotation.matrix();
+                (r, crate::lie::hat(&c.t_ic.translation) * r)
+            })
+            .collect();
+        Self { cameras, blocks }
+    }
+}
+
+impl Observers<RigObservation> for Rig<'_> {
+    fn observation<'a>(&self, o: &'a RigObservation) -> &'a PoseObservation {
+        &o.observation
+    }
+
+    fn view(
+        &self,
+        o: &RigObservation,
+        pc: &Vector3<f64>,
+    ) -> Option<(&StereoPinhole, Vector3<f64>)> {
+        let rig = self.cameras.get(o.camera)?;
+        Some((&rig.camera, rig.t_ic.act(pc)))
+    }
+
+    /// The observing camera's rows (perturbation `δ_i` of `T_iw`) times `Ad(T_ic)`:
+    /// `T_ic · Exp(δ) · T_cw = Exp(Ad(T_ic) δ) · T_ic · T_cw`.
+    fn rows(
+        &self,
+        o: &RigObservation,
+        camera: &StereoPinhole,
+        _: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> [[f64; 6]; 3] {
+        let (r, tr) = &self.blocks[o.camera];
+        jacobian_rows(camera, p).map(|row| {
+            let (w, v) = (
+                Vector3::new(row[0], row[1], row[2]),
+                Vector3::new(row[3], row[4], row[5]),
+            );
+            let dw = r.transpose() * w + tr.transpose() * v;
+            let dv = r.transpose() * v;
+            [dw.x, dw.y, dw.z, dv.x, dv.y, dv.z]
+        })
+    }
+}
+
 fn threshold(o: &PoseObservation, options: &PoseOnlyOptions) -> f64 {
     match o.measurement {
         Measurement::Mono(_) => options.chi2_mono,
@@ -115,10 +240,10 @@ struct Linearized {
     g: Vector6<f64>,
 }
 
-fn linearize(
-    camera: &StereoPinhole,
+fn linearize<O>(
+    observers: &impl Observers<O>,
     t_cw: &Se3,
-    observations: &[PoseObservation],
+    observations: &[O],
     active: &[bool],
     huber: bool,
     options: &PoseOnlyOptions,
@@ -127,9 +252,13 @@ fn linearize(
     let mut h = [[0.0f64; 6]; 6];
     let mut g = [0.0f64; 6];
     let mut cost = 0.0;
-    for (o, _) in observations.iter().zip(active).filter(|(_, a)| **a) {
+    for (observed, _) in observations.iter().zip(active).filter(|(_, a)| **a) {
+        let o = observers.observation(observed);
         let pc = rotation * o.point + t_cw.translation;
-        let Some(r) = residual(camera, &pc, &o.measurement) else {
+        let Some(((camera, p), r)) = observers
+            .view(observed, &pc)
+            .and_then(|(camera, p)| Some(((camera, p), residual(camera, &p, &o.measurement)?)))
+        else {
             cost = f64::INFINITY;
             continue;
         };
@@ -144,7 +273,7 @@ fn linearize(
         cost += 0.5 * rho;
         let rows = o
             .information
-            .decorrelate(jacobian_rows(camera, &pc).map(Vector6::from));
+            .decorrelate(observers.rows(observed, camera, &pc, &p).map(Vector6::from));
         let r = o.information.decorrelate([r.x, r.y, r.z]);
         let weights = o.information.weights();
         let n = o.measurement.rows();
@@ -168,15 +297,15 @@ fn linearize(
 
 /// Levenberg-Marquardt on `T_cw` over the active observations; stops when a step improves
 /// the cost by less than 1e-6 of it (sub-micrometre pose changes for real frames).
-fn optimise_round(
-    camera: &StereoPinhole,
+fn optimise_round<O>(
+    observers: &impl Observers<O>,
     mut t_cw: Se3,
-    observations: &[PoseObservation],
+    observations: &[O],
     active: &[bool],
     huber: bool,
     options: &PoseOnlyOptions,
 ) -> Se3 {
-    let mut at = linearize(camera, &t_cw, observations, active, huber, options);
+    let mut at = linearize(observers, &t_cw, observations, active, huber, options);
     let mut lambda = 1e-5;
     for _ in 0..options.iterations_per_round {
         loop {
@@ -193,7 +322,7 @@ fn optimise_round(
                     return t_cw;
                 }
                 let candidate = Se3::exp(&delta).compose(&t_cw);
-                let next = linearize(camera, &candidate, observations, active, huber, options);
+                let next = linearize(observers, &candidate, observations, active, huber, options);
                 if next.cost < at.cost {
                     let converged = at.cost - next.cost <= 1e-6 * at.cost;
                     t_cw = candidate;
@@ -225,6 +354,28 @@ pub fn optimize_pose(
     observations: &[PoseObservation],
     options: &PoseOnlyOptions,
 ) -> PoseOnlyResult {
+    optimize_with(&OneCamera(camera), initial_t_cw, observations, options)
+}
+
+/// [`optimize_pose`] for observations made by the cameras of `rig`, each fixed to the optimised
+/// camera at its `T_ic`: the optimised `T_cw` is the rig's, every camera moving with it. An
+/// observation naming no camera of the rig is an outlier.
+pub fn optimize_rig_pose(
+    rig: &[RigCamera],
+    initial_t_cw: &Se3,
+    observations: &[RigObservation],
+    options: &PoseOnlyOptions,
+) -> PoseOnlyResult {
+    optimize_with(&Rig::new(rig), initial_t_cw, observations, options)
+}
+
+/// The schedule of [`optimize_pose`] over any observers.
+fn optimize_with<O>(
+    observers: &impl Observers<O>,
+    initial_t_cw: &Se3,
+    observations: &[O],
+    options: &PoseOnlyOptions,
+) -> PoseOnlyResult {
     let finite = |o: &PoseObservation| {
         o.point.iter().all(|x| x.is_finite())
             && o.information.is_valid()
@@ -233,7 +384,10 @@ pub fn optimize_pose(
                 Measurement::Stereo(m) => m.iter().all(|x| x.is_finite()),
             }
     };
-    let usable: Vec<bool> = observations.iter().map(finite).collect();
+    let usable: Vec<bool> = observations
+        .iter()
+        .map(|o| finite(observers.observation(o)))
+        .collect();
     let mut inliers = usable.clone();
     let mut t_cw = *initial_t_cw;
     for round in 0..options.rounds {
@@ -241,14 +395,18 @@ pub fn optimize_pose(
             break;
         }
         let huber = round < options.robust_rounds;
-        t_cw = optimise_round(camera, t_cw, observations, &inliers, huber, options);
+        t_cw = optimise_round(observers, t_cw, observations, &inliers, huber, options);
         let rotation = t_cw.rotation.matrix();
-        for ((o, inlier), ok) in observations.iter().zip(inliers.iter_mut()).zip(&usable) {
+        for ((observed, inlier), ok) in observations.iter().zip(inliers.iter_mut()).zip(&usable) {
+            let o = observers.observation(observed);
             let pc = rotation * o.point + t_cw.translation;
             *inlier = *ok
-                && residual(camera, &pc, &o.measurement).is_some_and(|r| {
-                    o.information.chi2(&o.measurement, &r) <= threshold(o, options)
-                });
+                && observers
+                    .view(observed, &pc)
+                    .and_then(|(camera, p)| residual(camera, &p, &o.measurement))
+                    .is_some_and(|r| {
+                        o.information.chi2(&o.measurement, &r) <= threshold(o, options)
+                    });
         }
     }
     let num_inliers = inliers.iter().filter(|x| **x).count();
@@ -402,6 +560,89 @@ mod tests {
         let result = optimize_pose(&CAMERA, &t_cw, &obs, &PoseOnlyOptions::default());
         assert!(!result.inliers[0] && !result.inliers[1] && !result.inliers[2]);
         assert!(t_cw.between(&result.pose).translation.norm() < 0.05);
+    }
+
+    /// A rig of the optimised camera and two others fixed to it, each seeing its own share of
+    /// a scene placed in front of it.
+    fn rig_scene(truth_t_cw: &Se3, seed: u64) -> (Vec<RigCamera>, Vec<RigObservation>) {
+        let rig: Vec<RigCamera> = [
+            Se3::identity(),
+            Se3::exp(&Vector6::new(0.0, 0.4, 0.0, -0.3, 0.0, 0.1)),
+            Se3::exp(&Vector6::new(0.1, -0.5, 0.05, 0.4, 0.1, -0.2)),
+        ]
+        .into_iter()
+        .map(|t_ic| RigCamera {
+            camera: CAMERA,
+            t_ic,
+        })
+        .collect();
+        let mut observations = Vec::new();
+        for (i, c) in rig.iter().enumerate() {
+            // The scene of camera i at its pose T_iw = T_ic · T_cw.
+            let t_iw = c.t_ic.compose(truth_t_cw);
+            let (obs, _) = scene(&t_iw, 150, 0.0, seed + i as u64);
+            observations.extend(obs.into_iter().map(|observation| RigObservation {
+                camera: i,
+                observation,
+            }));
+        }
+        (rig, observations)
+    }
+
+    #[test]
+    fn rig_jacobian_matches_central_differences() {
+        let t_cw = truth_t_cw();
+        let (rig, obs) = rig_scene(&t_cw, 21);
+        let observers = Rig::new(&rig);
+        for o in obs.iter().step_by(17) {
+            let pc = t_cw.act(&o.observation.point);
+            let (camera, p) = observers.view(o, &pc).unwrap();
+            let rows = observers.rows(o, camera, &pc, &p);
+            let r = |d: Vector6<f64>| {
+                let pc = Se3::exp(&d).compose(&t_cw).act(&o.observation.point);
+                let p = rig[o.camera].t_ic.act(&pc);
+                residual(&CAMERA, &p, &o.observation.measurement).unwrap()
+            };
+            for k in 0..6 {
+                let mut d = Vector6::zeros();
+                d[k] = 1e-6;
+                let numeric = (r(d) - r(-d)) / 2e-6;
+                for row in 0..o.observation.measurement.rows() {
+                    let a = rows[row][k];
+                    assert!(
+                        (numeric[row] - a).abs() < 1e-4 * (1.0 + a.abs()),
+                        "camera {} {row},{k}: {} vs {a}",
+                        o.camera,
+                        numeric[row]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_rig_recovers_its_pose_and_one_camera_is_the_plain_optimisation() {
+        let truth_t_cw = truth_t_cw();
+        let (rig, obs) = rig_scene(&truth_t_cw, 31);
+        let initial_t_cw = truth_t_cw.plus(&Vector6::new(0.02, -0.03, 0.01, 0.05, 0.08, -0.1));
+        let options = PoseOnlyOptions::default();
+        let result = optimize_rig_pose(&rig, &initial_t_cw, &obs, &options);
+        let err = truth_t_cw.between(&result.pose);
+        assert!(err.translation.norm() < 0.005, "{}", err.translation.norm());
+        assert!(err.rotation.angle().to_degrees() < 0.05);
+        assert!(result.num_inliers as f64 > 0.85 * obs.len() as f64);
+        // The optimised camera's own observations alone: the same as `optimize_pose`.
+        let own: Vec<RigObservation> = obs.iter().filter(|o| o.camera == 0).copied().collect();
+        let plain: Vec<PoseObservation> = own.iter().map(|o| o.observation).collect();
+        let as_rig = optimize_rig_pose(&rig[..1], &initial_t_cw, &own, &options);
+        let alone = optimize_pose(&CAMERA, &initial_t_cw, &plain, &options);
+        assert!(as_rig.pose.between(&alone.pose).log().norm() < 1e-12);
+        assert_eq!(as_rig.inliers, alone.inliers);
+        // An observation of a camera the rig lacks is an outlier.
+        let mut stray = obs.clone();
+        stray[0].camera = 9;
+        let result = optimize_rig_pose(&rig, &initial_t_cw, &stray, &options);
+        assert!(!result.inliers[0]);
     }
 
     #[test]

@@ -8,7 +8,21 @@ use slam_sim::{Outage, OutageKind, Scenario, Simulation};
 use slam_vio::{LoopClosingConfig, TrackingState};
 
 fn simulated(name: &str, seconds: f64, seed: u64) -> Sequence {
-    let scenario = Scenario::preset(name, seconds, seed).expect("preset");
+    with_outages(name, seconds, seed, &[])
+}
+
+/// The preset with its images black over each `(start, end)`, seconds.
+fn with_outages(name: &str, seconds: f64, seed: u64, black: &[(f64, f64)]) -> Sequence {
+    let scenario = black.iter().fold(
+        Scenario::preset(name, seconds, seed).expect("preset"),
+        |scenario, &(start, end)| {
+            scenario.with_outage(Outage {
+                start,
+                end,
+                kind: OutageKind::Black,
+            })
+        },
+    );
     Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")))
 }
 
@@ -68,13 +82,7 @@ fn threaded_mode_closes_the_loop() {
 /// if that fails; here the first suffices).
 #[test]
 fn a_black_outage_is_recovered_by_relocalisation() {
-    let mut scenario = Scenario::preset("indoor-easy", 20.0, 0).expect("preset");
-    scenario.effects.outages.push(Outage {
-        start: 12.0,
-        end: 14.0,
-        kind: OutageKind::Black,
-    });
-    let sequence = Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")));
+    let sequence = with_outages("indoor-easy", 20.0, 0, &[(12.0, 14.0)]);
     let settings = RunSettings {
         deterministic: true,
         mode: Some(Mode::Stereo),
@@ -112,13 +120,7 @@ fn a_black_outage_is_recovered_by_relocalisation() {
 /// whole trajectory as accurate as an unbroken run's. Sequential and threaded.
 #[test]
 fn a_map_started_after_an_outage_merges_with_the_old_one() {
-    let mut scenario = Scenario::preset("indoor-loop", 40.0, 0).expect("preset");
-    scenario.effects.outages.push(Outage {
-        start: 8.0,
-        end: 12.0,
-        kind: OutageKind::Black,
-    });
-    let sequence = Sequence::Simulated(Box::new(Simulation::new(&scenario).expect("simulation")));
+    let sequence = with_outages("indoor-loop", 40.0, 0, &[(8.0, 12.0)]);
     for deterministic in [true, false] {
         let settings = RunSettings {
             deterministic,

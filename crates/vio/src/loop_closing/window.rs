@@ -7,16 +7,16 @@
 //! the keyframe's `T_wc` is the only variable, each neighbour observing through its fixed
 //! pose relative to it.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
-use slam_optim::factors::BodyReprojection;
 use slam_optim::lie::{LieGroup, Se3};
-use slam_optim::robust::RobustKernel;
-use slam_optim::{FactorGraph, Solver, SolverOptions};
+use slam_optim::pose_only::{
+    PoseObservation, PoseOnlyOptions, RigCamera, RigObservation, optimize_rig_pose,
+};
 
 use super::LoopClosingConfig;
 use super::alignment::{Alignment, SEARCH_WINDOW, loop_points};
-use crate::local_mapping::triangulation::{CHI2_MONO, CHI2_STEREO, within_gate as within_gate_of};
+use crate::local_mapping::triangulation::{CHI2_MONO, CHI2_STEREO};
 use crate::map::{KeyFrameId, Map, MapPointId};
 use crate::matcher::search_local_points;
 use crate::tracking::project;
@@ -101,7 +101,8 @@ pub(super) fn refine(
     })
 }
 
-/// The new keyframe's `T_cw` from `initial` on the window's matches (the old points fixed),
+/// The new keyframe's `T_cw` from `initial` on the window's matches (the old points fixed,
+/// the window a rig around the keyframe: slam-optim's pose-only optimisation of a rig),
 /// Huber-weighted, in two rounds with the outliers of the first dropped; the pose and which
 /// matches are inliers.
 fn optimise(
@@ -110,57 +111,48 @@ fn optimise(
     matches: &[WindowMatch],
     initial: &Se3,
 ) -> Option<(Se3, Vec<bool>)> {
-    let mut inliers = vec![true; matches.len()];
-    let mut t_cw = *initial;
-    for _round in 0..2 {
-        let mut graph = FactorGraph::new();
-        let t_wc = graph.add_variable(t_cw.inverse());
-        let mut used = Vec::new();
-        for (m, _) in matches.iter().zip(&inliers).filter(|(_, inlier)| **inlier) {
-            let (Some(keyframe), Some(point)) = (current.keyframe(m.keyframe), old.point(m.point))
-            else {
-                continue;
-            };
-            let (measurement, information) = keyframe.frame().measurement(m.index);
-            let p = graph.add_variable(*point.position());
-            graph.fix(p);
-            let t_bc = m.t_ic.inverse();
-            let gate = if keyframe.frame().u_right[m.index].is_some() {
-                CHI2_STEREO
-            } else {
-                CHI2_MONO
-            };
-            let factor =
-                BodyReprojection::new(t_wc, p, &t_bc, *keyframe.camera(), measurement, information);
-            graph
-                .add_robust_factor(factor, RobustKernel::Huber(gate.sqrt()))
-                .ok()?;
-            used.push(m);
-        }
-        let solver = Solver::new(SolverOptions {
-            max_iterations: ITERATIONS,
-            ..SolverOptions::default()
+    let mut rig: Vec<RigCamera> = Vec::new();
+    let mut camera_of: BTreeMap<KeyFrameId, usize> = BTreeMap::new();
+    let mut observations = Vec::with_capacity(matches.len());
+    let mut used = Vec::with_capacity(matches.len());
+    for (k, m) in matches.iter().enumerate() {
+        let (Some(keyframe), Some(point)) = (current.keyframe(m.keyframe), old.point(m.point))
+        else {
+            continue;
+        };
+        let camera = *camera_of.entry(m.keyframe).or_insert_with(|| {
+            rig.push(RigCamera {
+                camera: *keyframe.camera(),
+                t_ic: m.t_ic,
+            });
+            rig.len() - 1
         });
-        solver.solve(&mut graph).ok()?;
-        t_cw = graph.value(t_wc)?.inverse();
-        for (k, m) in matches.iter().enumerate() {
-            inliers[k] = within_gate(current, old, m, &t_cw);
-        }
+        let (measurement, information) = keyframe.frame().measurement(m.index);
+        observations.push(RigObservation {
+            camera,
+            observation: PoseObservation {
+                point: *point.position(),
+                measurement,
+                information,
+            },
+        });
+        used.push(k);
     }
-    Some((t_cw, inliers))
-}
-
-/// Whether match `m` reprojects within its χ² gate from the new keyframe's pose `t_cw`.
-fn within_gate(current: &Map, old: &Map, m: &WindowMatch, t_cw: &Se3) -> bool {
-    let (Some(keyframe), Some(point)) = (current.keyframe(m.keyframe), old.point(m.point)) else {
-        return false;
+    let options = PoseOnlyOptions {
+        rounds: 2,
+        iterations_per_round: ITERATIONS,
+        chi2_mono: CHI2_MONO,
+        chi2_stereo: CHI2_STEREO,
+        robust_rounds: 2,
+        min_inliers: 0,
     };
-    let (measurement, information) = keyframe.frame().measurement(m.index);
-    within_gate_of(
-        keyframe.camera(),
-        &m.t_ic.compose(t_cw),
-        point.position(),
-        &measurement,
-        information,
-    )
+    let result = optimize_rig_pose(&rig, initial, &observations, &options);
+    if !result.pose.translation.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let mut inliers = vec![false; matches.len()];
+    for (&k, inlier) in used.iter().zip(&result.inliers) {
+        inliers[k] = *inlier;
+    }
+    Some((result.pose, inliers))
 }
