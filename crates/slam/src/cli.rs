@@ -133,11 +133,11 @@ pub struct RunFlags {
     /// `ORBvoc.txt`, or slam-orb's binary); default: the built-in one.
     #[arg(long)]
     pub vocabulary: Option<PathBuf>,
-    /// After the run, write the final map to this file.
+    /// After the run, write the final atlas (every map) to this file.
     #[arg(long)]
     pub save_map: Option<PathBuf>,
-    /// Start from the map of this file (saved by `--save-map` with the same vocabulary): the
-    /// first frame is placed in it by relocalisation.
+    /// Start from the maps of this file (saved by `--save-map` with the same vocabulary): the
+    /// first frame is placed in the last active one by relocalisation.
     #[arg(long)]
     pub load_map: Option<PathBuf>,
     /// Track against the loaded map without changing it (no keyframes, no mapping).

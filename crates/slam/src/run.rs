@@ -13,7 +13,8 @@ use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_vio::{
-    LocalMappingConfig, LoopClosingConfig, Map, MapId, TrackerConfig, TrackingResult, TrackingState,
+    Atlas, LocalMappingConfig, LoopClosingConfig, MapId, TrackerConfig, TrackingResult,
+    TrackingState,
 };
 
 use crate::config::RgbdCalibration;
@@ -46,10 +47,10 @@ pub struct RunSettings {
     /// The vocabulary of the keyframe database (loop closing, relocalisation); `None`: the
     /// built-in one ([`crate::load_vocabulary`]).
     pub vocabulary: Option<Arc<Vocabulary>>,
-    /// Start from the map of this file ([`Map::load`]; made with the same vocabulary): the
-    /// first frame is placed in it by relocalisation.
+    /// Start from the maps of this file ([`Atlas::load`]; made with the same vocabulary): the
+    /// first frame is placed in the active one by relocalisation.
     pub load_map: Option<PathBuf>,
-    /// Write the final map to this file ([`Map::save`]).
+    /// Write the final atlas, every map of it, to this file ([`Atlas::save`]).
     pub save_map: Option<PathBuf>,
     /// Track against the (loaded) map without changing it: no keyframes, so local mapping and
     /// loop closing have nothing to do ([`TrackerConfig::localization_only`]).
@@ -98,8 +99,8 @@ pub fn run(
         Some(v) => Arc::clone(v),
         None => crate::load_vocabulary(None)?,
     };
-    let map = match &settings.load_map {
-        Some(file) => Some(Map::load(file, Some(&vocabulary))?),
+    let atlas = match &settings.load_map {
+        Some(file) => Some(Atlas::load(file, Some(&vocabulary))?),
         None => None,
     };
     let relocalisations = Arc::new(AtomicUsize::new(0));
@@ -116,7 +117,7 @@ pub fn run(
         .mapping(settings.mapping.clone())
         .loop_closing(settings.loop_closing.clone())
         .vocabulary(Arc::clone(&vocabulary))
-        .map(map)
+        .atlas(atlas)
         .estimate_time_offset(settings.estimate_time_offset)
         .gravity(gravity)
         .on_state(move |change| {
@@ -223,9 +224,8 @@ pub fn run(
         first_keyframe,
     } = system.finish()?;
     let map = map.read();
-    // The active map is saved; the atlas's others are not written.
     if let Some(file) = &settings.save_map {
-        map.save(file, Some(&vocabulary))?;
+        map.atlas().save(file, Some(&vocabulary))?;
     }
     let time_offset = map
         .imu_initialisation()

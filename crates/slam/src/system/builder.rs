@@ -8,8 +8,8 @@ use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
 use slam_preint::PreintegrationParams;
 use slam_vio::{
-    KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, Map, MapStore,
-    Tracker, TrackerConfig,
+    Atlas, KeyFrameId, LocalMapping, LocalMappingConfig, LoopClosing, LoopClosingConfig, Map,
+    MapStore, Tracker, TrackerConfig,
 };
 
 use super::events::{
@@ -35,7 +35,7 @@ pub struct SystemBuilder {
     mapping: LocalMappingConfig,
     loop_closing: Option<LoopClosingConfig>,
     vocabulary: Option<Arc<Vocabulary>>,
-    map: Option<Map>,
+    atlas: Option<Atlas>,
     estimate_time_offset: bool,
     gravity: Vector3<f64>,
     listeners: Listeners,
@@ -54,7 +54,7 @@ impl System {
             mapping: LocalMappingConfig::default(),
             loop_closing: None,
             vocabulary: None,
-            map: None,
+            atlas: None,
             estimate_time_offset: false,
             gravity: PreintegrationParams::GRAVITY,
             listeners: Listeners::default(),
@@ -103,7 +103,15 @@ impl SystemBuilder {
     /// Starts from `map` (one [`Map::load`] read, made with the same vocabulary): the first
     /// frame is placed in it by relocalisation; `None`: an empty map.
     pub fn map(mut self, map: impl Into<Option<Map>>) -> Self {
-        self.map = map.into();
+        self.atlas = map.into().map(Atlas::from);
+        self
+    }
+
+    /// Starts from `atlas` (one [`Atlas::load`] read, made with the same vocabulary): the
+    /// first frame is placed in its active map by relocalisation, its other maps kept for
+    /// merging; `None`: an empty map.
+    pub fn atlas(mut self, atlas: impl Into<Option<Atlas>>) -> Self {
+        self.atlas = atlas.into();
         self
     }
 
@@ -197,7 +205,7 @@ impl SystemBuilder {
             mapping,
             loop_closing,
             vocabulary,
-            map,
+            atlas,
             estimate_time_offset,
             gravity,
             listeners,
@@ -232,11 +240,16 @@ impl SystemBuilder {
             Some(v) => v,
             None => crate::load_vocabulary(None)?,
         };
-        let map = map.unwrap_or_default();
+        let atlas = atlas.unwrap_or_default();
         // The frames of this run that became keyframes take the keyframes' final poses; those
-        // of a loaded map came from another run.
-        let first_keyframe = KeyFrameId(map.latest_keyframe().map_or(0, |k| k.id().0 + 1));
-        let store = Arc::new(MapStore::from(map));
+        // of a loaded atlas came from another run.
+        let latest = atlas
+            .maps()
+            .filter_map(Map::latest_keyframe)
+            .map(|k| k.id().0)
+            .max();
+        let first_keyframe = KeyFrameId(latest.map_or(0, |id| id + 1));
+        let store = Arc::new(MapStore::from(atlas));
         let watch = MapWatch::new(store.read().atlas());
         let (sink, queue) = slam_vio::tracking::keyframe_channel();
         let mut local_mapping = LocalMapping::new(Arc::clone(&store), queue, &tracker, mapping);

@@ -93,6 +93,14 @@ impl Atlas {
         self.maps().find_map(|m| m.keyframe_pose(kf))
     }
 
+    /// Sets the active map aside and makes `map` (read from a file, in which it followed the
+    /// active one) active, under the next `MapId`.
+    pub(super) fn push_loaded(&mut self, mut map: Map) {
+        map.id = MapId(self.maps().map(|m| m.id.0).max().map_or(0, |i| i + 1));
+        let old = std::mem::replace(&mut self.active, map);
+        self.inactive.push(old);
+    }
+
     /// Sets the active map aside and makes a new, empty one active (ORB-SLAM3's
     /// `CreateNewMap`); its id. The new map's keyframe and point ids continue from the old
     /// one's.

@@ -1,4 +1,5 @@
-//! Maps that outlive the process: [`Map::save`] and [`Map::load`].
+//! Maps that outlive the process: [`Atlas::save`] and [`Atlas::load`] (every map of the atlas),
+//! [`Map::save`] and [`Map::load`] (one map).
 //!
 //! A map file is a 24-byte header and a payload:
 //!
@@ -8,7 +9,9 @@
 //! | 8..12 | [`FORMAT_VERSION`], u32 little-endian |
 //! | 12..20 | payload length in bytes, u64 little-endian |
 //! | 20..24 | CRC-32 (IEEE) of the payload, u32 little-endian |
-//! | 24.. | the payload: postcard of the vocabulary's [`VocabularyFingerprint`] (if the map has a keyframe database) and the whole [`Map`] |
+//! | 24.. | the payload: postcard of the vocabulary's [`VocabularyFingerprint`] (if the maps have a keyframe database) and the whole [`Map`]s, oldest first, the active one last |
+//!
+//! Version 1 held one map; it is still read (as an atlas of that map).
 //!
 //! The map goes whole (keyframes with their frames and IMU states, points with their
 //! observations and counters, covisibility and spanning tree, the keyframe database, loop
@@ -26,15 +29,18 @@ use std::path::{Path, PathBuf};
 
 use slam_orb::bow::Vocabulary;
 
-use super::ids::KeyFrameId;
+use super::atlas::Atlas;
+use super::ids::{KeyFrameId, MapId};
 use super::store::Map;
 use crate::error::{Error, Result};
 
 /// The first bytes of a map file.
 pub const MAGIC: [u8; 8] = *b"SLAMMAP\0";
 
-/// The version of the format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The version of the format this build writes (it reads this and version 1, one map).
+pub const FORMAT_VERSION: u32 = 2;
+/// The version whose payload held one map.
+const ONE_MAP_VERSION: u32 = 1;
 
 /// Bytes before the payload.
 const HEADER_LEN: usize = 24;
@@ -74,8 +80,8 @@ pub enum MapFileProblem {
     /// The file does not start with [`MAGIC`].
     #[error("not a map file (wrong magic bytes)")]
     NotAMapFile,
-    /// The file's format version is not this build's.
-    #[error("format version {found}, this build reads version {FORMAT_VERSION}")]
+    /// The file's format version is not one this build reads.
+    #[error("format version {found}, this build reads versions 1 to {FORMAT_VERSION}")]
     Version {
         /// The file's.
         found: u32,
@@ -112,7 +118,7 @@ pub enum MapFileProblem {
     },
 }
 
-/// The payload: written borrowing the map, read owning it.
+/// The payload: written borrowing the maps, read owning them (version 1: `M` one map).
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Payload<M> {
     vocabulary: Option<VocabularyFingerprint>,
@@ -130,48 +136,103 @@ fn io_error(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |e| error(path, MapFileProblem::Io(e.to_string()))
 }
 
-impl Map {
-    /// Writes the map to `path` (see the module's format), recording the fingerprint of the
-    /// `vocabulary` its keyframe database was made with.
+impl Atlas {
+    /// Writes every map of the atlas to `path` (see the module's format), recording the
+    /// fingerprint of the `vocabulary` their keyframe databases were made with.
     pub fn save(&self, path: &Path, vocabulary: Option<&Vocabulary>) -> Result<()> {
-        let payload = Payload {
-            vocabulary: vocabulary.map(VocabularyFingerprint::of),
-            map: self,
-        };
-        let payload = postcard::to_allocvec(&payload)
-            .map_err(|e| error(path, MapFileProblem::Decode(e.to_string())))?;
-        let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
-        bytes.extend_from_slice(&MAGIC);
-        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        bytes.extend_from_slice(&payload);
-        replace_file(path, |file| file.write_all(&bytes)).map_err(io_error(path))
+        write(path, self.maps().collect(), vocabulary)
     }
 
-    /// Reads a map written by [`Map::save`]; with a `vocabulary`, refuses a map whose keyframe
-    /// database was made with another one. Every problem of the file is an
-    /// [`Error::MapFile`] naming it.
-    pub fn load(path: &Path, vocabulary: Option<&Vocabulary>) -> Result<Map> {
-        let bytes = fs::read(path).map_err(io_error(path))?;
-        let payload = check_container(&bytes).map_err(|p| error(path, p))?;
-        let Payload {
-            vocabulary: file,
-            map,
-        } = postcard::from_bytes::<Payload<Map>>(payload)
-            .map_err(|e| error(path, MapFileProblem::Decode(e.to_string())))?;
-        if let (Some(file), Some(given)) = (file, vocabulary.map(VocabularyFingerprint::of))
-            && file != given
-        {
-            return Err(error(path, MapFileProblem::Vocabulary { file, given }));
+    /// Reads an atlas written by [`Atlas::save`] (or a map by [`Map::save`]): its maps in
+    /// their order, numbered from 0, the last one active; with a `vocabulary`, refuses maps
+    /// whose keyframe databases were made with another one. Every problem of the file is an
+    /// [`Error::MapFile`] naming it, keyframe or point ids shared by two maps included.
+    pub fn load(path: &Path, vocabulary: Option<&Vocabulary>) -> Result<Atlas> {
+        let maps = read(path, vocabulary)?;
+        let mut ids = std::collections::BTreeSet::new();
+        for map in &maps {
+            let keyframes = map.keyframes.keys().map(|k| ("keyframe", k.0));
+            let points = map.points.keys().map(|p| ("point", p.0));
+            if let Some((what, id)) = keyframes.chain(points).find(|&id| !ids.insert(id)) {
+                let problem = format!("{what} {id} is in two maps");
+                return Err(error(path, MapFileProblem::Inconsistent(problem)));
+            }
         }
-        let mut map: Map = map;
-        check_consistency(&map).map_err(|m| error(path, MapFileProblem::Inconsistent(m)))?;
+        let mut maps = maps.into_iter();
+        let mut atlas = Atlas::from(maps.next().unwrap_or_default());
+        for map in maps {
+            atlas.push_loaded(map);
+        }
+        Ok(atlas)
+    }
+}
+
+impl Map {
+    /// Writes the map alone to `path` (an atlas of one map, see [`Atlas::save`]).
+    pub fn save(&self, path: &Path, vocabulary: Option<&Vocabulary>) -> Result<()> {
+        write(path, vec![self], vocabulary)
+    }
+
+    /// Reads a map written by [`Map::save`] (as [`Atlas::load`] does); a file of several maps
+    /// is refused: [`Atlas::load`] reads it.
+    pub fn load(path: &Path, vocabulary: Option<&Vocabulary>) -> Result<Map> {
+        let mut maps = read(path, vocabulary)?;
+        match maps.len() {
+            1 => Ok(maps.remove(0)),
+            n => Err(error(
+                path,
+                MapFileProblem::Inconsistent(format!("{n} maps where one was expected (an atlas)")),
+            )),
+        }
+    }
+}
+
+/// Writes `maps` (oldest first, the active one last) to `path`.
+fn write(path: &Path, maps: Vec<&Map>, vocabulary: Option<&Vocabulary>) -> Result<()> {
+    let payload = Payload {
+        vocabulary: vocabulary.map(VocabularyFingerprint::of),
+        map: maps,
+    };
+    let payload = postcard::to_allocvec(&payload)
+        .map_err(|e| error(path, MapFileProblem::Decode(e.to_string())))?;
+    let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
+    bytes.extend_from_slice(&MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    replace_file(path, |file| file.write_all(&bytes)).map_err(io_error(path))
+}
+
+/// The maps of the file at `path`, each checked, numbered from 0 in their order.
+fn read(path: &Path, vocabulary: Option<&Vocabulary>) -> Result<Vec<Map>> {
+    let bytes = fs::read(path).map_err(io_error(path))?;
+    let (version, payload) = check_container(&bytes).map_err(|p| error(path, p))?;
+    let decode = |e: postcard::Error| error(path, MapFileProblem::Decode(e.to_string()));
+    let (file, mut maps) = if version == ONE_MAP_VERSION {
+        let one = postcard::from_bytes::<Payload<Map>>(payload).map_err(decode)?;
+        (one.vocabulary, vec![one.map])
+    } else {
+        let all = postcard::from_bytes::<Payload<Vec<Map>>>(payload).map_err(decode)?;
+        (all.vocabulary, all.map)
+    };
+    if let (Some(file), Some(given)) = (file, vocabulary.map(VocabularyFingerprint::of))
+        && file != given
+    {
+        return Err(error(path, MapFileProblem::Vocabulary { file, given }));
+    }
+    if maps.is_empty() {
+        let problem = MapFileProblem::Inconsistent("no map".into());
+        return Err(error(path, problem));
+    }
+    for (i, map) in maps.iter_mut().enumerate() {
+        check_consistency(map).map_err(|m| error(path, MapFileProblem::Inconsistent(m)))?;
         for kf in map.keyframes.values_mut() {
             kf.rebuild_grid();
         }
-        Ok(map)
+        map.id = MapId(i as u64);
     }
+    Ok(maps)
 }
 
 /// Replaces `path` by what `write` puts into a temporary file beside it: synced, then renamed
@@ -217,8 +278,8 @@ pub(super) fn temporary_path(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// The payload of a file whose header, length and checksum hold.
-fn check_container(bytes: &[u8]) -> std::result::Result<&[u8], MapFileProblem> {
+/// The format version and payload of a file whose header, length and checksum hold.
+fn check_container(bytes: &[u8]) -> std::result::Result<(u32, &[u8]), MapFileProblem> {
     let Some((header, payload)) = bytes.split_at_checked(HEADER_LEN) else {
         return Err(
             if bytes.len() >= MAGIC.len() && bytes[..MAGIC.len()] != MAGIC {
@@ -238,7 +299,7 @@ fn check_container(bytes: &[u8]) -> std::result::Result<&[u8], MapFileProblem> {
     let le4 =
         |r: std::ops::Range<usize>| u32::from_le_bytes(field(r).try_into().unwrap_or_default());
     let found = le4(8..12);
-    if found != FORMAT_VERSION {
+    if !(ONE_MAP_VERSION..=FORMAT_VERSION).contains(&found) {
         return Err(MapFileProblem::Version { found });
     }
     let length = u64::from_le_bytes(field(12..20).try_into().unwrap_or_default());
@@ -253,7 +314,7 @@ fn check_container(bytes: &[u8]) -> std::result::Result<&[u8], MapFileProblem> {
     if stored != computed {
         return Err(MapFileProblem::Checksum { stored, computed });
     }
-    Ok(payload)
+    Ok((found, payload))
 }
 
 /// Whether the map refers only to keyframes and points it has, at keypoints they have, both

@@ -243,8 +243,13 @@ fn damaged_files_are_clear_errors() {
 
 /// Re-frames `payload` with a valid header, as a writer with a bug would.
 fn framed(payload: &[u8]) -> Vec<u8> {
+    framed_as(FORMAT_VERSION, payload)
+}
+
+/// The same with the format version `version`.
+fn framed_as(version: u32, payload: &[u8]) -> Vec<u8> {
     let mut bytes = MAGIC.to_vec();
-    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&version.to_le_bytes());
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
     bytes.extend_from_slice(payload);
@@ -260,11 +265,59 @@ fn a_checksummed_but_inconsistent_map_is_refused() {
     let frame_of = |k: &KeyFrame| k.frame().map_points.iter().position(Option::is_none);
     let free = frame_of(kf).unwrap();
     kf.set_map_point(free, Some(MapPointId(0)));
-    let payload = postcard::to_allocvec(&(None::<VocabularyFingerprint>, &map)).unwrap();
+    let payload = postcard::to_allocvec(&(None::<VocabularyFingerprint>, vec![&map])).unwrap();
     let got = problem(Map::load(&written(&dir, &framed(&payload)), None));
     assert!(matches!(got, MapFileProblem::Inconsistent(_)), "{got:?}");
     let got = problem(Map::load(&written(&dir, &framed(&[1, 2, 3])), None));
     assert!(matches!(got, MapFileProblem::Decode(_)), "{got:?}");
+}
+
+/// Every map of an atlas is written and read back in its order, the last one active; one map
+/// alone is refused such a file; a file of version 1 (one map) is still read.
+#[test]
+fn a_saved_atlas_loads_back_every_map() {
+    let dir = scratch("atlas");
+    let mut atlas = Atlas::from(rich_map());
+    atlas.start_new_map();
+    let ([first, ..], _) = three_keyframes(atlas.active_mut());
+    let path = dir.join("atlas.bin");
+    atlas.save(&path, None).expect("saves");
+    let loaded = Atlas::load(&path, None).expect("loads");
+    assert_eq!(loaded.map_count(), 2);
+    for (a, b) in atlas.maps().zip(loaded.maps()) {
+        assert_eq!(bytes_of(a), bytes_of(b));
+        assert_eq!(a.id(), b.id());
+        check_consistent(b);
+    }
+    assert!(loaded.active().keyframe(first).is_some());
+    let got = problem(Map::load(&path, None));
+    assert!(matches!(got, MapFileProblem::Inconsistent(_)), "{got:?}");
+    // Version 1: the vocabulary's fingerprint and one map.
+    let map = rich_map();
+    let payload = postcard::to_allocvec(&(None::<VocabularyFingerprint>, &map)).unwrap();
+    let old = written(&dir, &framed_as(1, &payload));
+    assert_eq!(
+        bytes_of(&Map::load(&old, None).expect("a version-1 file")),
+        bytes_of(&map)
+    );
+    assert_eq!(Atlas::load(&old, None).expect("as an atlas").map_count(), 1);
+}
+
+/// Two maps of one file holding the same keyframe id contradict the atlas's unique ids.
+#[test]
+fn an_atlas_whose_maps_share_an_id_is_refused() {
+    let dir = scratch("atlas-ids");
+    let map = rich_map();
+    let payload =
+        postcard::to_allocvec(&(None::<VocabularyFingerprint>, vec![&map, &map])).unwrap();
+    let got = match Atlas::load(&written(&dir, &framed(&payload)), None) {
+        Err(Error::MapFile { problem, .. }) => problem,
+        other => panic!("expected a map-file error, got {other:?}"),
+    };
+    assert!(
+        matches!(&got, MapFileProblem::Inconsistent(m) if m.contains("in two maps")),
+        "{got:?}"
+    );
 }
 
 #[test]

@@ -550,8 +550,15 @@ pub struct MapStore {
 impl From<Map> for MapStore {
     /// A store holding `map` (a copy to work on, a map loaded from elsewhere).
     fn from(map: Map) -> Self {
+        Self::from(Atlas::from(map))
+    }
+}
+
+impl From<Atlas> for MapStore {
+    /// A store holding `atlas` (one loaded from a file).
+    fn from(atlas: Atlas) -> Self {
         Self {
-            atlas: RwLock::new(Atlas::from(map)),
+            atlas: RwLock::new(atlas),
             version: AtomicU64::new(0),
         }
     }
