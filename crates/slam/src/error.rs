@@ -18,6 +18,9 @@ pub enum Error {
     /// IMU noise parameters are invalid.
     #[error(transparent)]
     Imu(#[from] slam_preint::Error),
+    /// The GPS fallback refused its input.
+    #[error(transparent)]
+    Gnss(#[from] slam_gnss::Error),
     /// The sensors of a sequence do not make the rig asked for.
     #[error("{0}")]
     Rig(String),
@@ -28,7 +31,7 @@ pub enum Error {
     /// order or a duplicate): refused, never reordered.
     #[error("{input} stamp {t} s is not after the previous one, {previous} s")]
     OutOfOrder {
-        /// The input: "frame" or "IMU sample".
+        /// The input: "frame", "IMU sample" or "GPS fix".
         input: &'static str,
         /// The stamp refused, seconds.
         t: f64,

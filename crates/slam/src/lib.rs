@@ -7,6 +7,7 @@ pub mod config;
 mod error;
 mod imu;
 mod mode;
+mod outage;
 mod report;
 mod run;
 mod sequence;
@@ -17,13 +18,13 @@ mod vocabulary;
 pub use config::{Cameras, DepthOverrides, DepthSensor, RgbdCalibration, Rig, StereoSetup};
 pub use error::{Error, Result};
 pub use mode::Mode;
-pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
+pub use report::{Accuracy, GpsFigures, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence};
 pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
 pub use system::{
-    Depth, Event, Execution, Finished, FramePose, ImuInitialised, KeyFramePose, LoopClosed,
-    StateChange, System, SystemBuilder,
+    Depth, Event, Execution, Finished, FramePose, GpsSettings, ImuInitialised, KeyFramePose,
+    LoopClosed, StateChange, System, SystemBuilder,
 };
 pub use truth::{GroundTruth, QuaternionConvention, TruthFrame, guess_frame};
 pub use vocabulary::load_vocabulary;

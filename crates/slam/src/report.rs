@@ -55,6 +55,25 @@ pub struct RunReport {
     /// The IMU initialisation.
     #[serde(flatten)]
     pub imu: ImuFigures,
+    /// The vision outages and the GPS fallback.
+    #[serde(flatten)]
+    pub gps: GpsFigures,
+}
+
+/// The vision outages' figures (`null`s where nothing was measured: no frame carried by GPS,
+/// no ground truth, no outage that ended).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct GpsFigures {
+    /// Frames whose pose the GPS fallback gave (vision lost them).
+    pub gps_frames: usize,
+    /// Position RMS of those frames' body poses against the ground truth (the run's SE(3)
+    /// alignment), metres.
+    pub gps_outage_rms_m: Option<f64>,
+    /// Largest heading error of those frames, degrees.
+    pub gps_outage_heading_deg: Option<f64>,
+    /// The most frames with images (the outage over) any stretch without vision took before
+    /// vision tracked again.
+    pub resumed_after_frames: Option<usize>,
 }
 
 /// The IMU initialisation's figures (`null`s without an IMU, an initialisation or a ground
@@ -190,7 +209,14 @@ impl RunReport {
             accuracy: Accuracy::new(se3, sim3),
             timing: Timing::new(&mut frame_ms, timed),
             imu: ImuFigures::default(),
+            gps: GpsFigures::default(),
         }
+    }
+
+    /// The report with the vision outages' figures.
+    pub(crate) fn with_gps(mut self, gps: GpsFigures) -> Self {
+        self.gps = gps;
+        self
     }
 
     /// The report with the frames the run skipped (counted in `frames`, not timed) and, when
@@ -266,7 +292,23 @@ impl std::fmt::Display for RunReport {
         if self.imu_only_frames > 0 {
             write!(f, " ({} tracked by the IMU alone)", self.imu_only_frames)?;
         }
+        if self.gps.gps_frames > 0 {
+            write!(f, " ({} tracked by the GPS fallback)", self.gps.gps_frames)?;
+        }
         writeln!(f)?;
+        let gps = &self.gps;
+        if let (Some(rms), Some(heading)) = (gps.gps_outage_rms_m, gps.gps_outage_heading_deg) {
+            writeln!(
+                f,
+                "GPS fallback: position RMS {rms:.3} m, heading error up to {heading:.2}°"
+            )?;
+        }
+        if let Some(frames) = gps.resumed_after_frames {
+            writeln!(
+                f,
+                "vision tracked again at most {frames} frames after the images came back"
+            )?;
+        }
         list_skipped(f, "frames", &self.skipped)?;
         list_skipped(f, "IMU samples", &self.skipped_imu)?;
         write!(
@@ -396,6 +438,9 @@ mod tests {
             "ate_sim3_rmse",
             "frames",
             "global_ba_ms",
+            "gps_frames",
+            "gps_outage_heading_deg",
+            "gps_outage_rms_m",
             "gravity_error_deg",
             "gyro_bias_error",
             "imu_initialised_s",
@@ -412,6 +457,7 @@ mod tests {
             "median_frame_ms",
             "p99_frame_ms",
             "relocalisations",
+            "resumed_after_frames",
             "scale_error",
             "sequence",
             "skipped_frames",
@@ -425,6 +471,7 @@ mod tests {
         assert_eq!(json["skipped_frames"], 0);
         assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
+        assert!(json["gps_outage_rms_m"].is_null() && json["resumed_after_frames"].is_null());
         assert!(json["t_bc_rotation_error_deg"].is_null() && json["time_offset_ms"].is_null());
         assert!(json["loops_closed"].is_null() && json["loop_detection_ms"].is_null());
         assert_eq!(

@@ -3,8 +3,8 @@
 //! report.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use slam_dataset::Trajectory;
@@ -19,9 +19,10 @@ use slam_vio::{
 use crate::config::RgbdCalibration;
 use crate::error::Result;
 use crate::mode::Mode;
+use crate::outage::{FrameRecord, gps_figures};
 use crate::report::{ImuFigures, RunReport, SkippedFrame};
 use crate::sequence::{Images, Sequence};
-use crate::system::{Depth, Execution, Finished, System, largest_map_frames};
+use crate::system::{Depth, Execution, Finished, GpsSettings, System, largest_map_frames};
 use crate::truth::GroundTruth;
 
 /// Settings of a run.
@@ -60,6 +61,9 @@ pub struct RunSettings {
     /// Estimate the camera–IMU time offset online (an inertial mode only): the trajectory's
     /// stamps are then on the IMU's clock, `t_camera + offset` at the final estimate.
     pub estimate_time_offset: bool,
+    /// Leave the sequence's GPS fixes unused (by default an inertial run uses them: the GPS
+    /// fallback, [`crate::GpsSettings`]).
+    pub no_gps: bool,
 }
 
 /// The outcome of a run.
@@ -104,7 +108,12 @@ pub fn run(
     };
     let relocalisations = Arc::new(AtomicUsize::new(0));
     let counted = Arc::clone(&relocalisations);
+    let records = Arc::new(Mutex::new(Vec::new()));
+    let recorded = Arc::clone(&records);
     let (imu_samples, gravity) = sequence.imu();
+    let gps = (mode.inertial() && !settings.no_gps)
+        .then(|| sequence.gps())
+        .flatten();
     let mut system = System::builder(rig, mode)
         .execution(if settings.deterministic {
             Execution::Sequential
@@ -119,6 +128,15 @@ pub fn run(
         .map(map)
         .estimate_time_offset(settings.estimate_time_offset)
         .gravity(gravity)
+        .gps(
+            gps.as_ref()
+                .map(|(_, lever_arm)| GpsSettings::new(*lever_arm)),
+        )
+        .on_pose(move |pose| {
+            if let Ok(mut records) = recorded.lock() {
+                records.push(FrameRecord::of(pose));
+            }
+        })
         .on_state(move |change| {
             if change.relocalised() {
                 counted.fetch_add(1, Ordering::Relaxed);
@@ -130,6 +148,9 @@ pub fn run(
         for sample in imu_samples {
             system.push_imu(sample)?;
         }
+    }
+    for fix in gps.into_iter().flat_map(|(fixes, _)| fixes) {
+        system.push_gps(fix)?;
     }
     let t_bc = system.t_bc();
     let mono = mode == Mode::Mono;
@@ -202,6 +223,7 @@ pub fn run(
                 tracked += 1;
                 imu_only += 1;
             }
+            TrackingState::Gps => tracked += 1,
             TrackingState::NotInitialized => {}
         }
         if result.t_cw.is_some() {
@@ -241,6 +263,16 @@ pub fn run(
     let evaluations = truth.map_or((None, None), |(truth, t_xc)| {
         evaluation(truth, &evaluated, t_xc)
     });
+    let gps = {
+        let records = records
+            .lock()
+            .map_or_else(|e| e.into_inner().clone(), |r| r.clone());
+        gps_figures(
+            &records,
+            evaluations.0.as_ref(),
+            settings.tracker.min_init_keypoints,
+        )
+    };
     let t0 = t0.unwrap_or(0.0);
     let imu_figures = ImuFigures {
         t_bc_rotation_error_deg: mode
@@ -271,7 +303,8 @@ pub fn run(
         mode.inertial()
             .then(|| sequence.skipped_imu_rows().to_vec()),
     )
-    .with_imu(imu_figures);
+    .with_imu(imu_figures)
+    .with_gps(gps);
     Ok(Run {
         trajectory,
         trajectory_maps,

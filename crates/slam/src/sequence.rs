@@ -7,6 +7,7 @@ use image::GrayImage;
 use nalgebra::Vector3;
 use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
+use slam_gnss::GnssFix;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
 use slam_sim::Simulation;
@@ -226,6 +227,32 @@ impl Sequence {
                 (samples, sim.scenario.imu.gravity)
             }
             Self::Kitti(_) | Self::Tum(..) => (Vec::new(), PreintegrationParams::GRAVITY),
+        }
+    }
+
+    /// Its GPS fixes in time order, their stamps in seconds on the frames' clock, and the
+    /// antenna in the body frame, when it has fixes: a simulation's with its antenna; a EuRoC
+    /// folder's `gnss0/data.csv` with the antenna taken at the body origin (its
+    /// `sensor.yaml`'s lever arm is not read yet: slam-sim writes 0.1 m up).
+    pub fn gps(&self) -> Option<(Vec<GnssFix>, Vector3<f64>)> {
+        match self {
+            Self::Euroc(s) => {
+                let fixes = s.gnss.clone().filter(|f| !f.is_empty())?;
+                Some((fixes, Vector3::zeros()))
+            }
+            Self::Simulated(sim) => {
+                let config = sim.scenario.gps.as_ref()?;
+                let fixes = sim
+                    .gps
+                    .iter()
+                    .map(|&(ns, fix)| GnssFix {
+                        t: ns as f64 * 1e-9,
+                        ..fix
+                    })
+                    .collect();
+                Some((fixes, config.antenna))
+            }
+            Self::Kitti(_) | Self::Tum(..) => None,
         }
     }
 

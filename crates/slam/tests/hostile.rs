@@ -268,6 +268,7 @@ fn survives(trouble: Trouble, deterministic: bool) {
                 TrackingState::Ok => 'o',
                 TrackingState::Lost => 'L',
                 TrackingState::ImuOnly => 'i',
+                TrackingState::Gps => 'g',
                 TrackingState::NotInitialized => 'n',
             })
             .collect::<String>()

@@ -15,6 +15,7 @@ use slam_vio::{
 use super::events::{
     Event, FramePose, ImuInitialised, KeyFramePose, Listeners, LoopClosed, StateChange,
 };
+use super::gps::{GpsInput, GpsSettings};
 use super::input::{ImuInput, Stamps};
 use super::mapping::{Execution, Mapping};
 use super::watch::MapWatch;
@@ -38,6 +39,7 @@ pub struct SystemBuilder {
     map: Option<Map>,
     estimate_time_offset: bool,
     gravity: Vector3<f64>,
+    gps: Option<GpsSettings>,
     listeners: Listeners,
 }
 
@@ -57,6 +59,7 @@ impl System {
             map: None,
             estimate_time_offset: false,
             gravity: PreintegrationParams::GRAVITY,
+            gps: None,
             listeners: Listeners::default(),
         }
     }
@@ -119,6 +122,13 @@ impl SystemBuilder {
     /// axis, [`PreintegrationParams::GRAVITY`]).
     pub fn gravity(mut self, gravity: Vector3<f64>) -> Self {
         self.gravity = gravity;
+        self
+    }
+
+    /// Uses GPS fixes ([`System::push_gps`]) with these settings (an inertial mode only: the
+    /// fallback propagates with the IMU); `None`: no GPS.
+    pub fn gps(mut self, gps: impl Into<Option<GpsSettings>>) -> Self {
+        self.gps = gps.into();
         self
     }
 
@@ -191,6 +201,7 @@ impl SystemBuilder {
             map,
             estimate_time_offset,
             gravity,
+            gps,
             listeners,
         } = self;
         let rgbd = matches!(rig.cameras, Cameras::Rgbd { .. });
@@ -200,6 +211,15 @@ impl SystemBuilder {
                 "the time offset is the camera's to the IMU: mode {mode:?} has none"
             )));
         }
+        let gps = match (gps, &rig.imu) {
+            (Some(gps), Some(imu)) if mode.inertial() => Some((gps, imu.noise)),
+            (Some(_), _) => {
+                return Err(Error::Rig(format!(
+                    "the GPS fallback propagates with the IMU: mode {mode:?} has none"
+                )));
+            }
+            (None, _) => None,
+        };
         if mode.inertial() {
             tracker
                 .imu_keyframe_interval
@@ -264,6 +284,7 @@ impl SystemBuilder {
             mapping: Mapping::start(local_mapping, execution)?,
             tracker,
             imu,
+            gps: gps.map(|(settings, noise)| GpsInput::new(settings, t_bc, noise, gravity.norm())),
             frame_stamps: Stamps::new("frame"),
             frame_count: 0,
             frames: Vec::new(),

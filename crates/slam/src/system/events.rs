@@ -6,11 +6,15 @@
 
 use std::sync::mpsc::{Receiver, channel};
 
+use slam_gnss::eskf::Covariance6;
 use slam_optim::lie::{Se3, So3};
 use slam_preint::ImuBias;
 use slam_vio::{KeyFrameId, TrackingState};
 
 /// Something that happened in the system.
+// The pose (with its covariance) is the event of every frame: boxing it would allocate per
+// frame to save a few hundred bytes of the rarer events.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
     /// A frame was tracked (or not): one per frame the system took, in order.
@@ -41,6 +45,12 @@ pub struct FramePose {
     /// camera; world = the first camera frame). Local mapping and loop closing refine it
     /// later: [`System::trajectory`](super::System::trajectory) has the refined one.
     pub t_wc: Option<Se3>,
+    /// The body pose's `[δθ, δp]` covariance (rad², m²; right perturbation of the rotation)
+    /// when the pose is the GPS fallback's ([`TrackingState::Gps`]).
+    pub covariance: Option<Covariance6>,
+    /// The keypoints the frame's images gave: a frame of a vision outage (black or blurred
+    /// images) has few.
+    pub keypoints: usize,
 }
 
 /// A change of the tracking state.
@@ -56,10 +66,12 @@ pub struct StateChange {
 
 impl StateChange {
     /// Whether vision found its place again after losing it (lost, or carried by the IMU
-    /// alone): a relocalisation.
+    /// alone or the GPS fallback): a relocalisation.
     pub fn relocalised(&self) -> bool {
-        matches!(self.from, TrackingState::Lost | TrackingState::ImuOnly)
-            && self.to == TrackingState::Ok
+        matches!(
+            self.from,
+            TrackingState::Lost | TrackingState::ImuOnly | TrackingState::Gps
+        ) && self.to == TrackingState::Ok
     }
 }
 

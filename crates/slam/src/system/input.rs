@@ -5,7 +5,6 @@
 use std::collections::VecDeque;
 
 use slam_preint::ImuSample;
-use slam_vio::Tracker;
 
 use crate::error::{Error, Result};
 
@@ -80,12 +79,12 @@ impl ImuInput {
         Ok(())
     }
 
-    /// Gives `tracker` the samples a frame at `t` (s) comes after.
-    pub(crate) fn hand_over(&mut self, t: f64, tracker: &mut Tracker) {
+    /// Hands `to` the samples a frame at `t` (s) comes after, in time order.
+    pub(crate) fn hand_over(&mut self, t: f64, mut to: impl FnMut(ImuSample)) {
         let until = t + self.ahead;
         while let Some(sample) = self.pending.front().copied().filter(|s| s.t <= until) {
             self.pending.pop_front();
-            tracker.push_imu(sample);
+            to(sample);
         }
     }
 }

@@ -5,6 +5,7 @@
 
 mod builder;
 mod events;
+mod gps;
 mod input;
 mod mapping;
 mod trajectory;
@@ -15,6 +16,7 @@ use std::sync::mpsc::Receiver;
 
 use image::GrayImage;
 use slam_dataset::Trajectory;
+use slam_gnss::GnssFix;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::ImuSample;
 use slam_vio::{
@@ -24,10 +26,12 @@ use slam_vio::{
 
 pub use builder::SystemBuilder;
 pub use events::{Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, StateChange};
+pub use gps::GpsSettings;
 pub use mapping::Execution;
 pub(crate) use trajectory::largest_map_frames;
 
 use events::Listeners;
+use gps::GpsInput;
 use input::{ImuInput, Stamps};
 use mapping::Mapping;
 use trajectory::TrackedFrame;
@@ -39,7 +43,8 @@ use crate::mode::Mode;
 /// The SLAM system (see the crate's documentation for a program that uses it).
 ///
 /// Built by [`System::builder`]. Frames go in with [`System::track_stereo`] or
-/// [`System::track_rgbd`], IMU samples with [`System::push_imu`], each stream in strictly
+/// [`System::track_rgbd`], IMU samples with [`System::push_imu`], GPS fixes with
+/// [`System::push_gps`] (a system built with [`SystemBuilder::gps`]), each stream in strictly
 /// increasing time (a stamp out of order or repeated is refused with
 /// [`Error::OutOfOrder`] and changes nothing). Each frame taken gives one [`Event::Pose`],
 /// then the events of what local mapping and loop closing did since the frame before
@@ -56,6 +61,8 @@ pub struct System {
     mapping: Mapping,
     tracker: Tracker,
     imu: Option<ImuInput>,
+    /// The GPS fixes and the fallback, when built with GPS.
+    gps: Option<GpsInput>,
     frame_stamps: Stamps,
     /// The frames taken so far.
     frame_count: u64,
@@ -128,7 +135,7 @@ impl System {
             return Err(self.wrong_images("a stereo pair"));
         };
         let frame = front_end.frame(self.frame_count, t, left, right)?;
-        Ok(self.track(frame))
+        self.track(frame)
     }
 
     /// Tracks a gray image and its registered depth taken at `t` (seconds; `depth`: a
@@ -148,7 +155,7 @@ impl System {
         let depth = depth.into();
         let mut frame = front_end.frame(self.frame_count, t, image, depth.metres)?;
         frame.depth_lag = depth.lag;
-        Ok(self.track(frame))
+        self.track(frame)
     }
 
     /// Tracks one camera's image taken at `t` (seconds; the raw image of the rig's first
@@ -160,7 +167,7 @@ impl System {
             return Err(self.wrong_images("one camera's image"));
         };
         let frame = front_end.frame(self.frame_count, t, image)?;
-        Ok(self.track(frame))
+        self.track(frame)
     }
 
     /// Takes an IMU sample (its stamp on the frames' clock): held until the first frame
@@ -172,6 +179,21 @@ impl System {
             None => Err(Error::Input(format!(
                 "an IMU sample given to a system of mode {}",
                 self.mode.name()
+            ))),
+        }
+    }
+
+    /// Takes a GPS fix (its stamp `fix.t` on the frames' clock): held until the first frame
+    /// after it, then paired with the tracked pose to align the map with ENU while vision
+    /// tracks, or used by the GPS/IMU filter that carries the frames vision loses. An error
+    /// for a stamp not after the last fix's ([`Error::OutOfOrder`]), a position that is not
+    /// finite, or a system built without GPS; the fix is then not taken.
+    pub fn push_gps(&mut self, fix: GnssFix) -> Result<()> {
+        match self.gps.as_mut() {
+            Some(gps) => gps.push(fix),
+            None => Err(Error::Input(format!(
+                "a GPS fix at {} s given to a system built without GPS",
+                fix.t
             ))),
         }
     }
@@ -273,21 +295,52 @@ impl System {
         })
     }
 
-    /// Tracks `frame` (its stamp checked), maps inline in the sequential mode, emits the events.
-    fn track(&mut self, frame: Frame) -> TrackingResult {
-        let (id, t) = (frame.id, frame.stamp);
+    /// Tracks `frame` (its stamp checked), maps inline in the sequential mode, emits the
+    /// events. With GPS, a frame vision does not track takes the fallback's pose
+    /// ([`TrackingState::Gps`]), which is the tracker's prior for it too. An error when the
+    /// GPS fallback refuses its input (the frame is taken).
+    fn track(&mut self, frame: Frame) -> Result<TrackingResult> {
+        let (id, t, keypoints) = (frame.id, frame.stamp, frame.len());
         self.frame_stamps.accept(t);
         self.frame_count += 1;
         if let Some(imu) = self.imu.as_mut() {
-            imu.hand_over(t, &mut self.tracker);
+            let (tracker, gps) = (&mut self.tracker, &mut self.gps);
+            imu.hand_over(t, |sample| {
+                tracker.push_imu(sample);
+                if let Some(gps) = gps.as_mut() {
+                    gps.push_imu(sample);
+                }
+            });
         }
-        let result = self.tracker.track(frame);
+        if let Some(t_cw) = self
+            .gps
+            .as_mut()
+            .map(|g| g.predict(t))
+            .transpose()?
+            .flatten()
+        {
+            self.tracker.set_pose_prior(t_cw);
+        }
+        let mut result = self.tracker.track(frame);
         self.mapping.after_frame();
+        let mut covariance = None;
+        if let Some(gps) = self.gps.as_mut() {
+            let vision = result.t_cw.filter(|_| result.state == TrackingState::Ok);
+            let map = Arc::clone(self.tracker.map());
+            if let Some(pose) = gps.after_frame(t, vision, &map.read())? {
+                result.state = TrackingState::Gps;
+                result.t_cw = Some(pose.t_cw);
+                result.reference = None;
+                covariance = Some(pose.covariance);
+            }
+        }
         self.listeners.emit(Event::Pose(FramePose {
             frame: id,
             t,
             state: result.state,
             t_wc: result.t_cw.map(|t_cw| t_cw.inverse()),
+            covariance,
+            keypoints,
         }));
         if result.state != self.state {
             self.listeners.emit(Event::StateChanged(StateChange {
@@ -303,7 +356,7 @@ impl System {
         if result.t_cw.is_some() {
             self.frames.push((t, id, result.clone()));
         }
-        result
+        Ok(result)
     }
 
     /// The error for images of another sensor setup than the system's.

@@ -78,6 +78,9 @@ pub enum TrackingState {
     /// Vision could not track the frame; its pose is the IMU's, predicted from the last tracked
     /// frame (at most [`TrackerConfig::imu_only_seconds`] before).
     ImuOnly,
+    /// Vision could not track the frame; its pose is a GPS/IMU filter's, given by the system
+    /// around the tracker (the `slam` crate's GPS fallback; the tracker never says it itself).
+    Gps,
 }
 
 /// Settings of the tracker (ORB-SLAM2's values by default).
@@ -309,6 +312,9 @@ pub struct Tracker {
     lost_since: Option<f64>,
     /// A monocular map's first view, until a later frame starts the map with it.
     monocular_reference: Option<Frame>,
+    /// The pose of the next frame from outside while vision is lost
+    /// ([`Tracker::set_pose_prior`]).
+    pose_prior: Option<Se3>,
 }
 
 impl Tracker {
@@ -343,6 +349,7 @@ impl Tracker {
             inertial: None,
             lost_since: None,
             monocular_reference: None,
+            pose_prior: None,
         }
     }
 
@@ -376,6 +383,16 @@ impl Tracker {
     /// Sets the pose `T_cw` given to the first frame (e.g. from ground truth, to compare).
     pub fn set_initial_pose(&mut self, t_cw: Se3) {
         self.initial_t_cw = t_cw;
+    }
+
+    /// Gives the next frame, if vision has lost its place, the pose `T_cw` an outside source
+    /// knows (a GPS/IMU filter through the map's alignment to ENU): the recovery searches start
+    /// around it, and when none finds the frame's place in the map (a place not mapped
+    /// before) a frame that can start a map continues the same map at that pose instead of
+    /// starting a new one, so that the keyframes before the loss stay with the new ones in one
+    /// world. Used by one frame; ignored while tracking.
+    pub fn set_pose_prior(&mut self, t_cw: Se3) {
+        self.pose_prior = Some(t_cw);
     }
 
     /// The map.
@@ -424,14 +441,18 @@ impl Tracker {
             return if frame.is_monocular() {
                 self.initialize_monocular(frame)
             } else {
-                self.initialize(frame)
+                self.initialize(frame, self.initial_t_cw)
             };
         }
         if let (Some(t_cl), TrackingState::Ok) = (&self.t_cl, self.state) {
             depth_lag::move_depth_to_colour_instant(&mut frame, t_cl, self.t_cl_interval);
         }
         self.await_monocular_start();
-        let tracked = if self.track_motion_model(&mut frame) {
+        let prior = self
+            .pose_prior
+            .take()
+            .filter(|_| matches!(self.state, TrackingState::Lost | TrackingState::ImuOnly));
+        let tracked = if self.track_motion_model(&mut frame, prior) {
             let (matches, inliers) = self.track_local_map(&mut frame);
             (inliers >= self.config.min_inliers && self.pose_supported(&frame))
                 .then_some((matches, inliers))
@@ -440,13 +461,19 @@ impl Tracker {
         };
         let Some((matches, inliers)) = tracked else {
             self.t_cl = None;
+            if let Some(t_cw) = prior
+                && !self.config.localization_only
+                && self.can_start_map(&frame)
+            {
+                return self.restart(frame, t_cw, false);
+            }
             let lost_since = *self.lost_since.get_or_insert(frame.stamp);
             let given_up = self
                 .config
                 .new_map_after_seconds
                 .is_some_and(|s| frame.stamp - lost_since > s);
             if given_up && !self.config.localization_only && self.can_start_map(&frame) {
-                return self.start_new_map(frame);
+                return self.restart(frame, self.initial_t_cw, true);
             }
             // Keep the last tracked frame as the anchor of the recovery search.
             return self.carry_on_imu(&frame).unwrap_or_else(|| {
@@ -498,11 +525,15 @@ impl Tracker {
         result
     }
 
-    /// Sets the lost map aside in the atlas and starts a new one from `frame` (module docs):
-    /// what the tracker knew of the old map goes, the rig's estimates (disparity offset, IMU
-    /// samples) stay.
-    fn start_new_map(&mut self, frame: Frame) -> TrackingResult {
-        self.map.write().atlas_mut().start_new_map();
+    /// Starts tracking anew from `frame` at pose `t_cw`: with `new_map`, the lost map is set
+    /// aside in the atlas and a new one started (module docs); without, the map goes on with
+    /// `frame`'s keyframe placed at `t_cw` (a pose prior's, [`Self::set_pose_prior`]). What the
+    /// tracker knew of the lost place goes, the rig's estimates (disparity offset, IMU samples)
+    /// stay.
+    fn restart(&mut self, frame: Frame, t_cw: Se3, new_map: bool) -> TrackingResult {
+        if new_map {
+            self.map.write().atlas_mut().start_new_map();
+        }
         self.last = None;
         self.t_cl = None;
         self.reference = None;
@@ -514,7 +545,7 @@ impl Tracker {
             inertial.reset();
         }
         self.state = TrackingState::NotInitialized;
-        self.initialize(frame)
+        self.initialize(frame, t_cw)
     }
 
     /// Whether `frame` has the keypoints and depths to start a map.
@@ -551,13 +582,13 @@ impl Tracker {
         })
     }
 
-    /// Starts the map from the first frame with enough keypoints and depth: its keyframe
-    /// makes a point of every keypoint with depth.
-    fn initialize(&mut self, mut frame: Frame) -> TrackingResult {
+    /// Starts the map from the first frame with enough keypoints and depth, at pose `t_cw`:
+    /// its keyframe makes a point of every keypoint with depth.
+    fn initialize(&mut self, mut frame: Frame, t_cw: Se3) -> TrackingResult {
         if self.config.localization_only || !self.can_start_map(&frame) {
             return TrackingResult::untracked(TrackingState::NotInitialized);
         }
-        frame.t_cw = Some(self.initial_t_cw);
+        frame.t_cw = Some(t_cw);
         let points = (0..frame.len())
             .filter(|&i| frame.point_in_world(i).is_some())
             .count();
@@ -708,9 +739,10 @@ impl Tracker {
 
     /// Stage 1: the motion model; without one (the second frame, after a loss) or when it
     /// fails, the reference keyframe by descriptor (`tracking/reference.rs`); when that fails too, a wide
-    /// search of the reference keyframe's local map around the last pose. Each ends in a pose
-    /// optimisation. Whether enough matches and inliers remain.
-    fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
+    /// search of the reference keyframe's local map around the last pose (around `prior`, an
+    /// outside pose of a lost frame, when given). Each ends in a pose optimisation. Whether
+    /// enough matches and inliers remain.
+    fn track_motion_model(&mut self, frame: &mut Frame, prior: Option<Se3>) -> bool {
         let store = Arc::clone(&self.map);
         let map = store.read();
         self.adopt_requested_keyframe(&map);
@@ -751,8 +783,8 @@ impl Tracker {
                 return true;
             }
         }
-        // From the IMU's pose when it has one.
-        let t_cw = imu_t_cw.unwrap_or(t_lw);
+        // From the outside pose, else the IMU's when it has one.
+        let t_cw = prior.or(imu_t_cw).unwrap_or(t_lw);
         if self.track_reference_keyframe(frame, &map, t_cw) {
             return true;
         }
