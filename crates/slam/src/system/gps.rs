@@ -170,9 +170,10 @@ impl GpsInput {
         map: &Map,
     ) -> Result<Option<GpsPose>> {
         if map.corrections() != self.corrections {
-            // A loop correction moved the map under the pairs.
+            // A loop correction moved the map under the pairs and the tracked stretch.
             self.corrections = map.corrections();
             self.pairs.clear();
+            self.tracked.clear();
         }
         match vision_t_cw {
             Some(t_cw) => {
