@@ -377,3 +377,48 @@ fn a_tracker_lost_in_unmapped_space_starts_a_second_map_and_keeps_the_first() {
     assert!(results.windows(2).all(|w| w[1].keyframes >= w[0].keyframes));
     assert_eq!(results[64].keyframes, atlas.keyframe_count());
 }
+
+/// The same turn to an unmapped place with the pose known from outside (a GPS fallback's,
+/// given to every frame from the turn on): the first frame there is lost (the tracker was
+/// tracking: no prior taken), the next continues the one map at its prior, and the frames
+/// after are tracked there; the first place's keyframes stay in the map.
+#[test]
+fn a_lost_frame_with_a_pose_prior_continues_the_map_at_that_pose() {
+    let mut points = scene(600);
+    points.extend(scene_behind(600, 600));
+    let (mut tracker, mut mapping) = pipeline(TrackerConfig::default(), Default::default());
+    let mut results = Vec::new();
+    let mut first_keyframes = Vec::new();
+    for i in 0..40u64 {
+        let x = 0.02 * i as f64;
+        let yaw = if i < 25 { 2.0 * i as f64 } else { 180.0 };
+        let t_cw = camera(Vector3::new(x, 0.0, 0.0), yaw);
+        if i == 25 {
+            first_keyframes = tracker.map().read().keyframes().map(|k| k.id()).collect();
+        }
+        if i >= 25 {
+            tracker.set_pose_prior(t_cw);
+        }
+        let result = tracker.track(observe(i, &t_cw, &points));
+        if i > 25 {
+            let error = result.t_cw.map(|t| t.compose(&t_cw.inverse()).log().norm());
+            assert!(error.is_some_and(|e| e < 1e-3), "frame {i}: {error:?}");
+        }
+        results.push(result);
+        mapping.run();
+    }
+    let states: String = results
+        .iter()
+        .map(|r| match (r.state, r.map.0) {
+            (TrackingState::Ok, 0) => 'o',
+            (TrackingState::Ok, _) => '2',
+            _ => 'L',
+        })
+        .collect();
+    assert_eq!(states, format!("{}L{}", "o".repeat(25), "o".repeat(14)));
+    let map = tracker.map().read();
+    assert_eq!(map.atlas().map_count(), 1);
+    assert!(first_keyframes.len() >= 2);
+    assert!(first_keyframes.iter().all(|&k| map.keyframe(k).is_some()));
+    assert!(map.keyframes().count() > first_keyframes.len());
+}
