@@ -46,6 +46,26 @@ pub enum Error {
         /// What was wrong.
         message: String,
     },
+    /// A settings or calibration file lacks a key it needs.
+    #[error("{path}: missing key {key}")]
+    MissingKey {
+        /// The file.
+        path: PathBuf,
+        /// The key, dotted as written (`Camera1.fx`) or as a path (`cam0.intrinsics`).
+        key: String,
+    },
+    /// A key of a settings or calibration file has a value that cannot be used.
+    #[error("{path}: {key} = {value}: {reason}")]
+    BadValue {
+        /// The file.
+        path: PathBuf,
+        /// The key.
+        key: String,
+        /// Its value as read (or a description of it: a matrix's shape).
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// An image decodes, but with another sample depth or channel layout than the reader
     /// needs (16-bit where 8-bit gray is expected, 8-bit or colour where 16-bit depth is).
     #[error("{path}: {found} image, expected {expected}")]

@@ -9,10 +9,11 @@ use std::path::Path;
 use nalgebra::Matrix4;
 use serde::Deserialize;
 use slam_camera::{Camera, CameraCalibration};
-use slam_optim::lie::{Se3, So3};
+use slam_optim::lie::Se3;
 use slam_preint::ImuNoise;
 
 use crate::error::{Error, Result};
+use crate::transform::rigid;
 
 /// The IMU's `sensor.yaml`: its mounting, rate and noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,7 +48,7 @@ pub fn read_camera_yaml(path: impl AsRef<Path>) -> Result<CameraCalibration> {
     CameraCalibration::new(
         camera,
         (width, height),
-        se3(&raw.t_bs(path)?),
+        raw.t_bs(path)?,
         required(path, raw.rate_hz, "rate_hz")?,
     )
     .map_err(|e| yaml_error(path, e.to_string()))
@@ -61,7 +62,7 @@ pub fn read_imu_yaml(path: impl AsRef<Path>) -> Result<ImuCalibration> {
     let raw: RawSensor = parse(path, &text)?;
     let noise = ImuNoise::from_yaml_str(&text).map_err(|e| yaml_error(path, e.to_string()))?;
     Ok(ImuCalibration {
-        t_bi: se3(&raw.t_bs(path)?),
+        t_bi: raw.t_bs(path)?,
         rate_hz: required(path, raw.rate_hz, "rate_hz")?,
         noise,
     })
@@ -71,14 +72,7 @@ pub fn read_imu_yaml(path: impl AsRef<Path>) -> Result<ImuCalibration> {
 pub fn read_t_bs(path: impl AsRef<Path>) -> Result<Se3> {
     let path = path.as_ref();
     let text = read_text(path)?;
-    Ok(se3(&parse::<RawSensor>(path, &text)?.t_bs(path)?))
-}
-
-fn se3(m: &Matrix4<f64>) -> Se3 {
-    Se3::new(
-        So3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned()),
-        m.fixed_view::<3, 1>(0, 3).into_owned(),
-    )
+    parse::<RawSensor>(path, &text)?.t_bs(path)
 }
 
 #[derive(Deserialize)]
@@ -101,7 +95,7 @@ struct RawSensor {
 }
 
 impl RawSensor {
-    fn t_bs(&self, path: &Path) -> Result<Matrix4<f64>> {
+    fn t_bs(&self, path: &Path) -> Result<Se3> {
         let m = required(path, self.t_bs.as_ref(), "T_BS")?;
         if m.rows != 4 || m.cols != 4 || m.data.len() != 16 {
             return Err(yaml_error(
@@ -115,15 +109,12 @@ impl RawSensor {
             ));
         }
         let t = Matrix4::from_row_slice(&m.data);
-        let last = t.fixed_view::<1, 4>(3, 0);
-        if !t.iter().all(|v| v.is_finite()) || last != nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)
-        {
-            return Err(yaml_error(
+        rigid(&t).map_err(|reason| {
+            yaml_error(
                 path,
-                format!("T_BS is not a finite rigid transform: {t}"),
-            ));
-        }
-        Ok(t)
+                format!("T_BS is not a finite rigid transform ({reason}): {t}"),
+            )
+        })
     }
 }
 
