@@ -156,6 +156,10 @@ pub struct RunFlags {
     /// Default: Hamilton's, or JPL's with a warning when only those fit the accelerometer.
     #[arg(long, value_enum, requires = "gt")]
     pub gt_quaternion: Option<QuaternionConvention>,
+    /// Calibration and ORB settings instead of the dataset's: an ORB-SLAM3 settings YAML, a
+    /// Kalibr camchain, or a EuRoC or Kalibr calibration folder.
+    #[arg(long, value_name = "FILE")]
+    pub settings: Option<PathBuf>,
     /// Estimate the camera–IMU time offset online (inertial modes; `time_offset_ms` in the
     /// report, the trajectory stamped on the IMU's clock).
     #[arg(long)]
@@ -171,6 +175,10 @@ pub fn run_sequence(
     flags: &RunFlags,
 ) -> Outcome {
     let bar = progress(sequence.len(), flags.json);
+    let settings = &match &flags.settings {
+        Some(file) => crate::Settings::load(file, sequence)?.apply(settings),
+        None => settings.clone(),
+    };
     let settings = RunSettings {
         deterministic: flags.deterministic || settings.deterministic,
         mode: flags.mode.or(settings.mode),
@@ -186,7 +194,7 @@ pub fn run_sequence(
         estimate_time_offset: flags.estimate_time_offset || settings.estimate_time_offset,
         ground_truth: match &flags.gt {
             Some(file) => {
-                let rig = sequence.rig(settings.rgbd)?;
+                let rig = settings.rig_of(sequence)?;
                 let truth =
                     GroundTruth::read(file, sequence, &rig, flags.gt_frame, flags.gt_quaternion)?;
                 if truth.inferred_convention == Some(QuaternionConvention::Jpl) {

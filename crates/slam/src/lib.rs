@@ -10,6 +10,7 @@ mod mode;
 mod report;
 mod run;
 mod sequence;
+mod settings;
 mod system;
 mod truth;
 mod vocabulary;
@@ -20,6 +21,7 @@ pub use mode::Mode;
 pub use report::{Accuracy, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence};
+pub use settings::Settings;
 pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
 pub use system::{
     Depth, Event, Execution, Finished, FramePose, ImuInitialised, KeyFramePose, LoopClosed,

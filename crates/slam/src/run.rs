@@ -16,7 +16,7 @@ use slam_vio::{
     LocalMappingConfig, LoopClosingConfig, Map, MapId, TrackerConfig, TrackingResult, TrackingState,
 };
 
-use crate::config::RgbdCalibration;
+use crate::config::{RgbdCalibration, Rig};
 use crate::error::Result;
 use crate::mode::Mode;
 use crate::report::{ImuFigures, RunReport, SkippedFrame};
@@ -38,6 +38,9 @@ pub struct RunSettings {
     pub deterministic: bool,
     /// The calibration of an RGB-D sequence (see [`Sequence::rig`]).
     pub rgbd: Option<RgbdCalibration>,
+    /// The rig instead of the sequence's own calibration (a settings file's,
+    /// [`crate::Settings`]).
+    pub rig: Option<Rig>,
     /// The sensors to use; `None`: the most capable the sequence allows, the IMU whenever
     /// there is one ([`Mode::resolve`]).
     pub mode: Option<Mode>,
@@ -60,6 +63,13 @@ pub struct RunSettings {
     /// Estimate the camera–IMU time offset online (an inertial mode only): the trajectory's
     /// stamps are then on the IMU's clock, `t_camera + offset` at the final estimate.
     pub estimate_time_offset: bool,
+}
+
+impl RunSettings {
+    /// The rig of a run over `sequence`: [`Self::rig`], else the sequence's.
+    pub fn rig_of(&self, sequence: &Sequence) -> Result<Rig> {
+        self.rig.map_or_else(|| sequence.rig(self.rgbd), Ok)
+    }
 }
 
 /// The outcome of a run.
@@ -90,7 +100,7 @@ pub fn run(
     settings: &RunSettings,
     mut on_frame: impl FnMut(usize, Option<&TrackingResult>),
 ) -> Result<Run> {
-    let rig = sequence.rig(settings.rgbd)?;
+    let rig = settings.rig_of(sequence)?;
     let mode = Mode::resolve(settings.mode, sequence)?;
     let mut tracker = settings.tracker.clone();
     tracker.localization_only |= settings.localization_only;
