@@ -3,8 +3,8 @@
 //! and, for the formats the folder has no file of, files made by the project's own writers
 //! from its data (a vocabulary trained on a real frame's ORB descriptors, MCAP recordings of
 //! EuRoC's first IMU rows, small crops of the real PNGs in their bit depth and colour type)
-//! or written out here (NMEA sentences, GNSS csv, Kalibr's `imu.yaml`, KITTI's `times.txt`,
-//! a small map saved by `Map::save`).
+//! or written out here (NMEA sentences, GNSS csv, Kalibr's `imu.yaml` and `camchain.yaml`,
+//! KITTI's `times.txt`, a small map saved by `Map::save`).
 //!
 //! `cargo run --release --manifest-path fuzz/Cargo.toml --example seeds -- DATA_DIR CORPUS_DIR`
 
@@ -94,6 +94,18 @@ impl Seeds {
             ),
             ("sensor_yaml", format!("{euroc}/body.yaml")),
             ("imu_noise_yaml", format!("{euroc}/imu0/sensor.yaml")),
+            (
+                "orb_slam_settings",
+                "settings/orbslam3_EuRoC_stereo_inertial.yaml".into(),
+            ),
+            (
+                "orb_slam_settings",
+                "settings/orbslam3_RealSense_D435i_stereo_inertial.yaml".into(),
+            ),
+            (
+                "orb_slam_settings",
+                "settings/orbslam3_TUM1_rgbd.yaml".into(),
+            ),
             ("tum", format!("{tum}/rgb.txt")),
             ("tum", format!("{tum}/depth.txt")),
             ("tum", format!("{tum}/accelerometer.txt")),
@@ -131,6 +143,26 @@ impl Seeds {
             gyroscope_noise_density: 1.6968e-04\ngyroscope_random_walk: 1.9393e-05\n\n\
             rostopic: /imu0\nupdate_rate: 200.0\n";
         self.write("imu_noise_yaml", "kalibr_imu.yaml", kalibr.as_bytes())?;
+        self.write("kalibr", "imu.yaml", kalibr.as_bytes())?;
+        // Kalibr's camchain of the EuRoC pair (cam0 on the IMU, cam1 through T_cn_cnm1),
+        // with the figures of EuRoC's sensor.yaml files.
+        let camchain = "cam0:\n  T_cam_imu:\n  \
+            - [0.0148655429818, 0.999557249008, -0.0257744366974, 0.0652229095355]\n  \
+            - [-0.999880929698, 0.0149672133247, 0.00375618835797, -0.0207063854927]\n  \
+            - [0.00414029679422, 0.025715529948, 0.999660727178, -0.00805460246003]\n  \
+            - [0.0, 0.0, 0.0, 1.0]\n  cam_overlaps: [1]\n  camera_model: pinhole\n  \
+            distortion_coeffs: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]\n  \
+            distortion_model: radtan\n  intrinsics: [458.654, 457.296, 367.215, 248.375]\n  \
+            resolution: [752, 480]\n  rostopic: /cam0/image_raw\n  timeshift_cam_imu: 0.0\n\
+            cam1:\n  T_cn_cnm1:\n  \
+            - [0.999997256477, 0.00231206719242, 0.000376008102351, -0.110073808127]\n  \
+            - [-0.00231713572328, 0.999898048507, 0.0140898358467, 0.000399121547014]\n  \
+            - [-0.000343393120589, -0.0140906684527, 0.999900662638, -0.000853702503351]\n  \
+            - [0.0, 0.0, 0.0, 1.0]\n  camera_model: pinhole\n  \
+            distortion_coeffs: [-0.28368365, 0.07451284, -0.00010473, -3.555907e-05]\n  \
+            distortion_model: radtan\n  intrinsics: [457.587, 456.134, 379.999, 255.238]\n  \
+            resolution: [752, 480]\n  rostopic: /cam1/image_raw\n";
+        self.write("kalibr", "camchain.yaml", camchain.as_bytes())?;
         // KITTI's times.txt for the target's single frame, and for two.
         self.write("kitti", "times_1.txt", b"0.000000e+00\n")?;
         self.write("kitti", "times_2.txt", b"0.000000e+00\n1.036200e-01\n")?;
