@@ -14,7 +14,8 @@
 //! Both: `Camera.width/height`, `Camera.fps`, `IMU.NoiseGyro/NoiseAcc/GyroWalk/AccWalk`
 //! (continuous-time densities, Kalibr units) and `IMU.Frequency`,
 //! `ORBextractor.nFeatures/scaleFactor/nLevels/iniThFAST/minThFAST`. Viewer and other keys are
-//! ignored. Every error names the file, the key and its value.
+//! ignored, `Camera.newWidth/newHeight` (ORB-SLAM3 resizes the images) refused. Every error
+//! names the file, the key and its value.
 
 use std::path::Path;
 
@@ -230,6 +231,15 @@ impl Reader {
             });
         }
         let size = resolution("Camera.")?;
+        // ORB-SLAM3 resizes the images to these (and scales the intrinsics): not done here,
+        // so refused rather than ignored.
+        for key in ["Camera.newWidth", "Camera.newHeight"] {
+            if let Some(value) = self.yaml.optional_number(key)? {
+                return Err(self
+                    .yaml
+                    .bad(key, value, "resizing the images is not supported"));
+            }
+        }
         let camera1 = self.camera(self.keys.camera1, model)?;
         let fx = camera1.pinhole().fx;
         let left = calibration(camera1, size, t_bc)?;
@@ -503,7 +513,7 @@ mod tests {
     }
 
     #[test]
-    fn malformed_yaml_an_unknown_model_and_version_name_the_file() {
+    fn malformed_yaml_an_unknown_model_version_and_a_resize_name_the_file() {
         let e = parse(&rgbd("", "Camera1.k1: [1, 2\n")).unwrap_err();
         assert!(
             matches!(e, Error::Yaml { .. }) && e.to_string().starts_with("rig.yaml"),
@@ -513,6 +523,8 @@ mod tests {
         assert!(e.to_string().contains("Camera.type = \"Omni\""), "{e}");
         let (key, value) = key_and_value(&rgbd("File.version", "File.version: \"2.0\"\n"));
         assert_eq!((key.as_str(), value.as_str()), ("File.version", "\"2.0\""));
+        let (key, _) = key_and_value(&rgbd("", "Camera.newWidth: 320\n"));
+        assert_eq!(key, "Camera.newWidth");
     }
 
     #[test]
