@@ -11,6 +11,7 @@ mod outage;
 mod report;
 mod run;
 mod sequence;
+mod settings;
 mod system;
 mod truth;
 mod vocabulary;
@@ -21,6 +22,7 @@ pub use mode::Mode;
 pub use report::{Accuracy, GpsFigures, ImuFigures, RunReport, SkippedFrame, Timing};
 pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence};
+pub use settings::Settings;
 pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
 pub use system::{
     Depth, Event, Execution, Finished, FramePose, GpsSettings, ImuInitialised, KeyFramePose,
