@@ -160,6 +160,11 @@ pub struct RunFlags {
     /// report, the trajectory stamped on the IMU's clock).
     #[arg(long)]
     pub estimate_time_offset: bool,
+    /// Write the keyframes georeferenced by the global GPS fusion here: `.geojson` or `.kml`
+    /// (WGS84), else the body poses as TUM in the ENU frame of the GPS reference (a run with
+    /// GPS; without, a warning).
+    #[arg(long, value_name = "FILE")]
+    pub geo_output: Option<PathBuf>,
 }
 
 /// Runs [`run`] over `sequence` with a progress bar, writes the trajectory to `--output` and
@@ -206,6 +211,16 @@ pub fn run_sequence(
     bar.finish_and_clear();
     if let Some(out) = &flags.output {
         run.trajectory.write(out, TrajectoryFormat::Tum)?;
+    }
+    if let Some(out) = &flags.geo_output {
+        match &run.georeferenced {
+            Some(georeferenced) => georeferenced.write(out)?,
+            None => eprintln!(
+                "warning: --geo-output {}: not written, the run has no georeferenced keyframes \
+                 (no GPS, or too few fixes while vision tracked)",
+                out.display()
+            ),
+        }
     }
     print(&run.report, flags.json)
 }

@@ -23,8 +23,8 @@ pub use run::{Run, RunSettings, run};
 pub use sequence::{Images, Sequence};
 pub use slam_vio::{KeyFrameId, MapStore, TrackingResult, TrackingState};
 pub use system::{
-    Depth, Event, Execution, Finished, FramePose, GpsSettings, ImuInitialised, KeyFramePose,
-    LoopClosed, MapsMerged, StateChange, System, SystemBuilder,
+    Depth, Event, Execution, Finished, FramePose, GeoKeyFrame, Georeferenced, GpsSettings,
+    ImuInitialised, KeyFramePose, LoopClosed, MapsMerged, StateChange, System, SystemBuilder,
 };
 pub use truth::{GroundTruth, QuaternionConvention, TruthFrame, guess_frame};
 pub use vocabulary::load_vocabulary;

@@ -66,6 +66,7 @@ pub(crate) fn gps_figures(
         gps_outage_rms_m: (n > 0).then(|| (sum2 / n as f64).sqrt()),
         gps_outage_heading_deg: heading,
         resumed_after_frames: resumed_after_frames(frames, min_keypoints),
+        ..GpsFigures::default()
     }
 }
 

@@ -83,6 +83,10 @@ pub struct GpsFigures {
     /// The most frames with images (the outage over) any stretch without vision took before
     /// vision tracked again.
     pub resumed_after_frames: Option<usize>,
+    /// Position RMS of the keyframes georeferenced by the global GPS fusion against the
+    /// truth in ENU (no alignment: both in WGS84), metres; `null` without GPS or an ENU
+    /// truth.
+    pub geo_rmse_m: Option<f64>,
 }
 
 /// The IMU initialisation's figures (`null`s without an IMU, an initialisation or a ground
@@ -329,6 +333,9 @@ impl std::fmt::Display for RunReport {
                 "vision tracked again at most {frames} frames after the images came back"
             )?;
         }
+        if let Some(rms) = gps.geo_rmse_m {
+            writeln!(f, "georeferenced keyframes: position RMS {rms:.3} m in ENU")?;
+        }
         list_skipped(f, "frames", &self.skipped)?;
         list_skipped(f, "IMU samples", &self.skipped_imu)?;
         write!(
@@ -460,6 +467,7 @@ mod tests {
             "ate_rmse",
             "ate_sim3_rmse",
             "frames",
+            "geo_rmse_m",
             "global_ba_ms",
             "gps_frames",
             "gps_outage_heading_deg",
@@ -498,6 +506,7 @@ mod tests {
         assert!(json["skipped_imu_samples"].is_null());
         assert!(json["imu_initialised_s"].is_null());
         assert!(json["gps_outage_rms_m"].is_null() && json["resumed_after_frames"].is_null());
+        assert!(json["geo_rmse_m"].is_null());
         assert!(json["t_bc_rotation_error_deg"].is_null() && json["time_offset_ms"].is_null());
         assert!(json["loops_closed"].is_null() && json["loop_detection_ms"].is_null());
         assert_eq!(

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use slam_dataset::Trajectory;
 use slam_eval::{Alignment, EvalSettings, evaluate};
+use slam_gnss::LocalFrame;
 use slam_optim::lie::{LieGroup, Se3};
 use slam_orb::OrbConfig;
 use slam_orb::bow::Vocabulary;
@@ -21,9 +22,11 @@ use crate::config::RgbdCalibration;
 use crate::error::Result;
 use crate::mode::Mode;
 use crate::outage::{FrameRecord, gps_figures};
-use crate::report::{ImuFigures, RunReport, SkippedFrame};
+use crate::report::{GpsFigures, ImuFigures, RunReport, SkippedFrame};
 use crate::sequence::{Images, Sequence};
-use crate::system::{Depth, Execution, Finished, GpsSettings, System, largest_map_frames};
+use crate::system::{
+    Depth, Execution, Finished, Georeferenced, GpsSettings, System, largest_map_frames,
+};
 use crate::truth::GroundTruth;
 
 /// Settings of a run.
@@ -77,6 +80,8 @@ pub struct Run {
     pub trajectory_maps: Vec<MapId>,
     /// The figures.
     pub report: RunReport,
+    /// The keyframes georeferenced by the global GPS fusion ([`Finished::georeferenced`]).
+    pub georeferenced: Option<Georeferenced>,
 }
 
 /// Runs SLAM over `sequence`: a [`System`] given the sequence's IMU samples, then its frames
@@ -244,6 +249,7 @@ pub fn run(
         mapping: stats,
         loops,
         first_keyframe,
+        georeferenced,
     } = system.finish()?;
     let map = map.read();
     if let Some(file) = &settings.save_map {
@@ -267,11 +273,21 @@ pub fn run(
         let records = records
             .lock()
             .map_or_else(|e| e.into_inner().clone(), |r| r.clone());
-        gps_figures(
-            &records,
-            evaluations.0.as_ref(),
-            settings.tracker.min_init_keypoints,
-        )
+        let geo_rmse_m = georeferenced
+            .as_ref()
+            .zip(truth)
+            .zip(sequence.enu_truth())
+            .and_then(|((geo, (truth, t_xc)), enu)| {
+                geo_rmse(geo, truth, &t_xc.compose(&t_bc.inverse()), enu)
+            });
+        GpsFigures {
+            geo_rmse_m,
+            ..gps_figures(
+                &records,
+                evaluations.0.as_ref(),
+                settings.tracker.min_init_keypoints,
+            )
+        }
     };
     let t0 = t0.unwrap_or(0.0);
     let imu_figures = ImuFigures {
@@ -309,7 +325,30 @@ pub fn run(
         trajectory,
         trajectory_maps,
         report,
+        georeferenced,
     })
+}
+
+/// The position RMS of the georeferenced keyframes' bodies against the truth's, m: the truth
+/// (poses of its frame X, `t_xb` the body in X) taken to its ENU frame by `enu` (the frame
+/// and `T_ow`) and from there, through WGS84, to the fusion's ENU frame. `None` when no
+/// keyframe has a truth pose.
+fn geo_rmse(
+    georeferenced: &Georeferenced,
+    truth: &GroundTruth,
+    t_xb: &Se3,
+    (truth_frame, t_ow): (LocalFrame, Se3),
+) -> Option<f64> {
+    let errors: Vec<f64> = georeferenced
+        .keyframes
+        .iter()
+        .filter_map(|k| {
+            let p_w = truth.pose_at(k.t)?.compose(t_xb).translation;
+            let g = truth_frame.enu_to_geodetic(&t_ow.act(&p_w));
+            Some((georeferenced.frame.geodetic_to_enu(&g) - k.t_ob.translation).norm_squared())
+        })
+        .collect();
+    (!errors.is_empty()).then(|| (errors.iter().sum::<f64>() / errors.len() as f64).sqrt())
 }
 
 /// SE(3)- and Sim(3)-aligned evaluations of the camera trajectory against the ground truth.

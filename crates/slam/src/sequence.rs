@@ -7,7 +7,7 @@ use image::GrayImage;
 use nalgebra::Vector3;
 use slam_camera::CameraCalibration;
 use slam_dataset::{Euroc, Kitti, Trajectory, TumRgbd};
-use slam_gnss::GnssFix;
+use slam_gnss::{GnssFix, LocalFrame};
 use slam_optim::lie::{LieGroup, Se3};
 use slam_preint::{ImuBias, ImuSample, PreintegrationParams};
 use slam_sim::Simulation;
@@ -253,6 +253,18 @@ impl Sequence {
                 Some((fixes, config.antenna))
             }
             Self::Kitti(_) | Self::Tum(..) => None,
+        }
+    }
+
+    /// Its ground truth's world W in a WGS84 ENU frame O, `T_ow` with O: a simulation's GPS
+    /// reference (what georeferenced output is checked against); `None` for a folder.
+    pub fn enu_truth(&self) -> Option<(LocalFrame, Se3)> {
+        match self {
+            Self::Simulated(sim) => {
+                let config = sim.scenario.gps.as_ref()?;
+                Some((config.local_frame().ok()?, Se3::from_isometry(&config.t_ow)))
+            }
+            Self::Euroc(_) | Self::Kitti(_) | Self::Tum(..) => None,
         }
     }
 

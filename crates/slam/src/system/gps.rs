@@ -22,8 +22,8 @@ use std::collections::VecDeque;
 use nalgebra::{UnitQuaternion, Vector3};
 use slam_gnss::eskf::Covariance6;
 use slam_gnss::{
-    Aligner, AlignmentConfig, AlignmentPair, FallbackFilter, FilterConfig, GnssFix, GpsFallback,
-    InitialSigmas, ValidationConfig, Validator,
+    Aligner, AlignmentConfig, AlignmentPair, EnuPosition, FallbackFilter, FilterConfig, GnssFix,
+    GpsFallback, InitialSigmas, LocalFrame, ValidationConfig, Validator,
 };
 use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_preint::{ImuBias, ImuNoise, ImuSample, NavState};
@@ -80,6 +80,9 @@ pub(crate) struct GpsInput {
     /// Validated fixes paired with the tracked antenna position in W, over the alignment
     /// window.
     pairs: VecDeque<AlignmentPair>,
+    /// Every fix validated while vision tracked (its stamp, ENU position and covariance): the
+    /// global fusion's ([`super::fusion`]).
+    validated: Vec<(f64, EnuPosition)>,
     /// The camera in the body frame.
     t_bc: Se3,
     noise: ImuNoise,
@@ -94,6 +97,21 @@ pub(crate) struct GpsInput {
     /// The map's loop corrections `T_wo` was aligned under.
     corrections: u64,
     fallback: Option<GpsFallback>,
+}
+
+/// What the global fusion takes of the GPS input ([`GpsInput::into_fusion_input`]).
+#[derive(Debug)]
+pub(crate) struct FusionInput {
+    /// The ENU frame O.
+    pub frame: LocalFrame,
+    /// The gravity-aligned frame in W, when known.
+    pub r_wg: Option<So3>,
+    /// The antenna in the body, m.
+    pub lever_arm: Vector3<f64>,
+    /// The fixes validated while vision tracked: stamp, ENU position and covariance.
+    pub fixes: Vec<(f64, EnuPosition)>,
+    /// The 4-DoF fit's settings.
+    pub alignment: AlignmentConfig,
 }
 
 /// A frame's pose from the fallback.
@@ -112,6 +130,7 @@ impl GpsInput {
         Self {
             validator: Validator::new(settings.validation.clone()),
             pairs: VecDeque::new(),
+            validated: Vec::new(),
             settings,
             stamps: Stamps::new("GPS fix"),
             pending: VecDeque::new(),
@@ -223,6 +242,24 @@ impl GpsInput {
         }
     }
 
+    /// What the global fusion over `map` (the active one) needs at the end: the ENU frame O
+    /// (none before the validator set its reference), the antenna in the body, the fixes
+    /// validated while vision tracked, gravity in W when known (module docs), the alignment's
+    /// settings.
+    pub(crate) fn into_fusion_input(self, map: &Map) -> Option<FusionInput> {
+        let frame = *match &self.fallback {
+            Some(fallback) => fallback.validator().frame(),
+            None => self.validator.frame(),
+        }?;
+        Some(FusionInput {
+            frame,
+            r_wg: self.r_wg(map),
+            lever_arm: self.settings.lever_arm,
+            fixes: self.validated,
+            alignment: self.settings.alignment,
+        })
+    }
+
     /// Validates the fixes up to `t` and pairs each with the antenna position interpolated
     /// between the two tracked frames around it.
     fn pair_fixes(&mut self, t: f64) {
@@ -231,6 +268,7 @@ impl GpsInput {
             let Ok(valid) = self.validator.check(&fix, None) else {
                 continue;
             };
+            self.validated.push((fix.t, valid.position));
             let Some(t_wb) = self.interpolated(fix.t) else {
                 continue;
             };
@@ -431,7 +469,7 @@ impl GpsInput {
 }
 
 /// The pose a fraction `s` of the way from `a` to `b` (on the manifold).
-fn between(a: &Se3, b: &Se3, s: f64) -> Se3 {
+pub(super) fn between(a: &Se3, b: &Se3, s: f64) -> Se3 {
     a.compose(&Se3::exp(&(a.inverse().compose(b).log() * s)))
 }
 

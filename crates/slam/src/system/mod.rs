@@ -5,6 +5,7 @@
 
 mod builder;
 mod events;
+mod fusion;
 mod gps;
 mod input;
 mod mapping;
@@ -28,6 +29,7 @@ pub use builder::SystemBuilder;
 pub use events::{
     Event, FramePose, ImuInitialised, KeyFramePose, LoopClosed, MapsMerged, StateChange,
 };
+pub use fusion::{GeoKeyFrame, Georeferenced};
 pub use gps::GpsSettings;
 pub use mapping::Execution;
 pub(crate) use trajectory::largest_map_frames;
@@ -120,6 +122,9 @@ pub struct Finished {
     /// The first keyframe of the system's own (those before came with the map it started
     /// from).
     pub first_keyframe: KeyFrameId,
+    /// The keyframes' body poses in ENU from the global GPS fusion, when the system was given
+    /// GPS and enough fixes came while vision tracked ([`Georeferenced`]).
+    pub georeferenced: Option<Georeferenced>,
 }
 
 impl System {
@@ -268,7 +273,9 @@ impl System {
 
     /// Waits for local mapping and loop closing to finish what they were given (the global BA
     /// after a loop too), emits what they did since the last frame, closes the event streams
-    /// and returns the final trajectory and the map. An error if a thread of theirs panicked.
+    /// and returns the final trajectory and the map; with GPS, the keyframes georeferenced by
+    /// the global fusion over the active map. An error if a thread of theirs
+    /// panicked.
     pub fn finish(self) -> Result<Finished> {
         let Self {
             mapping,
@@ -277,6 +284,8 @@ impl System {
             mut watch,
             mut listeners,
             first_keyframe,
+            gps,
+            t_bc,
             ..
         } = self;
         let (mapping, loops) = mapping.finish()?;
@@ -287,6 +296,28 @@ impl System {
         drop(listeners);
         let (trajectory, trajectory_maps) =
             trajectory::trajectory(map.read().atlas(), &frames, first_keyframe)?;
+        let georeferenced = gps.and_then(|gps| {
+            let guard = map.read();
+            let active = guard.atlas().active();
+            let input = gps.into_fusion_input(active)?;
+            // The trajectory has a pose for every posed frame, in order.
+            let posed: Vec<(&TrackedFrame, Se3)> = frames
+                .iter()
+                .zip(&trajectory.poses)
+                .zip(&trajectory_maps)
+                .filter(|(_, m)| **m == active.id())
+                .map(|((f, t_wc), _)| (f, *t_wc))
+                .collect();
+            fusion::fuse(
+                active,
+                &posed,
+                &t_bc,
+                &input.lever_arm,
+                &input.fixes,
+                input.frame,
+                (input.r_wg, &input.alignment),
+            )
+        });
         Ok(Finished {
             trajectory,
             trajectory_maps,
@@ -294,6 +325,7 @@ impl System {
             mapping,
             loops,
             first_keyframe,
+            georeferenced,
         })
     }
 
