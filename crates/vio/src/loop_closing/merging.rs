@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 
 use super::detection::{Consistency, candidates_in, lowest_neighbour_score};
-use super::{LoopClosingConfig, Revisit, alignment, window};
+use super::{LoopClosingConfig, Revisit, verify};
 use crate::map::{Atlas, KeyFrameId, MapId};
 
 /// The groups of candidates consecutive keyframes found in each map set aside.
@@ -46,9 +46,7 @@ impl MergeSearch {
         let Some(database) = active.database().filter(|_| ready) else {
             return found;
         };
-        let (Some(bow), Some(features), Some(keyframe)) =
-            (database.bow(kf), database.features(kf), active.keyframe(kf))
-        else {
+        let (Some(bow), Some(features)) = (database.bow(kf), database.features(kf)) else {
             return found;
         };
         let Some(min_score) = lowest_neighbour_score(active, kf, bow) else {
@@ -56,7 +54,6 @@ impl MergeSearch {
         };
         self.consistency
             .retain(|id, _| atlas.inactive().iter().any(|m| m.id() == *id));
-        let thresholds = config.thresholds();
         for old in atlas.inactive().iter().rev() {
             if old.imu_initialisation().is_some() {
                 continue;
@@ -69,17 +66,7 @@ impl MergeSearch {
             let accepted = consistency.update(old, &candidates, config.consistency);
             for candidate in accepted {
                 found.verified += 1;
-                let seed = kf.0 ^ candidate.0.rotate_left(32);
-                let verified = alignment::align(
-                    old,
-                    keyframe.frame(),
-                    features,
-                    candidate,
-                    &thresholds,
-                    seed,
-                )
-                .and_then(|aligned| window::refine(active, old, kf, &aligned, config));
-                if let Some(alignment) = verified {
+                if let Some(alignment) = verify(active, old, kf, features, candidate, config) {
                     found.revisit = Some(Revisit {
                         alignment,
                         merge: Some(old.id()),

@@ -34,9 +34,10 @@ use std::time::{Duration, Instant};
 use slam_optim::lie::LieGroup;
 
 use crate::local_mapping::{LocalBaOutcome, local_ba};
-use crate::map::{KeyFrameId, MapId, MapStore, MapWriteGuard};
+use crate::map::{KeyFrameId, Map, MapId, MapStore, MapWriteGuard};
 use alignment::Alignment;
 use merging::MergeSearch;
+use slam_orb::bow::FeatureVector;
 
 /// Settings of loop closing (ORB-SLAM2's values by default).
 #[derive(Debug, Clone, PartialEq)]
@@ -192,13 +193,9 @@ impl LoopClosing {
             self.consistency
                 .update(&map, &candidates, self.config.consistency)
         };
-        let frame = map.keyframe(kf)?.frame();
         let alignment = accepted.iter().find_map(|&candidate| {
             self.stats.verified += 1;
-            let seed = kf.0 ^ candidate.0.rotate_left(32);
-            let thresholds = self.config.thresholds();
-            let aligned = alignment::align(&map, frame, features, candidate, &thresholds, seed)?;
-            window::refine(&map, &map, kf, &aligned, &self.config)
+            verify(&map, &map, kf, features, candidate, &self.config)
         });
         let revisit = match alignment {
             Some(alignment) => Some(Revisit {
@@ -259,26 +256,37 @@ impl Revisit {
         kf: KeyFrameId,
         config: &LoopClosingConfig,
     ) -> Option<LoopCorrection> {
-        let merged = match self.merge {
-            Some(old) => {
-                let from = map.id();
-                let t_old_active = self
-                    .alignment
-                    .t_cw
-                    .inverse()
-                    .compose(map.keyframe(kf)?.t_cw());
-                let link = (kf, self.alignment.keyframe);
-                map.atlas_mut()
-                    .merge_active_into(old, &t_old_active, link)
-                    .then_some((from, old))
+        if let Some(old) = self.merge {
+            let t_old_active = self
+                .alignment
+                .t_cw
+                .inverse()
+                .compose(map.keyframe(kf)?.t_cw());
+            let link = (kf, self.alignment.keyframe);
+            if !map.atlas_mut().merge_active_into(old, &t_old_active, link) {
+                return None;
             }
-            None => None,
-        };
-        if self.merge.is_some() && merged.is_none() {
-            return None;
         }
         let mut corrected = correction::correct(map, kf, &self.alignment, config)?;
-        corrected.merged_into = merged.map(|(_, into)| into);
+        corrected.merged_into = self.merge;
         Some(corrected)
     }
+}
+
+/// The geometric check of `candidate` (a keyframe of `old`: the active map for a loop, a map
+/// set aside for a merge) for keyframe `kf` of `current` (bag-of-words features `features`):
+/// the RANSAC alignment against the candidate's points, seeded by the two ids so that it
+/// repeats, refined over `kf`'s window.
+fn verify(
+    current: &Map,
+    old: &Map,
+    kf: KeyFrameId,
+    features: &FeatureVector,
+    candidate: KeyFrameId,
+    config: &LoopClosingConfig,
+) -> Option<Alignment> {
+    let seed = kf.0 ^ candidate.0.rotate_left(32);
+    let frame = current.keyframe(kf)?.frame();
+    let aligned = alignment::align(old, frame, features, candidate, &config.thresholds(), seed)?;
+    window::refine(current, old, kf, &aligned, config)
 }
