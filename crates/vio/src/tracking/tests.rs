@@ -349,14 +349,7 @@ fn a_tracker_lost_in_unmapped_space_starts_a_second_map_and_keeps_the_first() {
             first_map_keyframes = Some(keyframes);
         }
     }
-    let states: String = results
-        .iter()
-        .map(|r| match (r.state, r.map.0) {
-            (TrackingState::Ok, 0) => 'o',
-            (TrackingState::Ok, _) => '2',
-            _ => 'L',
-        })
-        .collect();
+    let states = states(&results);
     // Lost from frame 25 (2.5 s); relocalisation has failed for more than 3 s at frame 56.
     assert_eq!(
         states,
@@ -376,6 +369,18 @@ fn a_tracker_lost_in_unmapped_space_starts_a_second_map_and_keeps_the_first() {
     assert!(atlas.inactive()[0].keyframes().all(|k| k.id() < first_new));
     assert!(results.windows(2).all(|w| w[1].keyframes >= w[0].keyframes));
     assert_eq!(results[64].keyframes, atlas.keyframe_count());
+}
+
+/// Each result as a letter: tracked in the first map `o`, in a later one `2`, else `L`.
+fn states(results: &[TrackingResult]) -> String {
+    results
+        .iter()
+        .map(|r| match (r.state, r.map.0) {
+            (TrackingState::Ok, 0) => 'o',
+            (TrackingState::Ok, _) => '2',
+            _ => 'L',
+        })
+        .collect()
 }
 
 /// The same turn to an unmapped place with the pose known from outside (a GPS fallback's,
@@ -407,14 +412,7 @@ fn a_lost_frame_with_a_pose_prior_continues_the_map_at_that_pose() {
         results.push(result);
         mapping.run();
     }
-    let states: String = results
-        .iter()
-        .map(|r| match (r.state, r.map.0) {
-            (TrackingState::Ok, 0) => 'o',
-            (TrackingState::Ok, _) => '2',
-            _ => 'L',
-        })
-        .collect();
+    let states = states(&results);
     assert_eq!(states, format!("{}L{}", "o".repeat(25), "o".repeat(14)));
     let map = tracker.map().read();
     assert_eq!(map.atlas().map_count(), 1);
