@@ -23,7 +23,7 @@ use slam_optim::lie::{LieGroup, Se3, So3};
 use slam_optim::{FactorGraph, Key, RobustKernel, Solver, SolverOptions, SqrtInformation};
 use slam_vio::{KeyFrameId, Map, TrackingState};
 
-use super::gps::between;
+use super::gps::{MAX_PAIRING_GAP, between};
 use super::trajectory::TrackedFrame;
 use crate::error::{Error, Result};
 
@@ -44,10 +44,6 @@ const GAP_FRACTION: f64 = 0.1;
 
 /// Huber's threshold on the whitened GPS residual: √χ²(3 dof, 95 %).
 const GPS_HUBER: f64 = 2.796;
-
-/// The longest gap between a fix and the vision-tracked frames its body pose is interpolated
-/// between, s.
-const MAX_PAIRING_GAP: f64 = 0.2;
 
 /// The σ of the gravity-aligned frame's tilt (the gravity direction estimated over the
 /// tracked stretch, or the IMU initialisation's), rad: spread over the keyframes' rotation

@@ -40,7 +40,7 @@ const MIN_GRAVITY_SPAN: f64 = 5.0;
 
 /// The longest gap between a fix and the tracked frame its antenna position is interpolated
 /// from, s (a few frames).
-const MAX_PAIRING_GAP: f64 = 0.2;
+pub(super) const MAX_PAIRING_GAP: f64 = 0.2;
 
 /// The GPS fallback's settings.
 #[derive(Debug, Clone, PartialEq)]
